@@ -1,0 +1,237 @@
+//! Force stages: every pair of the Verlet list is evaluated once (in parallel over fixed
+//! chunks of first particles) into per-pair buffers; each particle then gathers its own
+//! pair forces, adds gravity and its wall contacts, and takes the second half kick. Fixed
+//! chunks and a fixed gather order make the result bit-identical for any thread count.
+
+use crate::contact::{effective_mass, pair_relative_velocity, spring_dashpot_contact};
+use crate::material::PairTable;
+use crate::neighbor::{split_at_bounds, NeighborList, CHUNK};
+use crate::particles::Particles;
+use crate::walls::Wall;
+use crate::Vec3;
+use rayon::prelude::*;
+
+/// Per-pair results of [`pair_forces`] (scratch, never saved).
+#[derive(Debug, Clone, Default)]
+pub struct PairBuffers {
+    /// Force of the pair on its first particle \[N\] (the partner gets the opposite).
+    pub force: Vec<Vec3>,
+    /// n × F_t of the pair \[N\]: torque −r_i (n × F_t) on either particle.
+    pub normal_cross_tangential: Vec<Vec3>,
+}
+
+/// Evaluates the linear spring–dashpot law (see [`spring_dashpot_contact`]) for every pair of
+/// the list at positions x(t+Δt) \[m\] and predicted velocities v*, ω* \[m/s, rad/s\], and
+/// updates the pair histories. A pair that does not overlap gets zero force and its history is
+/// erased (end of contact).
+pub fn pair_forces(
+    particles: &Particles,
+    predicted_velocity: &[Vec3],
+    predicted_angular_velocity: &[Vec3],
+    neighbors: &mut NeighborList,
+    laws: &PairTable,
+    time_step: f64,
+    buffers: &mut PairBuffers,
+) {
+    let pairs = neighbors.pair_count();
+    buffers.force.resize(pairs, Vec3::zeros());
+    buffers.normal_cross_tangential.resize(pairs, Vec3::zeros());
+    let bounds = neighbors.pair_chunk_bounds();
+    let start = &neighbors.pair_start;
+    let partner = &neighbors.pair_partner;
+    let histories = split_at_bounds(&mut neighbors.pair_history, &bounds);
+    let forces = split_at_bounds(&mut buffers.force, &bounds);
+    let levers = split_at_bounds(&mut buffers.normal_cross_tangential, &bounds);
+    let n = particles.len();
+    let x = &particles.position;
+    let r = &particles.radius;
+    let inv_m = &particles.inverse_mass;
+    let mat = &particles.material;
+    histories
+        .into_par_iter()
+        .zip(forces)
+        .zip(levers)
+        .enumerate()
+        .for_each(|(c, ((hist, force), lever))| {
+            let first = c * CHUNK;
+            let offset = bounds[c];
+            for i in first..(first + CHUNK).min(n) {
+                let (xi, ri) = (x[i], r[i]);
+                for p in start[i] as usize..start[i + 1] as usize {
+                    let k = p - offset;
+                    let j = partner[p] as usize;
+                    let sep = xi - x[j];
+                    let reach = ri + r[j];
+                    let d2 = sep.norm_squared();
+                    if d2 >= reach * reach {
+                        hist[k] = Vec3::zeros();
+                        force[k] = Vec3::zeros();
+                        lever[k] = Vec3::zeros();
+                        continue;
+                    }
+                    let dist = d2.sqrt();
+                    let normal = sep / dist;
+                    let v_rel = pair_relative_velocity(
+                        normal,
+                        predicted_velocity[i],
+                        predicted_velocity[j],
+                        ri,
+                        predicted_angular_velocity[i],
+                        r[j],
+                        predicted_angular_velocity[j],
+                    );
+                    let law = laws.get(mat[i] as usize, mat[j] as usize);
+                    let f = spring_dashpot_contact(
+                        law,
+                        normal,
+                        reach - dist,
+                        v_rel,
+                        effective_mass(inv_m[i], inv_m[j]),
+                        time_step,
+                        &mut hist[k],
+                    );
+                    force[k] = f.force;
+                    lever[k] = f.normal_cross_tangential;
+                }
+            }
+        });
+}
+
+/// Inputs of [`gather_and_kick`] besides the particles.
+pub struct GatherInputs<'a> {
+    /// Pair results of this step.
+    pub buffers: &'a PairBuffers,
+    /// Predicted v* \[m/s\].
+    pub predicted_velocity: &'a [Vec3],
+    /// Predicted ω* \[rad/s\].
+    pub predicted_angular_velocity: &'a [Vec3],
+    /// Walls.
+    pub walls: &'a [Wall],
+    /// Contact laws.
+    pub laws: &'a PairTable,
+    /// Gravity g \[m/s²\].
+    pub gravity: Vec3,
+    /// Δt \[s\].
+    pub time_step: f64,
+    /// Whether to take the second half kick (false for the initial force evaluation).
+    pub kick: bool,
+}
+
+/// Sums for each particle F = m g + Σ_pairs ± F_pair + Σ_walls F_wall and
+/// T = −r Σ (n × F_t), stores them, and takes the second half kick
+/// v(t+Δt) = v(t+Δt/2) + Δt/2 F/m, ω(t+Δt) = ω(t+Δt/2) + Δt/2 T/I.
+///
+/// A wall contact uses the same law as a pair with n = −∇φ/|∇φ|, spring displacement
+/// δ |∇φ| (δ = r + φ(x)) and effective mass m* = m (SPEC §4.1).
+///
+/// Returns the first slot whose force or velocity is not finite, if any.
+pub fn gather_and_kick(
+    particles: &mut Particles,
+    neighbors: &mut NeighborList,
+    g: GatherInputs<'_>,
+) -> Option<usize> {
+    let n = particles.len();
+    let wall_bounds: Vec<usize> = (0..n)
+        .step_by(CHUNK)
+        .map(|i| neighbors.wall_start[i] as usize)
+        .chain(std::iter::once(neighbors.wall_start[n] as usize))
+        .collect();
+    let NeighborList {
+        pair_start,
+        incoming_start,
+        incoming_pair,
+        wall_start,
+        wall_index,
+        wall_history,
+        ..
+    } = neighbors;
+    let wall_histories = split_at_bounds(wall_history, &wall_bounds);
+    let Particles {
+        position,
+        velocity,
+        angular_velocity,
+        force,
+        torque,
+        radius,
+        mass,
+        inverse_mass,
+        inverse_inertia,
+        material,
+        ..
+    } = particles;
+    let half = 0.5 * g.time_step;
+    velocity
+        .par_chunks_mut(CHUNK)
+        .zip(angular_velocity.par_chunks_mut(CHUNK))
+        .zip(force.par_chunks_mut(CHUNK))
+        .zip(torque.par_chunks_mut(CHUNK))
+        .zip(wall_histories)
+        .enumerate()
+        .filter_map(|(c, ((((v, w), f), t), wall_hist))| {
+            let first = c * CHUNK;
+            let wall_offset = wall_bounds[c];
+            let mut bad = None;
+            for k in 0..v.len() {
+                let i = first + k;
+                let mut fi = g.gravity * mass[i];
+                let mut lever = Vec3::zeros();
+                for p in pair_start[i] as usize..pair_start[i + 1] as usize {
+                    fi += g.buffers.force[p];
+                    lever += g.buffers.normal_cross_tangential[p];
+                }
+                for q in incoming_start[i] as usize..incoming_start[i + 1] as usize {
+                    let p = incoming_pair[q] as usize;
+                    fi -= g.buffers.force[p];
+                    lever += g.buffers.normal_cross_tangential[p];
+                }
+                let mut ti = lever * -radius[i];
+                for e in wall_start[i] as usize..wall_start[i + 1] as usize {
+                    let wall = &g.walls[wall_index[e] as usize];
+                    let h = &mut wall_hist[e - wall_offset];
+                    let xi = position[i];
+                    let phi = wall.signed_distance(&xi);
+                    let overlap = radius[i] + phi;
+                    if overlap <= 0.0 {
+                        *h = Vec3::zeros();
+                        continue;
+                    }
+                    let grad = wall.gradient(&xi);
+                    let grad_len = grad.norm();
+                    let normal = -grad / grad_len;
+                    let contact_point = xi - normal * radius[i];
+                    let v_rel = g.predicted_velocity[i]
+                        - wall.velocity_at(&contact_point)
+                        - (g.predicted_angular_velocity[i] * radius[i]).cross(&normal);
+                    let law = g.laws.get(material[i] as usize, wall.material as usize);
+                    let fc = spring_dashpot_contact(
+                        law,
+                        normal,
+                        overlap * grad_len,
+                        v_rel,
+                        mass[i],
+                        g.time_step,
+                        h,
+                    );
+                    fi += fc.force;
+                    ti -= fc.normal_cross_tangential * radius[i];
+                }
+                f[k] = fi;
+                t[k] = ti;
+                if g.kick {
+                    v[k] += fi * (half * inverse_mass[i]);
+                    w[k] += ti * (half * inverse_inertia[i]);
+                }
+                let finite = fi
+                    .iter()
+                    .chain(ti.iter())
+                    .chain(v[k].iter())
+                    .chain(w[k].iter())
+                    .all(|c| c.is_finite());
+                if !finite && bad.is_none() {
+                    bad = Some(i);
+                }
+            }
+            bad
+        })
+        .min()
+}

@@ -1,0 +1,70 @@
+//! Time integration: velocity Verlet (kick–drift–kick), second order and symplectic for the
+//! conservative part of the forces.
+//!
+//!   v(t+Δt/2) = v(t) + Δt/2 · F(t)/m          ω(t+Δt/2) = ω(t) + Δt/2 · T(t)/I
+//!   x(t+Δt)   = x(t) + Δt · v(t+Δt/2)
+//!   F(t+Δt), T(t+Δt) from x(t+Δt) and the predicted v*(t+Δt) = v(t+Δt/2) + Δt/2 · F(t)/m
+//!   v(t+Δt)   = v(t+Δt/2) + Δt/2 · F(t+Δt)/m  ω(t+Δt) = ω(t+Δt/2) + Δt/2 · T(t+Δt)/I
+//!
+//! The dashpots and the tangential spring depend on velocity; evaluating them with the
+//! second-order prediction v* instead of the half-step velocity keeps the damped contact second
+//! order in Δt (a half-step lag would make it first order). Reference: Allen & Tildesley,
+//! Computer Simulation of Liquids, 2nd ed., §3.2.
+
+use crate::neighbor::CHUNK;
+use crate::Vec3;
+use rayon::prelude::*;
+
+/// The arrays the first half kick and the drift touch.
+pub struct KickDrift<'a> {
+    /// x \[m\], advanced in place.
+    pub position: &'a mut [Vec3],
+    /// v \[m/s\], advanced by half a step in place.
+    pub velocity: &'a mut [Vec3],
+    /// ω \[rad/s\], advanced by half a step in place.
+    pub angular_velocity: &'a mut [Vec3],
+    /// Output: predicted v*(t+Δt) \[m/s\].
+    pub predicted_velocity: &'a mut [Vec3],
+    /// Output: predicted ω*(t+Δt) \[rad/s\].
+    pub predicted_angular_velocity: &'a mut [Vec3],
+    /// F(t) \[N\].
+    pub force: &'a [Vec3],
+    /// T(t) \[N m\].
+    pub torque: &'a [Vec3],
+    /// 1/m \[1/kg\].
+    pub inverse_mass: &'a [f64],
+    /// 1/I \[1/(kg m²)\].
+    pub inverse_inertia: &'a [f64],
+    /// Positions at the last neighbour build \[m\].
+    pub position_at_build: &'a [Vec3],
+}
+
+/// First half kick and drift over all particles; returns the largest squared displacement
+/// since the last neighbour build \[m²\] (a max: independent of the thread count).
+pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> f64 {
+    let half = 0.5 * time_step;
+    a.position
+        .par_chunks_mut(CHUNK)
+        .zip(a.velocity.par_chunks_mut(CHUNK))
+        .zip(a.angular_velocity.par_chunks_mut(CHUNK))
+        .zip(a.predicted_velocity.par_chunks_mut(CHUNK))
+        .zip(a.predicted_angular_velocity.par_chunks_mut(CHUNK))
+        .enumerate()
+        .map(|(c, ((((x, v), w), pv), pw))| {
+            let base = c * CHUNK;
+            let mut max_d2 = 0.0f64;
+            for k in 0..x.len() {
+                let i = base + k;
+                let dv = a.force[i] * (half * a.inverse_mass[i]);
+                let dw = a.torque[i] * (half * a.inverse_inertia[i]);
+                v[k] += dv;
+                w[k] += dw;
+                x[k] += v[k] * time_step;
+                pv[k] = v[k] + dv;
+                pw[k] = w[k] + dw;
+                max_d2 = max_d2.max((x[k] - a.position_at_build[i]).norm_squared());
+            }
+            max_d2
+        })
+        .reduce(|| 0.0, f64::max)
+}

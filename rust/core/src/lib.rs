@@ -1,0 +1,26 @@
+//! # demcfd-core
+//!
+//! The pure-Rust engine of demcfd: soft-sphere DEM particles (this crate's first part); the
+//! gas, SDF walls and the immersed boundary plug into the same time step. No Python here:
+//! `cargo test` exercises everything. See `ARCHITECTURE.md` at the repository root for the
+//! stages of a time step and where each lives.
+
+pub mod contact;
+pub mod diagnostics;
+pub mod error;
+pub mod forces;
+pub mod integrate;
+pub mod material;
+pub mod neighbor;
+pub mod particles;
+pub mod simulation;
+pub mod walls;
+
+/// A 3-vector of f64 (SI units wherever it appears).
+pub type Vec3 = nalgebra::Vector3<f64>;
+
+pub use error::{DemError, Result};
+pub use material::{ContactParameters, Material, PairLaw};
+pub use particles::{ParticleInput, Particles};
+pub use simulation::{Simulation, SimulationConfig, Stage, TimeStep};
+pub use walls::{PlaneWall, Wall, WallShape};

@@ -1,0 +1,489 @@
+//! Neighbour search: a cell grid sorts particles into spatial order, a Verlet list with skin
+//! holds every pair (i, j > i) closer than r_i + r_j + skin, and a near-wall list holds every
+//! particle closer than r + skin to a wall. Both are rebuilt when a particle has moved more
+//! than skin/2 since the last build (then no pair can have closed the skin).
+//!
+//! Contact histories live in the lists, one per pair and per particle–wall entry, and are
+//! carried across rebuilds and re-sorts through the stable slot permutation.
+//!
+//! Layout (CSR): pairs of slot i are `pair_start[i]..pair_start[i+1]`, partner `pair_partner`,
+//! history `pair_history`. The transpose, `incoming_start`/`incoming_pair`, lists for each j
+//! the pairs in which j is the partner, so that forces can be gathered per particle in a
+//! fixed order (deterministic for any thread count) without atomics.
+
+use crate::particles::Particles;
+use crate::walls::Wall;
+use crate::Vec3;
+use rayon::prelude::*;
+
+/// Particles per parallel work item. Fixed, so that results never depend on the thread count.
+pub const CHUNK: usize = 1024;
+
+/// A uniform cell grid over the particles' bounding box, with its axes ordered from the
+/// longest (slowest index) to the shortest (fastest index).
+#[derive(Debug, Clone, Default)]
+pub struct CellGrid {
+    origin: Vec3,
+    inverse_cell_size: f64,
+    /// Cell counts along the permuted axes (slow, middle, fast).
+    dims: [usize; 3],
+    /// Which coordinate each permuted axis is.
+    axes: [usize; 3],
+    /// Sorted particles of cell c: `cell_start[c]..cell_start[c+1]`.
+    cell_start: Vec<u32>,
+}
+
+impl CellGrid {
+    #[inline(always)]
+    fn coords(&self, x: &Vec3) -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for k in 0..3 {
+            let a = self.axes[k];
+            let f = ((x[a] - self.origin[a]) * self.inverse_cell_size).floor();
+            c[k] = (f.max(0.0) as usize).min(self.dims[k] - 1);
+        }
+        c
+    }
+
+    #[inline(always)]
+    fn linear(&self, c: [usize; 3]) -> usize {
+        (c[0] * self.dims[1] + c[1]) * self.dims[2] + c[2]
+    }
+
+    /// Number of cells.
+    pub fn cell_count(&self) -> usize {
+        self.dims.iter().product()
+    }
+}
+
+/// Verlet lists of pairs and of particle–wall entries, with their contact histories.
+#[derive(Debug, Clone, Default)]
+pub struct NeighborList {
+    /// Skin distance \[m\].
+    pub skin: f64,
+    /// Pairs of slot i: `pair_start[i]..pair_start[i+1]` (len n+1).
+    pub pair_start: Vec<u32>,
+    /// Partner slot j > i of each pair.
+    pub pair_partner: Vec<u32>,
+    /// Tangential history δ_t of each pair, from the first slot's side \[m\].
+    pub pair_history: Vec<Vec3>,
+    /// Pairs where slot j is the partner: `incoming_pair[incoming_start[j]..incoming_start[j+1]]`.
+    pub incoming_start: Vec<u32>,
+    /// Pair indices, see `incoming_start`.
+    pub incoming_pair: Vec<u32>,
+    /// Wall entries of slot i: `wall_start[i]..wall_start[i+1]` (len n+1).
+    pub wall_start: Vec<u32>,
+    /// Wall index of each entry.
+    pub wall_index: Vec<u16>,
+    /// Tangential history of each particle–wall entry \[m\].
+    pub wall_history: Vec<Vec3>,
+    /// Positions at the last build \[m\].
+    pub position_at_build: Vec<Vec3>,
+    /// Number of builds so far.
+    pub builds: u64,
+    grid: CellGrid,
+}
+
+/// Splits `data` into consecutive mutable pieces at the offsets `bounds` (first 0, last len).
+pub fn split_at_bounds<'a, T>(mut data: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
+    let mut pieces = Vec::with_capacity(bounds.len().saturating_sub(1));
+    for w in bounds.windows(2) {
+        let (head, tail) = data.split_at_mut(w[1] - w[0]);
+        pieces.push(head);
+        data = tail;
+    }
+    pieces
+}
+
+impl NeighborList {
+    /// An empty list with the given skin \[m\].
+    pub fn new(skin: f64) -> Self {
+        NeighborList {
+            skin,
+            ..Default::default()
+        }
+    }
+
+    /// Number of pairs in the list.
+    pub fn pair_count(&self) -> usize {
+        self.pair_partner.len()
+    }
+
+    /// True when some particle moved more than skin/2 since the last build, given the largest
+    /// squared displacement `max_displacement_squared` \[m²\].
+    pub fn needs_rebuild(&self, max_displacement_squared: f64) -> bool {
+        self.builds == 0 || !(4.0 * max_displacement_squared <= self.skin * self.skin)
+    }
+
+    /// Pair offsets of the fixed particle chunks (for splitting per-pair arrays).
+    pub fn pair_chunk_bounds(&self) -> Vec<usize> {
+        let n = self.pair_start.len() - 1;
+        let mut b: Vec<usize> = (0..n)
+            .step_by(CHUNK)
+            .map(|i| self.pair_start[i] as usize)
+            .collect();
+        b.push(self.pair_start[n] as usize);
+        b
+    }
+
+    /// Computes the cell grid of `positions` and returns the spatial order: new slot k takes
+    /// old slot `order[k]` (a counting sort by cell, stable in the old slot order).
+    pub fn spatial_order(&mut self, positions: &[Vec3], max_radius: f64) -> Vec<u32> {
+        let n = positions.len();
+        let (lo, hi) = positions
+            .par_chunks(CHUNK)
+            .map(|c| {
+                c.iter().fold(
+                    (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+                    |(lo, hi), x| (lo.inf(x), hi.sup(x)),
+                )
+            })
+            .reduce(
+                || (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+                |a, b| (a.0.inf(&b.0), a.1.sup(&b.1)),
+            );
+        let extent = hi - lo;
+        let mut cell = 2.0 * max_radius + self.skin;
+        // Bound the cell count (a far-flung particle must not blow up memory): coarser cells
+        // are still correct, only slower.
+        let max_cells = (4 * n).max(64) as f64;
+        let count = |c: f64| {
+            (0..3)
+                .map(|k| (extent[k] / c).floor() + 1.0)
+                .product::<f64>()
+        };
+        while count(cell) > max_cells {
+            cell *= (count(cell) / max_cells).cbrt().max(1.01);
+        }
+        let mut axes = [0usize, 1, 2];
+        axes.sort_by(|&a, &b| {
+            extent[b]
+                .partial_cmp(&extent[a])
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        let dims = axes.map(|a| (extent[a] / cell).floor() as usize + 1);
+        let mut grid = CellGrid {
+            origin: lo,
+            inverse_cell_size: 1.0 / cell,
+            dims,
+            axes,
+            cell_start: Vec::new(),
+        };
+        let keys: Vec<u32> = positions
+            .par_iter()
+            .map(|x| grid.linear(grid.coords(x)) as u32)
+            .collect();
+        let cells = grid.cell_count();
+        let mut start = vec![0u32; cells + 1];
+        for &k in &keys {
+            start[k as usize + 1] += 1;
+        }
+        for c in 0..cells {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut order = vec![0u32; n];
+        for (old, &k) in keys.iter().enumerate() {
+            let slot = &mut fill[k as usize];
+            order[*slot as usize] = old as u32;
+            *slot += 1;
+        }
+        grid.cell_start = start;
+        self.grid = grid;
+        order
+    }
+
+    /// Builds the lists for `particles`, which must already be in the order returned by the
+    /// last [`NeighborList::spatial_order`]; `order` maps each new slot to the old slot the
+    /// particle had, so the histories of the previous lists carry over.
+    pub fn build(&mut self, particles: &Particles, walls: &[Wall], order: &[u32]) {
+        let n = particles.len();
+        let skin = self.skin;
+        let grid = &self.grid;
+        let old = &*self;
+        let old_has_lists = old.builds > 0;
+        // Inverse of `order` is not needed: the old lists are indexed by old slots.
+        let chunks: Vec<(Vec<u32>, Vec<u32>, Vec<Vec3>, Vec<u32>, Vec<u16>, Vec<Vec3>)> = (0..n)
+            .into_par_iter()
+            .step_by(CHUNK)
+            .map(|first| {
+                let last = (first + CHUNK).min(n);
+                let mut counts = Vec::with_capacity(last - first);
+                let mut partners = Vec::new();
+                let mut histories = Vec::new();
+                let mut wall_counts = Vec::with_capacity(last - first);
+                let mut wall_ids = Vec::new();
+                let mut wall_hist = Vec::new();
+                for a in first..last {
+                    let xa = particles.position[a];
+                    let ra = particles.radius[a];
+                    let c = grid.coords(&xa);
+                    let before = partners.len();
+                    let oa = order[a] as usize;
+                    // Forward half stencil: cells whose linear index is >= our own.
+                    for d0 in 0..=1usize {
+                        let i0 = c[0] + d0;
+                        if i0 >= grid.dims[0] {
+                            continue;
+                        }
+                        let d1_range: &[isize] = if d0 == 0 { &[0, 1] } else { &[-1, 0, 1] };
+                        for &d1 in d1_range {
+                            let i1 = c[1] as isize + d1;
+                            if i1 < 0 || i1 >= grid.dims[1] as isize {
+                                continue;
+                            }
+                            let d2_range: &[isize] = if d0 == 0 && d1 == 0 {
+                                &[0, 1]
+                            } else {
+                                &[-1, 0, 1]
+                            };
+                            for &d2 in d2_range {
+                                let i2 = c[2] as isize + d2;
+                                if i2 < 0 || i2 >= grid.dims[2] as isize {
+                                    continue;
+                                }
+                                let cell = grid.linear([i0, i1 as usize, i2 as usize]);
+                                let (s, e) = (
+                                    grid.cell_start[cell] as usize,
+                                    grid.cell_start[cell + 1] as usize,
+                                );
+                                for b in s.max(a + 1)..e {
+                                    let reach = ra + particles.radius[b] + skin;
+                                    if (xa - particles.position[b]).norm_squared() < reach * reach {
+                                        partners.push(b as u32);
+                                        let h = if old_has_lists {
+                                            old.old_pair_history(oa, order[b] as usize)
+                                        } else {
+                                            Vec3::zeros()
+                                        };
+                                        histories.push(h);
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    // Keep partners ascending within a row (memory order of the gathers).
+                    let row = before..partners.len();
+                    if partners[row.clone()].windows(2).any(|w| w[0] > w[1]) {
+                        let mut row_pairs: Vec<(u32, Vec3)> = partners[row.clone()]
+                            .iter()
+                            .copied()
+                            .zip(histories[row.clone()].iter().copied())
+                            .collect();
+                        row_pairs.sort_by_key(|p| p.0);
+                        for (k, (p, h)) in row_pairs.into_iter().enumerate() {
+                            partners[before + k] = p;
+                            histories[before + k] = h;
+                        }
+                    }
+                    counts.push((partners.len() - before) as u32);
+
+                    let wall_before = wall_ids.len();
+                    for (w, wall) in walls.iter().enumerate() {
+                        if wall.signed_distance(&xa) + ra + skin > 0.0 {
+                            wall_ids.push(w as u16);
+                            wall_hist.push(if old_has_lists {
+                                old.old_wall_history(oa, w as u16)
+                            } else {
+                                Vec3::zeros()
+                            });
+                        }
+                    }
+                    wall_counts.push((wall_ids.len() - wall_before) as u32);
+                }
+                (
+                    counts,
+                    partners,
+                    histories,
+                    wall_counts,
+                    wall_ids,
+                    wall_hist,
+                )
+            })
+            .collect();
+
+        let mut pair_start = Vec::with_capacity(n + 1);
+        let mut wall_start = Vec::with_capacity(n + 1);
+        pair_start.push(0u32);
+        wall_start.push(0u32);
+        let total_pairs: usize = chunks.iter().map(|c| c.1.len()).sum();
+        let total_walls: usize = chunks.iter().map(|c| c.4.len()).sum();
+        let mut pair_partner = Vec::with_capacity(total_pairs);
+        let mut pair_history = Vec::with_capacity(total_pairs);
+        let mut wall_index = Vec::with_capacity(total_walls);
+        let mut wall_history = Vec::with_capacity(total_walls);
+        for (counts, partners, histories, wall_counts, wall_ids, wall_hist) in chunks {
+            for c in counts {
+                let last = *pair_start.last().unwrap();
+                pair_start.push(last + c);
+            }
+            for c in wall_counts {
+                let last = *wall_start.last().unwrap();
+                wall_start.push(last + c);
+            }
+            pair_partner.extend_from_slice(&partners);
+            pair_history.extend_from_slice(&histories);
+            wall_index.extend_from_slice(&wall_ids);
+            wall_history.extend_from_slice(&wall_hist);
+        }
+
+        // Transpose: pairs in which each slot is the partner, in ascending pair order.
+        let mut incoming_start = vec![0u32; n + 1];
+        for &j in &pair_partner {
+            incoming_start[j as usize + 1] += 1;
+        }
+        for i in 0..n {
+            incoming_start[i + 1] += incoming_start[i];
+        }
+        let mut fill = incoming_start.clone();
+        let mut incoming_pair = vec![0u32; pair_partner.len()];
+        for (p, &j) in pair_partner.iter().enumerate() {
+            let slot = &mut fill[j as usize];
+            incoming_pair[*slot as usize] = p as u32;
+            *slot += 1;
+        }
+
+        self.pair_start = pair_start;
+        self.pair_partner = pair_partner;
+        self.pair_history = pair_history;
+        self.incoming_start = incoming_start;
+        self.incoming_pair = incoming_pair;
+        self.wall_start = wall_start;
+        self.wall_index = wall_index;
+        self.wall_history = wall_history;
+        self.position_at_build = particles.position.clone();
+        self.builds += 1;
+    }
+
+    /// History of the pair (old slots `a`, `b`) in the lists before a rebuild, from a's side.
+    #[inline]
+    fn old_pair_history(&self, a: usize, b: usize) -> Vec3 {
+        let (first, second, sign) = if a < b { (a, b, 1.0) } else { (b, a, -1.0) };
+        let (s, e) = (
+            self.pair_start[first] as usize,
+            self.pair_start[first + 1] as usize,
+        );
+        for p in s..e {
+            if self.pair_partner[p] as usize == second {
+                return self.pair_history[p] * sign;
+            }
+        }
+        Vec3::zeros()
+    }
+
+    /// History of (old slot `a`, wall `w`) before a rebuild.
+    #[inline]
+    fn old_wall_history(&self, a: usize, w: u16) -> Vec3 {
+        let (s, e) = (self.wall_start[a] as usize, self.wall_start[a + 1] as usize);
+        for k in s..e {
+            if self.wall_index[k] == w {
+                return self.wall_history[k];
+            }
+        }
+        Vec3::zeros()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::Material;
+    use crate::particles::ParticleInput;
+
+    fn cloud(n: usize, seed: u64) -> Particles {
+        // A deterministic pseudo-random cloud (xorshift), radii 0.8..1.2 mm.
+        let mut s = seed;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut input = ParticleInput::default();
+        for _ in 0..n {
+            input
+                .positions
+                .push([next() * 0.03, next() * 0.02, next() * 0.01]);
+            input.radii.push(0.8e-3 + 0.4e-3 * next());
+        }
+        Particles::from_input(&input, &[Material::seed()]).unwrap()
+    }
+
+    /// The cell-list build finds exactly the pairs a brute-force O(N²) search finds.
+    #[test]
+    fn cell_list_matches_brute_force() {
+        let mut p = cloud(3000, 7);
+        let mut list = NeighborList::new(0.2e-3);
+        let order = list.spatial_order(&p.position, p.max_radius());
+        p.permute(&order);
+        list.build(&p, &[], &order);
+        let mut found: Vec<(u32, u32)> = Vec::new();
+        for i in 0..p.len() {
+            for k in list.pair_start[i]..list.pair_start[i + 1] {
+                let j = list.pair_partner[k as usize];
+                assert!(j as usize > i);
+                found.push((p.id[i].min(p.id[j as usize]), p.id[i].max(p.id[j as usize])));
+            }
+        }
+        found.sort();
+        let mut brute = Vec::new();
+        for i in 0..p.len() {
+            for j in 0..p.len() {
+                let reach = p.radius[i] + p.radius[j] + 0.2e-3;
+                if p.id[i] < p.id[j]
+                    && (p.position[i] - p.position[j]).norm_squared() < reach * reach
+                {
+                    brute.push((p.id[i], p.id[j]));
+                }
+            }
+        }
+        brute.sort();
+        assert_eq!(found, brute);
+        assert!(!found.is_empty());
+        // The transpose lists every pair once, under its partner.
+        let total: usize = (0..p.len())
+            .map(|j| (list.incoming_start[j + 1] - list.incoming_start[j]) as usize)
+            .sum();
+        assert_eq!(total, list.pair_count());
+    }
+
+    /// Histories survive a rebuild with a re-sort that changes every slot (and flips pair
+    /// orientation where the slot order of the two particles is reversed).
+    #[test]
+    fn histories_survive_resort() {
+        let mut p = cloud(2000, 11);
+        let mut list = NeighborList::new(0.2e-3);
+        let order = list.spatial_order(&p.position, p.max_radius());
+        p.permute(&order);
+        list.build(&p, &[], &order);
+        // Tag each pair's history with a value derived from the ordered ids.
+        let tag =
+            |a: u32, b: u32| Vec3::new(a as f64, b as f64, 1.0) * if a < b { 1.0 } else { -1.0 };
+        for i in 0..p.len() {
+            for k in list.pair_start[i] as usize..list.pair_start[i + 1] as usize {
+                let j = list.pair_partner[k] as usize;
+                let (a, b) = (p.id[i], p.id[j]);
+                list.pair_history[k] = tag(a.min(b), a.max(b)) * if a < b { 1.0 } else { -1.0 };
+            }
+        }
+        // Scramble the slots (reverse them), then rebuild.
+        let reverse: Vec<u32> = (0..p.len() as u32).rev().collect();
+        p.permute(&reverse);
+        let order2 = list.spatial_order(&p.position, p.max_radius());
+        // Compose: new slot k <- reversed slot order2[k] <- original slot reverse[order2[k]].
+        let composed: Vec<u32> = order2.iter().map(|&o| reverse[o as usize]).collect();
+        p.permute(&order2);
+        list.build(&p, &[], &composed);
+        let mut checked = 0;
+        for i in 0..p.len() {
+            for k in list.pair_start[i] as usize..list.pair_start[i + 1] as usize {
+                let j = list.pair_partner[k] as usize;
+                let (a, b) = (p.id[i], p.id[j]);
+                let expected = tag(a.min(b), a.max(b)) * if a < b { 1.0 } else { -1.0 };
+                assert_eq!(list.pair_history[k], expected);
+                checked += 1;
+            }
+        }
+        assert!(checked > 100);
+    }
+}

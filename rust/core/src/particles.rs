@@ -1,0 +1,168 @@
+//! Particle state as a structure of arrays (SoA), f64 throughout.
+//!
+//! Internal storage order changes at every neighbour-list rebuild (particles are sorted into
+//! cell order for memory locality); `id` is the stable identity: the index the particle had
+//! when the user passed it in.
+
+use crate::error::{require_finite3, DemError, Result};
+use crate::material::Material;
+use crate::Vec3;
+
+/// What a user gives to create particles (SI units; arrays of equal length).
+#[derive(Debug, Clone, Default)]
+pub struct ParticleInput {
+    /// Centre positions \[m\].
+    pub positions: Vec<[f64; 3]>,
+    /// Translational velocities \[m/s\] (empty: zero).
+    pub velocities: Vec<[f64; 3]>,
+    /// Angular velocities \[rad/s\] (empty: zero).
+    pub angular_velocities: Vec<[f64; 3]>,
+    /// Radii \[m\].
+    pub radii: Vec<f64>,
+    /// Index into the material list per particle (empty: all 0).
+    pub material_index: Vec<u16>,
+}
+
+/// Particle state (what a checkpoint saves) plus per-particle constants.
+#[derive(Debug, Clone, Default)]
+pub struct Particles {
+    /// Stable identity \[-\].
+    pub id: Vec<u32>,
+    /// Position x \[m\].
+    pub position: Vec<Vec3>,
+    /// Velocity v \[m/s\]; between the two half kicks of a step it holds v(t + Δt/2).
+    pub velocity: Vec<Vec3>,
+    /// Angular velocity ω \[rad/s\].
+    pub angular_velocity: Vec<Vec3>,
+    /// Total force F at the last force evaluation \[N\].
+    pub force: Vec<Vec3>,
+    /// Total torque T at the last force evaluation \[N m\].
+    pub torque: Vec<Vec3>,
+    /// Radius r \[m\].
+    pub radius: Vec<f64>,
+    /// Mass m = ρ 4/3 π r³ \[kg\].
+    pub mass: Vec<f64>,
+    /// 1/m \[1/kg\].
+    pub inverse_mass: Vec<f64>,
+    /// 1/I with I = 2/5 m r² \[1/(kg m²)\].
+    pub inverse_inertia: Vec<f64>,
+    /// Material index \[-\].
+    pub material: Vec<u16>,
+}
+
+impl Particles {
+    /// Validates `input` against the material list and builds the state.
+    pub fn from_input(input: &ParticleInput, materials: &[Material]) -> Result<Self> {
+        let n = input.positions.len();
+        if n == 0 {
+            return Err(DemError::invalid(
+                "positions",
+                "no particles",
+                "at least one particle",
+            ));
+        }
+        if n > u32::MAX as usize {
+            return Err(DemError::invalid(
+                "positions",
+                format!("{n} particles"),
+                "< 2^32 particles",
+            ));
+        }
+        let check_len = |field: &str, len: usize, optional: bool| -> Result<()> {
+            if len == n || (optional && len == 0) {
+                Ok(())
+            } else {
+                Err(DemError::invalid(
+                    field,
+                    format!("length {len}"),
+                    format!("length {n} (the number of positions)"),
+                ))
+            }
+        };
+        check_len("radii", input.radii.len(), false)?;
+        check_len("velocities", input.velocities.len(), true)?;
+        check_len("angular_velocities", input.angular_velocities.len(), true)?;
+        check_len("material_index", input.material_index.len(), true)?;
+
+        let mut p = Particles::default();
+        for i in 0..n {
+            require_finite3(&format!("positions[{i}]"), input.positions[i])?;
+            let r = input.radii[i];
+            if !(r.is_finite() && r > 0.0) {
+                return Err(DemError::invalid(
+                    format!("radii[{i}]"),
+                    format!("got {r}"),
+                    "finite and > 0",
+                ));
+            }
+            let v = input.velocities.get(i).copied().unwrap_or([0.0; 3]);
+            require_finite3(&format!("velocities[{i}]"), v)?;
+            let w = input.angular_velocities.get(i).copied().unwrap_or([0.0; 3]);
+            require_finite3(&format!("angular_velocities[{i}]"), w)?;
+            let mi = input.material_index.get(i).copied().unwrap_or(0);
+            let Some(material) = materials.get(mi as usize) else {
+                return Err(DemError::invalid(
+                    format!("material_index[{i}]"),
+                    format!("got {mi}"),
+                    format!("0..{}", materials.len()),
+                ));
+            };
+            let mass = material.density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+            p.id.push(i as u32);
+            p.position.push(Vec3::from(input.positions[i]));
+            p.velocity.push(Vec3::from(v));
+            p.angular_velocity.push(Vec3::from(w));
+            p.force.push(Vec3::zeros());
+            p.torque.push(Vec3::zeros());
+            p.radius.push(r);
+            p.mass.push(mass);
+            p.inverse_mass.push(1.0 / mass);
+            p.inverse_inertia.push(1.0 / (0.4 * mass * r * r));
+            p.material.push(mi);
+        }
+        Ok(p)
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    /// True when there is no particle.
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    /// Reorders every array so that new slot `k` holds old slot `order[k]`.
+    pub fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy + Send + Sync>(values: &mut Vec<T>, order: &[u32]) {
+            let permuted: Vec<T> = order.iter().map(|&o| values[o as usize]).collect();
+            *values = permuted;
+        }
+        apply(&mut self.id, order);
+        apply(&mut self.position, order);
+        apply(&mut self.velocity, order);
+        apply(&mut self.angular_velocity, order);
+        apply(&mut self.force, order);
+        apply(&mut self.torque, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.inverse_mass, order);
+        apply(&mut self.inverse_inertia, order);
+        apply(&mut self.material, order);
+    }
+
+    /// Values of `field` arranged by stable id (`out[id] = field[slot]`).
+    pub fn by_id<T: Copy + Default>(&self, field: &[T]) -> Vec<T> {
+        let mut out = vec![T::default(); field.len()];
+        for (slot, &id) in self.id.iter().enumerate() {
+            out[id as usize] = field[slot];
+        }
+        out
+    }
+
+    /// Largest radius \[m\].
+    pub fn max_radius(&self) -> f64 {
+        self.radius.iter().copied().fold(0.0, f64::max)
+    }
+}

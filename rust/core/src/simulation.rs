@@ -1,0 +1,610 @@
+//! The simulation: state, configuration and the one function that lists the stages of a
+//! time step ([`Simulation::step`]).
+
+use crate::contact::effective_mass;
+use crate::diagnostics::{ordered_sum, ordered_sum3, Diagnostics};
+use crate::error::{require_finite3, require_positive, DemError, Result};
+use crate::forces::{gather_and_kick, pair_forces, GatherInputs, PairBuffers};
+use crate::integrate::{kick_and_drift, KickDrift};
+use crate::material::{ContactParameters, Material, PairTable};
+use crate::neighbor::NeighborList;
+use crate::particles::{ParticleInput, Particles};
+use crate::walls::Wall;
+use crate::Vec3;
+use std::time::{Duration, Instant};
+
+/// How the time step is chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeStep {
+    /// A given Δt \[s\] (refused above the stability limit).
+    Fixed(f64),
+    /// Δt = fraction × the shortest contact time t_c of any contact the scene can have.
+    FractionOfContactTime(f64),
+}
+
+/// Everything but the particles that defines a simulation (SI units).
+#[derive(Debug, Clone)]
+pub struct SimulationConfig {
+    /// Materials of particles and walls; particles and walls refer to them by index.
+    pub materials: Vec<Material>,
+    /// Explicit contact laws for pairs of materials `(a, b, parameters)`; other pairs mix.
+    pub pair_laws: Vec<(usize, usize, ContactParameters)>,
+    /// Walls.
+    pub walls: Vec<Wall>,
+    /// Gravity g \[m/s²\].
+    pub gravity: [f64; 3],
+    /// Time step choice.
+    pub time_step: TimeStep,
+    /// Verlet skin \[m\]; `None`: 0.1 × the largest particle diameter.
+    pub skin: Option<f64>,
+    /// Largest overlap allowed at start, as a fraction of the smaller radius of a contact.
+    pub max_initial_overlap: f64,
+    /// Worker threads (`None`: rayon's default, one per core).
+    pub threads: Option<usize>,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        SimulationConfig {
+            materials: vec![Material::seed()],
+            pair_laws: Vec::new(),
+            walls: Vec::new(),
+            gravity: [0.0, 0.0, -9.81],
+            time_step: TimeStep::FractionOfContactTime(0.05),
+            skin: None,
+            max_initial_overlap: 0.05,
+            threads: None,
+        }
+    }
+}
+
+/// The stages of a time step, for the per-stage timers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// First half kick and drift.
+    KickDrift = 0,
+    /// Neighbour-list rebuild with spatial re-sort (only when the skin is used up).
+    Neighbors = 1,
+    /// Particle–particle contact forces.
+    PairForces = 2,
+    /// Gather of pair forces, wall contacts, gravity and the second half kick.
+    GatherWallsKick = 3,
+}
+
+impl Stage {
+    /// All stages in step order.
+    pub const ALL: [Stage; 4] = [
+        Stage::KickDrift,
+        Stage::Neighbors,
+        Stage::PairForces,
+        Stage::GatherWallsKick,
+    ];
+
+    /// A short name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::KickDrift => "kick_drift",
+            Stage::Neighbors => "neighbor_rebuild",
+            Stage::PairForces => "pair_forces",
+            Stage::GatherWallsKick => "walls_gather_kick",
+        }
+    }
+}
+
+/// Wall-clock time spent per stage.
+#[derive(Debug, Clone, Default)]
+pub struct StageTimers {
+    /// Accumulated time per [`Stage`] (indexed by `stage as usize`).
+    pub elapsed: [Duration; 4],
+}
+
+/// Scratch arrays of the step (never saved; reused, so the step loop does not allocate
+/// except when a rebuild changes the number of pairs).
+#[derive(Debug, Clone, Default)]
+struct Workspace {
+    predicted_velocity: Vec<Vec3>,
+    predicted_angular_velocity: Vec<Vec3>,
+    pairs: PairBuffers,
+}
+
+/// A DEM simulation.
+pub struct Simulation {
+    particles: Particles,
+    neighbors: NeighborList,
+    walls: Vec<Wall>,
+    laws: PairTable,
+    gravity: Vec3,
+    time_step: f64,
+    contact_time: f64,
+    critical_time_step: f64,
+    time: f64,
+    steps: u64,
+    max_initial_overlap: f64,
+    workspace: Workspace,
+    timers: StageTimers,
+    pool: std::sync::Arc<rayon::ThreadPool>,
+}
+
+impl std::fmt::Debug for Simulation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "Simulation {{ particles: {}, walls: {}, dt: {:.3e} s, t: {:.6} s, steps: {} }}",
+            self.particles.len(),
+            self.walls.len(),
+            self.time_step,
+            self.time,
+            self.steps
+        )
+    }
+}
+
+impl Simulation {
+    /// Validates the input, chooses the time step, builds the neighbour lists and evaluates
+    /// the initial forces.
+    pub fn new(input: &ParticleInput, config: SimulationConfig) -> Result<Self> {
+        if config.materials.is_empty() {
+            return Err(DemError::invalid(
+                "materials",
+                "empty list",
+                "at least one material",
+            ));
+        }
+        if config.materials.len() > u16::MAX as usize {
+            return Err(DemError::invalid(
+                "materials",
+                "too many",
+                "< 65536 materials",
+            ));
+        }
+        for (k, m) in config.materials.iter().enumerate() {
+            m.validate(&format!("materials[{k}]."))?;
+        }
+        require_finite3("gravity", config.gravity)?;
+        for (k, w) in config.walls.iter().enumerate() {
+            if w.material as usize >= config.materials.len() {
+                return Err(DemError::invalid(
+                    format!("walls[{k}].material"),
+                    format!("got {}", w.material),
+                    format!("0..{}", config.materials.len()),
+                ));
+            }
+        }
+        let m = config.max_initial_overlap;
+        if !(m.is_finite() && (0.0..=1.0).contains(&m)) {
+            return Err(DemError::invalid(
+                "max_initial_overlap",
+                format!("got {m}"),
+                "0 <= fraction <= 1",
+            ));
+        }
+        let particles = Particles::from_input(input, &config.materials)?;
+        let contact: Vec<ContactParameters> = config.materials.iter().map(|m| m.contact).collect();
+        let mut laws = PairTable::mixed(&contact);
+        for (a, b, p) in &config.pair_laws {
+            laws.set(*a, *b, p)?;
+        }
+        let skin = match config.skin {
+            Some(s) => {
+                require_positive("skin", s)?;
+                s
+            }
+            None => 0.2 * particles.max_radius(),
+        };
+        let pool = {
+            let mut b = rayon::ThreadPoolBuilder::new();
+            if let Some(t) = config.threads {
+                if t == 0 {
+                    return Err(DemError::invalid("threads", "got 0", ">= 1"));
+                }
+                b = b.num_threads(t);
+            }
+            std::sync::Arc::new(b.build().map_err(|e| {
+                DemError::invalid("threads", e.to_string(), "a thread count the system allows")
+            })?)
+        };
+
+        let (contact_time, critical, detail) = shortest_contact(&particles, &config.walls, &laws);
+        let time_step = match config.time_step {
+            TimeStep::Fixed(dt) => {
+                require_positive("time_step", dt)?;
+                dt
+            }
+            TimeStep::FractionOfContactTime(f) => {
+                if !(f.is_finite() && f > 0.0 && f <= 0.2) {
+                    return Err(DemError::invalid(
+                        "time_step_fraction",
+                        format!("got {f}"),
+                        "0 < fraction <= 0.2 of t_c",
+                    ));
+                }
+                f * contact_time
+            }
+        };
+        if time_step > critical {
+            return Err(DemError::TimeStepTooLarge {
+                dt: time_step,
+                critical,
+                contact_time,
+                recommended: contact_time / 20.0,
+                detail,
+            });
+        }
+
+        let n = particles.len();
+        let mut sim = Simulation {
+            particles,
+            neighbors: NeighborList::new(skin),
+            walls: config.walls,
+            laws,
+            gravity: Vec3::from(config.gravity),
+            time_step,
+            contact_time,
+            critical_time_step: critical,
+            time: 0.0,
+            steps: 0,
+            max_initial_overlap: config.max_initial_overlap,
+            workspace: Workspace {
+                predicted_velocity: vec![Vec3::zeros(); n],
+                predicted_angular_velocity: vec![Vec3::zeros(); n],
+                pairs: PairBuffers::default(),
+            },
+            timers: StageTimers::default(),
+            pool,
+        };
+        let pool = sim.pool.clone();
+        pool.install(|| sim.initialise())?;
+        Ok(sim)
+    }
+
+    fn initialise(&mut self) -> Result<()> {
+        self.rebuild_neighbors();
+        let d = self.diagnostics_inner();
+        if d.max_relative_overlap > self.max_initial_overlap {
+            let (ids, what) = self.worst_overlap();
+            return Err(DemError::invalid(
+                "positions",
+                format!(
+                    "{what} overlap by {:.3} of the smaller radius at start (ids {ids})",
+                    d.max_relative_overlap
+                ),
+                format!(
+                    "overlaps <= max_initial_overlap = {}",
+                    self.max_initial_overlap
+                ),
+            ));
+        }
+        self.workspace
+            .predicted_velocity
+            .copy_from_slice(&self.particles.velocity);
+        self.workspace
+            .predicted_angular_velocity
+            .copy_from_slice(&self.particles.angular_velocity);
+        self.compute_pair_forces();
+        self.gather_forces(false)
+    }
+
+    /// Advances one time step Δt. The stages, in order:
+    ///
+    /// 1. half kick and drift (velocity Verlet), predicting v*(t+Δt);
+    /// 2. neighbour rebuild with spatial re-sort, when the skin is used up;
+    /// 3. particle–particle contact forces;
+    /// 4. gather with gravity and wall contacts, then the second half kick.
+    pub fn step(&mut self) -> Result<()> {
+        let max_displacement_squared = self.timed(Stage::KickDrift, Self::kick_and_drift);
+        if self.neighbors.needs_rebuild(max_displacement_squared) {
+            self.timed(Stage::Neighbors, Self::rebuild_neighbors);
+        }
+        self.timed(Stage::PairForces, Self::compute_pair_forces);
+        self.timed(Stage::GatherWallsKick, |s| s.gather_forces(true))?;
+        self.steps += 1;
+        self.time = self.steps as f64 * self.time_step;
+        Ok(())
+    }
+
+    /// Advances `n` steps on this simulation's thread pool.
+    pub fn step_n(&mut self, n: u64) -> Result<()> {
+        let pool = self.pool.clone();
+        pool.install(|| (0..n).try_for_each(|_| self.step()))
+    }
+
+    /// Number of steps from the current time to reach `end_time` \[s\] (rounded to the
+    /// nearest step, so that runs to a time land on the same step grid).
+    pub fn steps_until(&self, end_time: f64) -> u64 {
+        let target = (end_time / self.time_step).round();
+        if target <= self.steps as f64 {
+            0
+        } else {
+            target as u64 - self.steps
+        }
+    }
+
+    fn timed<T>(&mut self, stage: Stage, f: impl FnOnce(&mut Self) -> T) -> T {
+        let start = Instant::now();
+        let out = f(self);
+        self.timers.elapsed[stage as usize] += start.elapsed();
+        out
+    }
+
+    fn kick_and_drift(&mut self) -> f64 {
+        let p = &mut self.particles;
+        kick_and_drift(
+            KickDrift {
+                position: &mut p.position,
+                velocity: &mut p.velocity,
+                angular_velocity: &mut p.angular_velocity,
+                predicted_velocity: &mut self.workspace.predicted_velocity,
+                predicted_angular_velocity: &mut self.workspace.predicted_angular_velocity,
+                force: &p.force,
+                torque: &p.torque,
+                inverse_mass: &p.inverse_mass,
+                inverse_inertia: &p.inverse_inertia,
+                position_at_build: &self.neighbors.position_at_build,
+            },
+            self.time_step,
+        )
+    }
+
+    fn rebuild_neighbors(&mut self) {
+        let order = self
+            .neighbors
+            .spatial_order(&self.particles.position, self.particles.max_radius());
+        self.particles.permute(&order);
+        permute(&mut self.workspace.predicted_velocity, &order);
+        permute(&mut self.workspace.predicted_angular_velocity, &order);
+        self.neighbors.build(&self.particles, &self.walls, &order);
+    }
+
+    fn compute_pair_forces(&mut self) {
+        pair_forces(
+            &self.particles,
+            &self.workspace.predicted_velocity,
+            &self.workspace.predicted_angular_velocity,
+            &mut self.neighbors,
+            &self.laws,
+            self.time_step,
+            &mut self.workspace.pairs,
+        );
+    }
+
+    fn gather_forces(&mut self, kick: bool) -> Result<()> {
+        let bad = gather_and_kick(
+            &mut self.particles,
+            &mut self.neighbors,
+            GatherInputs {
+                buffers: &self.workspace.pairs,
+                predicted_velocity: &self.workspace.predicted_velocity,
+                predicted_angular_velocity: &self.workspace.predicted_angular_velocity,
+                walls: &self.walls,
+                laws: &self.laws,
+                gravity: self.gravity,
+                time_step: self.time_step,
+                kick,
+            },
+        );
+        match bad {
+            None => Ok(()),
+            Some(slot) => {
+                let p = &self.particles;
+                Err(DemError::Unstable {
+                    step: self.steps + 1,
+                    stage: "contact forces and kick",
+                    detail: format!(
+                        "particle id {}: non-finite force {:?} or velocity {:?} at position {:?}",
+                        p.id[slot],
+                        p.force[slot].as_slice(),
+                        p.velocity[slot].as_slice(),
+                        p.position[slot].as_slice()
+                    ),
+                })
+            }
+        }
+    }
+
+    /// Energies, momentum and contact statistics of the current state.
+    pub fn diagnostics(&self) -> Diagnostics {
+        self.pool.install(|| self.diagnostics_inner())
+    }
+
+    fn diagnostics_inner(&self) -> Diagnostics {
+        let p = &self.particles;
+        let nl = &self.neighbors;
+        let n = p.len();
+        let mut d = Diagnostics {
+            kinetic_energy: ordered_sum(n, |i| 0.5 * p.mass[i] * p.velocity[i].norm_squared()),
+            rotational_energy: ordered_sum(n, |i| {
+                0.5 * p.angular_velocity[i].norm_squared() / p.inverse_inertia[i]
+            }),
+            gravitational_energy: ordered_sum(n, |i| -p.mass[i] * self.gravity.dot(&p.position[i])),
+            momentum: ordered_sum3(n, |i| p.velocity[i] * p.mass[i]),
+            ..Default::default()
+        };
+        let mut elastic = 0.0;
+        for i in 0..n {
+            for k in nl.pair_start[i] as usize..nl.pair_start[i + 1] as usize {
+                let j = nl.pair_partner[k] as usize;
+                let overlap = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm();
+                if overlap > 0.0 {
+                    let law = self
+                        .laws
+                        .get(p.material[i] as usize, p.material[j] as usize);
+                    elastic += 0.5 * law.stiffness * overlap * overlap
+                        + 0.5 * law.tangential_stiffness * nl.pair_history[k].norm_squared();
+                    d.pair_contacts += 1;
+                    d.max_overlap = d.max_overlap.max(overlap);
+                    d.max_relative_overlap = d
+                        .max_relative_overlap
+                        .max(overlap / p.radius[i].min(p.radius[j]));
+                }
+            }
+            for k in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
+                let wall = &self.walls[nl.wall_index[k] as usize];
+                let overlap = p.radius[i] + wall.signed_distance(&p.position[i]);
+                if overlap > 0.0 {
+                    let law = self
+                        .laws
+                        .get(p.material[i] as usize, wall.material as usize);
+                    let spring = overlap * wall.gradient(&p.position[i]).norm();
+                    elastic += 0.5 * law.stiffness * spring * spring
+                        + 0.5 * law.tangential_stiffness * nl.wall_history[k].norm_squared();
+                    d.wall_contacts += 1;
+                    d.max_overlap = d.max_overlap.max(overlap);
+                    d.max_relative_overlap = d.max_relative_overlap.max(overlap / p.radius[i]);
+                }
+            }
+        }
+        d.elastic_energy = elastic;
+        d
+    }
+
+    /// The ids and kind of the contact with the largest relative overlap.
+    fn worst_overlap(&self) -> (String, &'static str) {
+        let p = &self.particles;
+        let nl = &self.neighbors;
+        let mut best = (0.0, String::new(), "particles");
+        for i in 0..p.len() {
+            for k in nl.pair_start[i] as usize..nl.pair_start[i + 1] as usize {
+                let j = nl.pair_partner[k] as usize;
+                let rel = (p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm())
+                    / p.radius[i].min(p.radius[j]);
+                if rel > best.0 {
+                    best = (
+                        rel,
+                        format!("{} and {}", p.id[i].min(p.id[j]), p.id[i].max(p.id[j])),
+                        "particles",
+                    );
+                }
+            }
+            for k in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
+                let w = nl.wall_index[k];
+                let rel = (p.radius[i] + self.walls[w as usize].signed_distance(&p.position[i]))
+                    / p.radius[i];
+                if rel > best.0 {
+                    best = (
+                        rel,
+                        format!("{} and wall {w}", p.id[i]),
+                        "particle and wall",
+                    );
+                }
+            }
+        }
+        (best.1, best.2)
+    }
+
+    /// The particles (internal slot order; use [`Particles::by_id`] for id order).
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// The walls.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// The neighbour lists.
+    pub fn neighbors(&self) -> &NeighborList {
+        &self.neighbors
+    }
+
+    /// Time step Δt \[s\].
+    pub fn time_step(&self) -> f64 {
+        self.time_step
+    }
+
+    /// Shortest contact time t_c of the scene \[s\].
+    pub fn contact_time(&self) -> f64 {
+        self.contact_time
+    }
+
+    /// Stability limit of Δt \[s\].
+    pub fn critical_time_step(&self) -> f64 {
+        self.critical_time_step
+    }
+
+    /// Simulated time \[s\].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Gravity \[m/s²\].
+    pub fn gravity(&self) -> Vec3 {
+        self.gravity
+    }
+
+    /// Time per stage.
+    pub fn timers(&self) -> &StageTimers {
+        &self.timers
+    }
+
+    /// Threads of this simulation's pool.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// Overwrites the velocities of every particle, by stable id \[m/s\] (for test setups).
+    pub fn set_velocities_by_id(&mut self, velocities: &[[f64; 3]]) -> Result<()> {
+        if velocities.len() != self.particles.len() {
+            return Err(DemError::invalid(
+                "velocities",
+                format!("length {}", velocities.len()),
+                format!("length {}", self.particles.len()),
+            ));
+        }
+        for (slot, &id) in self.particles.id.iter().enumerate() {
+            require_finite3(&format!("velocities[{id}]"), velocities[id as usize])?;
+            self.particles.velocity[slot] = Vec3::from(velocities[id as usize]);
+        }
+        Ok(())
+    }
+}
+
+fn permute(values: &mut Vec<Vec3>, order: &[u32]) {
+    let permuted: Vec<Vec3> = order.iter().map(|&o| values[o as usize]).collect();
+    *values = permuted;
+}
+
+/// The shortest contact time and the stability limit over every contact the scene can have:
+/// each pair of particle materials at their smallest masses, and each particle material
+/// against each wall material.
+fn shortest_contact(particles: &Particles, walls: &[Wall], laws: &PairTable) -> (f64, f64, String) {
+    let mut lightest = vec![f64::INFINITY; laws.len()];
+    for (m, &mat) in particles.mass.iter().zip(&particles.material) {
+        lightest[mat as usize] = lightest[mat as usize].min(*m);
+    }
+    let mut best = (f64::INFINITY, f64::INFINITY, String::new());
+    let mut consider = |law: &crate::material::PairLaw, m_eff: f64, what: String| {
+        let tc = law.contact_time(m_eff);
+        let (crit, mode) = law.critical_time_step(m_eff);
+        best.0 = best.0.min(tc);
+        if crit < best.1 {
+            best.1 = crit;
+            best.2 = format!("{mode}, {what}, m* = {m_eff:.4e} kg");
+        }
+    };
+    let used: Vec<usize> = (0..laws.len())
+        .filter(|&a| lightest[a].is_finite())
+        .collect();
+    for &a in &used {
+        for &b in &used {
+            let m_eff = effective_mass(1.0 / lightest[a], 1.0 / lightest[b]);
+            consider(
+                laws.get(a, b),
+                m_eff,
+                format!("particle–particle materials {a}–{b}"),
+            );
+        }
+        for w in walls {
+            consider(
+                laws.get(a, w.material as usize),
+                lightest[a],
+                format!("particle–wall materials {a}–{}", w.material),
+            );
+        }
+    }
+    best
+}
