@@ -33,10 +33,16 @@ pub struct ContactForce {
 
 /// Linear spring–dashpot contact with a Cundall–Strack tangential spring and Coulomb slider.
 ///
-/// Normal:      F_n = (k s − η (v_rel·n)) n,   η = 2ζ sqrt(m* k) = `law.damping_per_sqrt_mass` sqrt(m*)
-/// Tangential:  δ_t ← R(δ_t) + v_t Δt,   F_t = −k_t δ_t − η_t v_t,   |F_t| ≤ μ max(F_n, 0)
+/// Normal:      F_n = (k s − w η (v_rel·n)) n,   η = 2ζ sqrt(m* k) = `law.damping_per_sqrt_mass` sqrt(m*)
+/// Tangential:  δ_t ← R(δ_t) + v_t Δt,   F_t = −k_t δ_t − w η_t v_t,   |F_t| ≤ μ max(F_n, 0)
 /// where R rotates the old history into the current tangent plane keeping its length and, when
-/// the slider slips, δ_t is reset to −(F_t + η_t v_t)/k_t so that it stays on the limit.
+/// the slider slips, δ_t is reset to −(F_t + w η_t v_t)/k_t so that it stays on the limit.
+///
+/// w is the dashpot's share of the kick window, [`dashpot_window_weight`]: 1 inside a contact,
+/// the in-contact fraction of the window in the step where a contact begins or ends. With
+/// `spring_displacement <= 0` (the window straddles the start or end of a contact but the
+/// overlap at the step is not positive) only the weighted dashpots act and the history is
+/// left untouched.
 ///
 /// | argument | symbol | unit |
 /// |---|---|---|
@@ -45,46 +51,52 @@ pub struct ContactForce {
 /// | `spring_displacement` | s = δ_n for a pair, δ_n \|∇φ\| for an SDF wall | m |
 /// | `relative_velocity` | v_rel (contact point of i relative to the other) | m/s |
 /// | `effective_mass` | m* | kg |
+/// | `dashpot_weight` | w in \[0, 1\] | - |
 /// | `time_step` | Δt | s |
 /// | `history` | δ_t, updated in place | m |
 ///
 /// References: Cundall & Strack, Géotechnique 29 (1979); Tsuji et al., Powder Technol. 71
 /// (1992); the tangential update follows LAMMPS `pair gran/hooke/history`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub fn spring_dashpot_contact(
     law: &PairLaw,
     normal: Vec3,
     spring_displacement: f64,
     relative_velocity: Vec3,
     effective_mass: f64,
+    dashpot_weight: f64,
     time_step: f64,
     history: &mut Vec3,
 ) -> ContactForce {
-    let eta = law.damping_per_sqrt_mass * effective_mass.sqrt();
+    let eta = dashpot_weight * law.damping_per_sqrt_mass * effective_mass.sqrt();
     let vn = relative_velocity.dot(&normal);
-    let normal_force = law.stiffness * spring_displacement - eta * vn;
+    let normal_force = law.stiffness * spring_displacement.max(0.0) - eta * vn;
     let vt = relative_velocity - normal * vn;
 
-    // Rotate the history into the current tangent plane, keeping its magnitude.
-    let old_len2 = history.norm_squared();
-    let mut h = *history;
-    if old_len2 > 0.0 {
-        h -= normal * h.dot(&normal);
-        let new_len2 = h.norm_squared();
-        if new_len2 > 0.0 {
-            h *= (old_len2 / new_len2).sqrt();
-        }
-    }
-    h += vt * time_step;
-
-    let eta_t = eta * law.tangential_damping_ratio;
     let kt = law.tangential_stiffness;
+    let eta_t = eta * law.tangential_damping_ratio;
+    let mut h = *history;
+    if spring_displacement > 0.0 {
+        // Rotate the history into the current tangent plane, keeping its magnitude.
+        let old_len2 = h.norm_squared();
+        if old_len2 > 0.0 {
+            h -= normal * h.dot(&normal);
+            let new_len2 = h.norm_squared();
+            if new_len2 > 0.0 {
+                h *= (old_len2 / new_len2).sqrt();
+            }
+        }
+        h += vt * time_step;
+    }
     let mut ft = -(h * kt) - vt * eta_t;
     let limit = law.friction * normal_force.max(0.0);
     let ft2 = ft.norm_squared();
     if ft2 > limit * limit {
         ft *= limit / ft2.sqrt();
-        h = -(ft + vt * eta_t) / kt;
+        if spring_displacement > 0.0 {
+            h = -(ft + vt * eta_t) / kt;
+        }
     }
     *history = h;
 
@@ -92,6 +104,32 @@ pub fn spring_dashpot_contact(
         force: normal * normal_force + ft,
         normal_cross_tangential: normal.cross(&ft),
         normal_force,
+    }
+}
+
+/// The dashpot's share w of the kick window [t − Δt/2, t + Δt/2] of a step at time t.
+///
+/// Velocity Verlet applies the force evaluated at t over that window. The spring force is
+/// continuous at the start and end of a contact, but the dashpot force jumps there (to
+/// −η v_n); applied over the whole window it gives an impulse error of first order in Δt that
+/// depends on where in the step the contact begins (up to 2e-3 in e at Δt = t_c/50). With the
+/// overlap linear in time across the window, δ(t') ≈ δ + (−v_n)(t' − t), the fraction of the
+/// window spent in contact is
+///
+///   w = clamp(½ + δ / (|v_n| Δt), 0, 1),
+///
+/// and weighting the dashpots by w restores second order whatever the phase.
+///
+/// `overlap` δ \[m\] (negative: gap), `normal_velocity` v_n = v_rel·n \[m/s\], `time_step` Δt \[s\].
+#[inline(always)]
+pub fn dashpot_window_weight(overlap: f64, normal_velocity: f64, time_step: f64) -> f64 {
+    let half_sweep = 0.5 * normal_velocity.abs() * time_step;
+    if overlap >= half_sweep {
+        1.0
+    } else if overlap <= -half_sweep {
+        0.0
+    } else {
+        0.5 + 0.5 * overlap / half_sweep
     }
 }
 
@@ -128,9 +166,27 @@ mod tests {
     }
 
     #[test]
+    fn window_weight_is_the_in_contact_fraction() {
+        assert_eq!(dashpot_window_weight(1e-6, 0.0, 1e-6), 1.0);
+        assert_eq!(dashpot_window_weight(0.0, 0.2, 1e-6), 0.5);
+        assert!((dashpot_window_weight(0.05e-6, -0.2, 1e-6) - 0.75).abs() < 1e-12);
+        assert!((dashpot_window_weight(-0.05e-6, 0.2, 1e-6) - 0.25).abs() < 1e-12);
+        assert_eq!(dashpot_window_weight(-0.2e-6, 0.2, 1e-6), 0.0);
+    }
+
+    #[test]
     fn pure_normal_compression_gives_spring_force() {
         let mut h = Vec3::zeros();
-        let f = spring_dashpot_contact(&law(), Vec3::z(), 1e-6, Vec3::zeros(), 1e-8, 1e-6, &mut h);
+        let f = spring_dashpot_contact(
+            &law(),
+            Vec3::z(),
+            1e-6,
+            Vec3::zeros(),
+            1e-8,
+            1.0,
+            1e-6,
+            &mut h,
+        );
         assert!((f.force.z - 50.0e-6).abs() < 1e-18);
         assert_eq!(f.force.x, 0.0);
         assert_eq!(h, Vec3::zeros());
@@ -148,6 +204,7 @@ mod tests {
                 1e-6,
                 Vec3::new(0.1, 0.0, 0.0),
                 1e-8,
+                1.0,
                 dt,
                 &mut h,
             );
@@ -160,6 +217,7 @@ mod tests {
             1e-6,
             Vec3::new(0.1, 0.0, 0.0),
             1e-8,
+            1.0,
             dt,
             &mut h,
         );
@@ -170,7 +228,7 @@ mod tests {
     fn history_is_rotated_into_the_tangent_plane_with_its_length() {
         let mut h = Vec3::new(1e-7, 0.0, 0.0);
         let n = Vec3::new(0.1, 0.0, 1.0).normalize();
-        spring_dashpot_contact(&law(), n, 1e-5, Vec3::zeros(), 1e-8, 1e-6, &mut h);
+        spring_dashpot_contact(&law(), n, 1e-5, Vec3::zeros(), 1e-8, 1.0, 1e-6, &mut h);
         assert!(h.dot(&n).abs() < 1e-20);
         assert!((h.norm() - 1e-7).abs() < 1e-20);
     }
@@ -184,8 +242,8 @@ mod tests {
         let v = Vec3::new(0.01, -0.3, 0.2);
         let mut hi = Vec3::new(1e-8, 2e-8, -1e-8);
         let mut hj = -hi;
-        let fi = spring_dashpot_contact(&l, n, 2e-6, v, 1e-8, 1e-6, &mut hi);
-        let fj = spring_dashpot_contact(&l, -n, 2e-6, -v, 1e-8, 1e-6, &mut hj);
+        let fi = spring_dashpot_contact(&l, n, 2e-6, v, 1e-8, 0.7, 1e-6, &mut hi);
+        let fj = spring_dashpot_contact(&l, -n, 2e-6, -v, 1e-8, 0.7, 1e-6, &mut hj);
         assert_eq!(fi.force, -fj.force);
         assert_eq!(hi, -hj);
         assert_eq!(fi.normal_cross_tangential, fj.normal_cross_tangential);
@@ -206,7 +264,7 @@ mod tests {
         #[test]
         fn pair_force_is_frame_invariant(
             axis in prop::array::uniform3(-1.0f64..1.0),
-            angle in 0.0f64..6.283,
+            angle in 0.0f64..std::f64::consts::TAU,
             shift in prop::array::uniform3(-0.05f64..0.05),
             dir in prop::array::uniform3(-1.0f64..1.0),
             overlap in 1e-7f64..2e-5,
@@ -227,7 +285,7 @@ mod tests {
                 let n = sep / sep.norm();
                 let vrel = pair_relative_velocity(n, rot * Vec3::from(vi), rot * Vec3::from(vj), ri, rot * Vec3::from(wi), rj, rot * Vec3::from(wj));
                 let mut h = rot * Vec3::from(h0);
-                let f = spring_dashpot_contact(&law(), n, ri + rj - sep.norm(), vrel, 5e-9, 1e-6, &mut h);
+                let f = spring_dashpot_contact(&law(), n, ri + rj - sep.norm(), vrel, 5e-9, 1.0, 1e-6, &mut h);
                 (f, h)
             };
             let (f0, h0r) = eval(&nalgebra::Rotation3::identity(), Vec3::zeros());

@@ -3,7 +3,9 @@
 //! pair forces, adds gravity and its wall contacts, and takes the second half kick. Fixed
 //! chunks and a fixed gather order make the result bit-identical for any thread count.
 
-use crate::contact::{effective_mass, pair_relative_velocity, spring_dashpot_contact};
+use crate::contact::{
+    dashpot_window_weight, effective_mass, pair_relative_velocity, spring_dashpot_contact,
+};
 use crate::material::PairTable;
 use crate::neighbor::{split_at_bounds, NeighborList, CHUNK};
 use crate::particles::Particles;
@@ -22,8 +24,11 @@ pub struct PairBuffers {
 
 /// Evaluates the linear spring–dashpot law (see [`spring_dashpot_contact`]) for every pair of
 /// the list at positions x(t+Δt) \[m\] and predicted velocities v*, ω* \[m/s, rad/s\], and
-/// updates the pair histories. A pair that does not overlap gets zero force and its history is
-/// erased (end of contact).
+/// updates the pair histories. A pair that does not overlap has its history erased (end of
+/// contact) and gets zero force, except within half a step of touching, where the dashpot acts
+/// with its window weight ([`dashpot_window_weight`]). `max_speed` \[m/s\] bounds |v*| of every
+/// particle, so pairs farther apart than Δt · `max_speed` skip that test.
+#[allow(clippy::too_many_arguments)]
 pub fn pair_forces(
     particles: &Particles,
     predicted_velocity: &[Vec3],
@@ -31,8 +36,10 @@ pub fn pair_forces(
     neighbors: &mut NeighborList,
     laws: &PairTable,
     time_step: f64,
+    max_speed: f64,
     buffers: &mut PairBuffers,
 ) {
+    let window = time_step * max_speed;
     let pairs = neighbors.pair_count();
     buffers.force.resize(pairs, Vec3::zeros());
     buffers.normal_cross_tangential.resize(pairs, Vec3::zeros());
@@ -63,13 +70,15 @@ pub fn pair_forces(
                     let sep = xi - x[j];
                     let reach = ri + r[j];
                     let d2 = sep.norm_squared();
-                    if d2 >= reach * reach {
+                    let reach_window = reach + window;
+                    if d2 >= reach_window * reach_window {
                         hist[k] = Vec3::zeros();
                         force[k] = Vec3::zeros();
                         lever[k] = Vec3::zeros();
                         continue;
                     }
                     let dist = d2.sqrt();
+                    let overlap = reach - dist;
                     let normal = sep / dist;
                     let v_rel = pair_relative_velocity(
                         normal,
@@ -80,13 +89,23 @@ pub fn pair_forces(
                         r[j],
                         predicted_angular_velocity[j],
                     );
+                    let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), time_step);
+                    if overlap <= 0.0 {
+                        hist[k] = Vec3::zeros();
+                        if weight == 0.0 {
+                            force[k] = Vec3::zeros();
+                            lever[k] = Vec3::zeros();
+                            continue;
+                        }
+                    }
                     let law = laws.get(mat[i] as usize, mat[j] as usize);
                     let f = spring_dashpot_contact(
                         law,
                         normal,
-                        reach - dist,
+                        overlap,
                         v_rel,
                         effective_mass(inv_m[i], inv_m[j]),
+                        weight,
                         time_step,
                         &mut hist[k],
                     );
@@ -115,6 +134,8 @@ pub struct GatherInputs<'a> {
     pub time_step: f64,
     /// Whether to take the second half kick (false for the initial force evaluation).
     pub kick: bool,
+    /// Bound on |v*| of particles and walls \[m/s\] (see [`pair_forces`]).
+    pub max_speed: f64,
 }
 
 /// Sums for each particle F = m g + Σ_pairs ± F_pair + Σ_walls F_wall and
@@ -160,6 +181,7 @@ pub fn gather_and_kick(
         ..
     } = particles;
     let half = 0.5 * g.time_step;
+    let window = g.time_step * g.max_speed;
     velocity
         .par_chunks_mut(CHUNK)
         .zip(angular_velocity.par_chunks_mut(CHUNK))
@@ -193,6 +215,8 @@ pub fn gather_and_kick(
                     let overlap = radius[i] + phi;
                     if overlap <= 0.0 {
                         *h = Vec3::zeros();
+                    }
+                    if overlap <= -window {
                         continue;
                     }
                     let grad = wall.gradient(&xi);
@@ -202,6 +226,10 @@ pub fn gather_and_kick(
                     let v_rel = g.predicted_velocity[i]
                         - wall.velocity_at(&contact_point)
                         - (g.predicted_angular_velocity[i] * radius[i]).cross(&normal);
+                    let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), g.time_step);
+                    if overlap <= 0.0 && weight == 0.0 {
+                        continue;
+                    }
                     let law = g.laws.get(material[i] as usize, wall.material as usize);
                     let fc = spring_dashpot_contact(
                         law,
@@ -209,6 +237,7 @@ pub fn gather_and_kick(
                         overlap * grad_len,
                         v_rel,
                         mass[i],
+                        weight,
                         g.time_step,
                         h,
                     );

@@ -39,9 +39,19 @@ pub struct KickDrift<'a> {
     pub position_at_build: &'a [Vec3],
 }
 
-/// First half kick and drift over all particles; returns the largest squared displacement
-/// since the last neighbour build \[m²\] (a max: independent of the thread count).
-pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> f64 {
+/// Largest values seen by [`kick_and_drift`] (maxima: independent of the thread count).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DriftBounds {
+    /// Largest squared displacement since the last neighbour build \[m²\].
+    pub max_displacement_squared: f64,
+    /// Largest squared predicted speed |v*|² \[m²/s²\].
+    pub max_speed_squared: f64,
+    /// First slot whose position or velocity is not finite, if any.
+    pub first_non_finite: Option<usize>,
+}
+
+/// First half kick and drift over all particles.
+pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> DriftBounds {
     let half = 0.5 * time_step;
     a.position
         .par_chunks_mut(CHUNK)
@@ -52,7 +62,7 @@ pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> f64 {
         .enumerate()
         .map(|(c, ((((x, v), w), pv), pw))| {
             let base = c * CHUNK;
-            let mut max_d2 = 0.0f64;
+            let mut bounds = DriftBounds::default();
             for k in 0..x.len() {
                 let i = base + k;
                 let dv = a.force[i] * (half * a.inverse_mass[i]);
@@ -62,9 +72,24 @@ pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> f64 {
                 x[k] += v[k] * time_step;
                 pv[k] = v[k] + dv;
                 pw[k] = w[k] + dw;
-                max_d2 = max_d2.max((x[k] - a.position_at_build[i]).norm_squared());
+                let d2 = (x[k] - a.position_at_build[i]).norm_squared();
+                bounds.max_displacement_squared = bounds.max_displacement_squared.max(d2);
+                let speed2 = pv[k].norm_squared();
+                bounds.max_speed_squared = bounds.max_speed_squared.max(speed2);
+                if !(d2 + speed2 + pw[k].norm_squared()).is_finite()
+                    && bounds.first_non_finite.is_none()
+                {
+                    bounds.first_non_finite = Some(i);
+                }
             }
-            max_d2
+            bounds
         })
-        .reduce(|| 0.0, f64::max)
+        .reduce(DriftBounds::default, |a, b| DriftBounds {
+            max_displacement_squared: a.max_displacement_squared.max(b.max_displacement_squared),
+            max_speed_squared: a.max_speed_squared.max(b.max_speed_squared),
+            first_non_finite: match (a.first_non_finite, b.first_non_finite) {
+                (Some(x), Some(y)) => Some(x.min(y)),
+                (x, y) => x.or(y),
+            },
+        })
 }

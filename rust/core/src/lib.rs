@@ -5,6 +5,9 @@
 //! `cargo test` exercises everything. See `ARCHITECTURE.md` at the repository root for the
 //! stages of a time step and where each lives.
 
+// Kernels index several parallel arrays with one loop index; iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
+
 pub mod contact;
 pub mod diagnostics;
 pub mod error;

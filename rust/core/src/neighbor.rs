@@ -84,6 +84,10 @@ pub struct NeighborList {
     grid: CellGrid,
 }
 
+/// Lists of one chunk of particles, built in parallel and then concatenated in order:
+/// (pair counts, partners, pair histories, wall counts, wall indices, wall histories).
+type ChunkLists = (Vec<u32>, Vec<u32>, Vec<Vec3>, Vec<u32>, Vec<u16>, Vec<Vec3>);
+
 /// Splits `data` into consecutive mutable pieces at the offsets `bounds` (first 0, last len).
 pub fn split_at_bounds<'a, T>(mut data: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
     let mut pieces = Vec::with_capacity(bounds.len().saturating_sub(1));
@@ -112,7 +116,9 @@ impl NeighborList {
     /// True when some particle moved more than skin/2 since the last build, given the largest
     /// squared displacement `max_displacement_squared` \[m²\].
     pub fn needs_rebuild(&self, max_displacement_squared: f64) -> bool {
-        self.builds == 0 || !(4.0 * max_displacement_squared <= self.skin * self.skin)
+        self.builds == 0
+            || max_displacement_squared.is_nan()
+            || 4.0 * max_displacement_squared > self.skin * self.skin
     }
 
     /// Pair offsets of the fixed particle chunks (for splitting per-pair arrays).
@@ -203,7 +209,7 @@ impl NeighborList {
         let old = &*self;
         let old_has_lists = old.builds > 0;
         // Inverse of `order` is not needed: the old lists are indexed by old slots.
-        let chunks: Vec<(Vec<u32>, Vec<u32>, Vec<Vec3>, Vec<u32>, Vec<u16>, Vec<Vec3>)> = (0..n)
+        let chunks: Vec<ChunkLists> = (0..n)
             .into_par_iter()
             .step_by(CHUNK)
             .map(|first| {

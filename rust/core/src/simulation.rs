@@ -5,7 +5,7 @@ use crate::contact::effective_mass;
 use crate::diagnostics::{ordered_sum, ordered_sum3, Diagnostics};
 use crate::error::{require_finite3, require_positive, DemError, Result};
 use crate::forces::{gather_and_kick, pair_forces, GatherInputs, PairBuffers};
-use crate::integrate::{kick_and_drift, KickDrift};
+use crate::integrate::{kick_and_drift, DriftBounds, KickDrift};
 use crate::material::{ContactParameters, Material, PairTable};
 use crate::neighbor::NeighborList;
 use crate::particles::{ParticleInput, Particles};
@@ -120,6 +120,8 @@ pub struct Simulation {
     time: f64,
     steps: u64,
     max_initial_overlap: f64,
+    /// Bound on |v*| of this step's force evaluation \[m/s\] (scratch).
+    max_speed: f64,
     workspace: Workspace,
     timers: StageTimers,
     pool: std::sync::Arc<rayon::ThreadPool>,
@@ -244,6 +246,7 @@ impl Simulation {
             time: 0.0,
             steps: 0,
             max_initial_overlap: config.max_initial_overlap,
+            max_speed: 0.0,
             workspace: Workspace {
                 predicted_velocity: vec![Vec3::zeros(); n],
                 predicted_angular_velocity: vec![Vec3::zeros(); n],
@@ -291,8 +294,15 @@ impl Simulation {
     /// 3. particle–particle contact forces;
     /// 4. gather with gravity and wall contacts, then the second half kick.
     pub fn step(&mut self) -> Result<()> {
-        let max_displacement_squared = self.timed(Stage::KickDrift, Self::kick_and_drift);
-        if self.neighbors.needs_rebuild(max_displacement_squared) {
+        let bounds = self.timed(Stage::KickDrift, Self::kick_and_drift);
+        if let Some(slot) = bounds.first_non_finite {
+            return Err(self.unstable(slot, "kick and drift"));
+        }
+        self.max_speed = bounds.max_speed_squared.sqrt();
+        if self
+            .neighbors
+            .needs_rebuild(bounds.max_displacement_squared)
+        {
             self.timed(Stage::Neighbors, Self::rebuild_neighbors);
         }
         self.timed(Stage::PairForces, Self::compute_pair_forces);
@@ -326,7 +336,7 @@ impl Simulation {
         out
     }
 
-    fn kick_and_drift(&mut self) -> f64 {
+    fn kick_and_drift(&mut self) -> DriftBounds {
         let p = &mut self.particles;
         kick_and_drift(
             KickDrift {
@@ -363,6 +373,7 @@ impl Simulation {
             &mut self.neighbors,
             &self.laws,
             self.time_step,
+            self.max_speed,
             &mut self.workspace.pairs,
         );
     }
@@ -380,24 +391,28 @@ impl Simulation {
                 gravity: self.gravity,
                 time_step: self.time_step,
                 kick,
+                max_speed: self.max_speed,
             },
         );
         match bad {
             None => Ok(()),
-            Some(slot) => {
-                let p = &self.particles;
-                Err(DemError::Unstable {
-                    step: self.steps + 1,
-                    stage: "contact forces and kick",
-                    detail: format!(
-                        "particle id {}: non-finite force {:?} or velocity {:?} at position {:?}",
-                        p.id[slot],
-                        p.force[slot].as_slice(),
-                        p.velocity[slot].as_slice(),
-                        p.position[slot].as_slice()
-                    ),
-                })
-            }
+            Some(slot) => Err(self.unstable(slot, "contact forces and kick")),
+        }
+    }
+
+    fn unstable(&self, slot: usize, stage: &'static str) -> DemError {
+        let p = &self.particles;
+        DemError::Unstable {
+            step: self.steps + 1,
+            stage,
+            detail: format!(
+                "particle id {}: non-finite value; position {:?}, velocity {:?}, angular velocity {:?}, force {:?}",
+                p.id[slot],
+                p.position[slot].as_slice(),
+                p.velocity[slot].as_slice(),
+                p.angular_velocity[slot].as_slice(),
+                p.force[slot].as_slice(),
+            ),
         }
     }
 
@@ -544,6 +559,13 @@ impl Simulation {
     /// Threads of this simulation's pool.
     pub fn threads(&self) -> usize {
         self.pool.current_num_threads()
+    }
+
+    /// Mutable access to the particle arrays, for tests that inject faults. Changing positions
+    /// or radii here bypasses the neighbour-list bookkeeping.
+    #[doc(hidden)]
+    pub fn particles_mut_unchecked(&mut self) -> &mut Particles {
+        &mut self.particles
     }
 
     /// Overwrites the velocities of every particle, by stable id \[m/s\] (for test setups).

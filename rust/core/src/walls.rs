@@ -27,7 +27,7 @@ impl PlaneWall {
         require_finite3("wall.normal", normal)?;
         let n = Vec3::from(normal);
         let len = n.norm();
-        if !(len > 1e-12) {
+        if len.is_nan() || len <= 1e-12 {
             return Err(DemError::invalid(
                 "wall.normal",
                 format!("got {normal:?}"),
