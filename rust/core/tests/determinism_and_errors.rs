@@ -5,8 +5,11 @@ mod common;
 use common::*;
 use demcfd_core::{DemError, ParticleInput, Simulation, SimulationConfig, TimeStep};
 
+/// Positions, velocities and angular velocities by id, and the number of list builds.
+type PourResult = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>, u64);
+
 /// A polydisperse cloud falling into a box: contacts, wall contacts, rebuilds and re-sorts.
-fn pour(threads: usize) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>, u64) {
+fn pour(threads: usize) -> PourResult {
     let side = 0.01;
     let walls = vec![
         plane([0.0; 3], [0.0, 0.0, 1.0]),
