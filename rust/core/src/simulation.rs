@@ -591,12 +591,14 @@ fn permute(values: &mut Vec<Vec3>, order: &[u32]) {
 }
 
 /// The shortest contact time and the stability limit over every contact the scene can have:
-/// each pair of particle materials at their smallest masses, and each particle material
-/// against each wall material.
+/// each pair of particle materials at their smallest masses (a material with one particle has
+/// no pair with itself), and each particle material against each wall material.
 fn shortest_contact(particles: &Particles, walls: &[Wall], laws: &PairTable) -> (f64, f64, String) {
     let mut lightest = vec![f64::INFINITY; laws.len()];
+    let mut count = vec![0usize; laws.len()];
     for (m, &mat) in particles.mass.iter().zip(&particles.material) {
         lightest[mat as usize] = lightest[mat as usize].min(*m);
+        count[mat as usize] += 1;
     }
     let mut best = (f64::INFINITY, f64::INFINITY, String::new());
     let mut consider = |law: &crate::material::PairLaw, m_eff: f64, what: String| {
@@ -613,6 +615,9 @@ fn shortest_contact(particles: &Particles, walls: &[Wall], laws: &PairTable) -> 
         .collect();
     for &a in &used {
         for &b in &used {
+            if a == b && count[a] < 2 {
+                continue; // a lone particle of a material never touches its own kind
+            }
             let m_eff = effective_mass(1.0 / lightest[a], 1.0 / lightest[b]);
             consider(
                 laws.get(a, b),

@@ -1,1 +1,383 @@
+//! The PyO3 binding of demcfd-core, built by maturin into `demcfd._core`.
+//!
+//! Only wrapping lives here: arrays in and out, errors mapped onto `demcfd.errors`, the GIL
+//! released for long calls with Ctrl-C checked between chunks of steps. Users reach this
+//! module through the documented Python classes of the `demcfd` package.
 
+use demcfd_core::diagnostics::Diagnostics;
+use demcfd_core::{
+    ContactParameters, DemError, Material, ParticleInput, PlaneWall, Simulation, SimulationConfig,
+    Stage, TimeStep, Vec3, Wall, WallShape,
+};
+use numpy::ndarray::Array2;
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::time::Instant;
+
+/// Raises the `demcfd.errors` exception that matches a core error.
+fn to_py_err(err: DemError) -> PyErr {
+    let class = match &err {
+        DemError::InvalidInput { .. } => "InputError",
+        DemError::TimeStepTooLarge { .. } => "TimeStepError",
+        DemError::Unstable { .. } => "StabilityError",
+    };
+    let message = err.to_string();
+    Python::attach(|py| {
+        let made = py
+            .import("demcfd.errors")
+            .and_then(|m| m.getattr(class))
+            .and_then(|c| c.call1((message.clone(),)));
+        match made {
+            Ok(instance) => PyErr::from_value(instance),
+            Err(_) => PyRuntimeError::new_err(message),
+        }
+    })
+}
+
+fn input_error(field: &str, problem: String, allowed: &str) -> PyErr {
+    to_py_err(DemError::invalid(field, problem, allowed))
+}
+
+/// Reads an (N, 3) float64 array; `expected_rows` checks N when given.
+fn vectors(
+    field: &str,
+    value: &Bound<'_, PyAny>,
+    expected_rows: Option<usize>,
+) -> PyResult<Vec<[f64; 3]>> {
+    let array: PyReadonlyArray2<'_, f64> = value.extract().map_err(|_| {
+        input_error(
+            field,
+            "not a 2-D float64 array".into(),
+            "a float64 array of shape (N, 3)",
+        )
+    })?;
+    let shape = array.shape();
+    if shape[1] != 3 || expected_rows.is_some_and(|n| n != shape[0]) {
+        let rows = expected_rows.map_or("N".to_string(), |n| n.to_string());
+        return Err(input_error(
+            field,
+            format!("shape {shape:?}"),
+            &format!("shape ({rows}, 3)"),
+        ));
+    }
+    let view = array.as_array();
+    Ok(view
+        .rows()
+        .into_iter()
+        .map(|r| [r[0], r[1], r[2]])
+        .collect())
+}
+
+fn scalars(field: &str, value: &Bound<'_, PyAny>, expected: usize) -> PyResult<Vec<f64>> {
+    let array: PyReadonlyArray1<'_, f64> = value.extract().map_err(|_| {
+        input_error(
+            field,
+            "not a 1-D float64 array".into(),
+            "a float64 array of shape (N,)",
+        )
+    })?;
+    if array.len() != expected {
+        return Err(input_error(
+            field,
+            format!("length {}", array.len()),
+            &format!("length {expected}"),
+        ));
+    }
+    Ok(array.as_array().iter().copied().collect())
+}
+
+fn vectors_by_id<'py>(
+    py: Python<'py>,
+    sim: &Simulation,
+    field: &[Vec3],
+) -> Bound<'py, PyArray2<f64>> {
+    let by_id = sim.particles().by_id(field);
+    let flat: Vec<f64> = by_id.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
+    Array2::from_shape_vec((by_id.len(), 3), flat)
+        .expect("shape")
+        .into_pyarray(py)
+}
+
+/// A DEM system in the Rust core. Build it through `demcfd.Simulation`.
+#[pyclass(name = "DemSystem", module = "demcfd._core")]
+struct PyDemSystem {
+    sim: Simulation,
+}
+
+/// Contact parameters as passed from Python:
+/// (density, stiffness, restitution, friction, tangential_stiffness_ratio, tangential_damping_ratio).
+type MaterialTuple = (f64, f64, f64, f64, f64, f64);
+
+fn material(t: &MaterialTuple) -> Material {
+    Material {
+        density: t.0,
+        contact: ContactParameters {
+            stiffness: t.1,
+            restitution: t.2,
+            friction: t.3,
+            tangential_stiffness_ratio: t.4,
+            tangential_damping_ratio: t.5,
+        },
+    }
+}
+
+#[pymethods]
+impl PyDemSystem {
+    #[new]
+    #[pyo3(signature = (
+        positions, radii, materials, *, velocities=None, angular_velocities=None, material_index=None,
+        pair_laws=Vec::new(), plane_walls=Vec::new(), gravity=[0.0, 0.0, -9.81], time_step=None,
+        time_step_fraction=0.05, skin=None, max_initial_overlap=0.05, threads=None
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        positions: &Bound<'_, PyAny>,
+        radii: &Bound<'_, PyAny>,
+        materials: Vec<MaterialTuple>,
+        velocities: Option<&Bound<'_, PyAny>>,
+        angular_velocities: Option<&Bound<'_, PyAny>>,
+        material_index: Option<Vec<u16>>,
+        pair_laws: Vec<(usize, usize, MaterialTuple)>,
+        plane_walls: Vec<([f64; 3], [f64; 3], u16)>,
+        gravity: [f64; 3],
+        time_step: Option<f64>,
+        time_step_fraction: f64,
+        skin: Option<f64>,
+        max_initial_overlap: f64,
+        threads: Option<usize>,
+    ) -> PyResult<Self> {
+        let positions = vectors("positions", positions, None)?;
+        let n = positions.len();
+        let input = ParticleInput {
+            radii: scalars("radii", radii, n)?,
+            velocities: velocities
+                .map(|v| vectors("velocities", v, Some(n)))
+                .transpose()?
+                .unwrap_or_default(),
+            angular_velocities: angular_velocities
+                .map(|v| vectors("angular_velocities", v, Some(n)))
+                .transpose()?
+                .unwrap_or_default(),
+            material_index: material_index.unwrap_or_default(),
+            positions,
+        };
+        let mut walls = Vec::with_capacity(plane_walls.len());
+        for (k, (point, normal, mat)) in plane_walls.into_iter().enumerate() {
+            let plane = PlaneWall::new(point, normal).map_err(|e| match e {
+                DemError::InvalidInput {
+                    field,
+                    problem,
+                    allowed,
+                } => to_py_err(DemError::invalid(
+                    field.replace("wall.", &format!("walls[{k}].")),
+                    problem,
+                    allowed,
+                )),
+                other => to_py_err(other),
+            })?;
+            walls.push(Wall {
+                shape: WallShape::Plane(plane),
+                material: mat,
+            });
+        }
+        let config = SimulationConfig {
+            materials: materials.iter().map(material).collect(),
+            pair_laws: pair_laws
+                .iter()
+                .map(|(a, b, t)| (*a, *b, material(t).contact))
+                .collect(),
+            walls,
+            gravity,
+            time_step: match time_step {
+                Some(dt) => TimeStep::Fixed(dt),
+                None => TimeStep::FractionOfContactTime(time_step_fraction),
+            },
+            skin,
+            max_initial_overlap,
+            threads,
+        };
+        let sim = Simulation::new(&input, config).map_err(to_py_err)?;
+        Ok(PyDemSystem { sim })
+    }
+
+    /// Advances `steps` time steps with the GIL released, checking for Ctrl-C about every
+    /// 0.1 s; an interrupt stops at a step boundary and raises KeyboardInterrupt.
+    fn step(&mut self, py: Python<'_>, steps: u64) -> PyResult<()> {
+        let mut left = steps;
+        let mut chunk = 1u64;
+        while left > 0 {
+            let now = chunk.min(left);
+            let start = Instant::now();
+            let sim = &mut self.sim;
+            py.detach(|| sim.step_n(now)).map_err(to_py_err)?;
+            left -= now;
+            py.check_signals()?;
+            let per_step = start.elapsed().as_secs_f64() / now as f64;
+            chunk = ((0.1 / per_step.max(1e-9)) as u64).clamp(1, 1 << 20);
+        }
+        Ok(())
+    }
+
+    /// Number of steps from now to `end_time` \[s\] on the step grid.
+    fn steps_until(&self, end_time: f64) -> u64 {
+        self.sim.steps_until(end_time)
+    }
+
+    /// Positions by particle id, shape (N, 3) \[m\].
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        vectors_by_id(py, &self.sim, &self.sim.particles().position)
+    }
+
+    /// Velocities by particle id, shape (N, 3) \[m/s\].
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        vectors_by_id(py, &self.sim, &self.sim.particles().velocity)
+    }
+
+    #[setter]
+    fn set_velocities(&mut self, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let v = vectors("velocities", value, Some(self.sim.particles().len()))?;
+        self.sim.set_velocities_by_id(&v).map_err(to_py_err)
+    }
+
+    /// Angular velocities by particle id, shape (N, 3) \[rad/s\].
+    #[getter]
+    fn angular_velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        vectors_by_id(py, &self.sim, &self.sim.particles().angular_velocity)
+    }
+
+    /// Total forces by particle id, shape (N, 3) \[N\] (contacts and gravity).
+    #[getter]
+    fn forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        vectors_by_id(py, &self.sim, &self.sim.particles().force)
+    }
+
+    /// Total torques by particle id, shape (N, 3) \[N m\].
+    #[getter]
+    fn torques<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        vectors_by_id(py, &self.sim, &self.sim.particles().torque)
+    }
+
+    /// Radii by particle id, shape (N,) \[m\].
+    #[getter]
+    fn radii<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.sim
+            .particles()
+            .by_id(&self.sim.particles().radius)
+            .into_pyarray(py)
+    }
+
+    /// Masses by particle id, shape (N,) \[kg\].
+    #[getter]
+    fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.sim
+            .particles()
+            .by_id(&self.sim.particles().mass)
+            .into_pyarray(py)
+    }
+
+    /// Number of particles.
+    #[getter]
+    fn particle_count(&self) -> usize {
+        self.sim.particles().len()
+    }
+
+    /// Number of walls.
+    #[getter]
+    fn wall_count(&self) -> usize {
+        self.sim.walls().len()
+    }
+
+    /// Simulated time \[s\].
+    #[getter]
+    fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    /// Steps taken.
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.sim.steps()
+    }
+
+    /// Time step \[s\].
+    #[getter]
+    fn time_step(&self) -> f64 {
+        self.sim.time_step()
+    }
+
+    /// Shortest contact time of the scene \[s\].
+    #[getter]
+    fn contact_time(&self) -> f64 {
+        self.sim.contact_time()
+    }
+
+    /// Stability limit of the time step \[s\].
+    #[getter]
+    fn critical_time_step(&self) -> f64 {
+        self.sim.critical_time_step()
+    }
+
+    /// Worker threads.
+    #[getter]
+    fn threads(&self) -> usize {
+        self.sim.threads()
+    }
+
+    /// Energies \[J\], momentum \[kg m/s\], overlaps \[m\] and contact counts, as a dict.
+    fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d: Diagnostics = py.detach(|| self.sim.diagnostics());
+        let out = PyDict::new(py);
+        out.set_item("kinetic_energy", d.kinetic_energy)?;
+        out.set_item("rotational_energy", d.rotational_energy)?;
+        out.set_item("elastic_energy", d.elastic_energy)?;
+        out.set_item("gravitational_energy", d.gravitational_energy)?;
+        out.set_item("total_energy", d.total_energy())?;
+        out.set_item("momentum", [d.momentum.x, d.momentum.y, d.momentum.z])?;
+        out.set_item("max_overlap", d.max_overlap)?;
+        out.set_item("max_relative_overlap", d.max_relative_overlap)?;
+        out.set_item("pair_contacts", d.pair_contacts)?;
+        out.set_item("wall_contacts", d.wall_contacts)?;
+        Ok(out)
+    }
+
+    /// Seconds spent per stage of the step, and neighbour-list statistics, as a dict.
+    fn timers<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let out = PyDict::new(py);
+        for stage in Stage::ALL {
+            out.set_item(
+                stage.name(),
+                self.sim.timers().elapsed[stage as usize].as_secs_f64(),
+            )?;
+        }
+        Ok(out)
+    }
+
+    /// Neighbour-list statistics: builds, pairs in the list, skin \[m\].
+    fn neighbor_stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let nl = self.sim.neighbors();
+        let out = PyDict::new(py);
+        out.set_item("builds", nl.builds)?;
+        out.set_item("pairs", nl.pair_count())?;
+        out.set_item("wall_entries", nl.wall_index.len())?;
+        out.set_item("skin", nl.skin)?;
+        Ok(out)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("{:?}", self.sim)
+    }
+}
+
+/// The compiled core of demcfd.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyDemSystem>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

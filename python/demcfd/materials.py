@@ -1,0 +1,85 @@
+"""Materials and contact laws (SI units).
+
+The contact law is the linear spring–dashpot of SPEC §1: normal spring ``stiffness`` k,
+a dashpot from the ``restitution`` e using the effective mass of each contact, a
+tangential spring ``tangential_stiffness_ratio`` × k with a Coulomb slider of
+``friction`` μ, and a tangential dashpot ``tangential_damping_ratio`` × the normal one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ._validate import in_range, non_negative, positive
+
+
+@dataclass(frozen=True)
+class ContactLaw:
+    """Parameters of the contact law between two materials.
+
+    Attributes:
+        stiffness: normal spring constant k [N/m], > 0.
+        restitution: coefficient of restitution e of a binary impact, in (0, 1].
+        friction: Coulomb friction coefficient μ [-], >= 0.
+        tangential_stiffness_ratio: k_t / k [-], > 0 (seed: 1).
+        tangential_damping_ratio: η_t / η [-], >= 0 (seed: 1).
+    """
+
+    stiffness: float
+    restitution: float
+    friction: float
+    tangential_stiffness_ratio: float = 1.0
+    tangential_damping_ratio: float = 1.0
+
+    def __post_init__(self) -> None:
+        positive("stiffness", self.stiffness)
+        in_range("restitution", self.restitution, 0.0, 1.0, low_open=True)
+        non_negative("friction", self.friction)
+        positive("tangential_stiffness_ratio", self.tangential_stiffness_ratio)
+        non_negative("tangential_damping_ratio", self.tangential_damping_ratio)
+
+
+@dataclass(frozen=True)
+class Material:
+    """A material of particles or walls.
+
+    Attributes:
+        density: solid density ρ_s [kg/m³], > 0 (not used for walls).
+        stiffness: normal spring constant k [N/m], > 0.
+        restitution: coefficient of restitution e, in (0, 1].
+        friction: Coulomb friction μ [-], >= 0.
+        tangential_stiffness_ratio: k_t / k [-], > 0.
+        tangential_damping_ratio: η_t / η [-], >= 0.
+        name: a label for summaries.
+
+    Two different materials in contact use, unless a law is given for the pair, springs in
+    series (k = 2 k_a k_b / (k_a + k_b)) and the means of e, μ and the ratios.
+    """
+
+    density: float
+    stiffness: float
+    restitution: float
+    friction: float
+    tangential_stiffness_ratio: float = 1.0
+    tangential_damping_ratio: float = 1.0
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        positive("density", self.density)
+        self.contact_law  # validates the contact fields  # noqa: B018
+
+    @property
+    def contact_law(self) -> ContactLaw:
+        """The contact-law part of the material."""
+        return ContactLaw(
+            self.stiffness,
+            self.restitution,
+            self.friction,
+            self.tangential_stiffness_ratio,
+            self.tangential_damping_ratio,
+        )
+
+    @classmethod
+    def seed(cls) -> Material:
+        """The seed powder: ρ_s = 1500 kg/m³, k = 50 N/m, e = 0.9, μ = 0.3."""
+        return cls(density=1500.0, stiffness=50.0, restitution=0.9, friction=0.3, name="seed")

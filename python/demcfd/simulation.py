@@ -1,0 +1,359 @@
+"""The DEM simulation as users drive it: numpy arrays in, numpy arrays out, SI units."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from ._validate import FloatArray, as_float_array, as_vector, in_range, positive
+from .errors import InputError
+from .materials import ContactLaw, Material
+from .walls import PlaneWall
+
+Wall = PlaneWall
+
+
+@dataclass(frozen=True)
+class Diagnostics:
+    """Energies [J], momentum [kg m/s], overlaps and contact counts of a state."""
+
+    kinetic_energy: float
+    rotational_energy: float
+    elastic_energy: float
+    gravitational_energy: float
+    total_energy: float
+    momentum: tuple[float, float, float]
+    max_overlap: float
+    max_relative_overlap: float
+    pair_contacts: int
+    wall_contacts: int
+
+
+def _material_tuple(
+    m: Material | ContactLaw, density: float = 1.0
+) -> tuple[float, float, float, float, float, float]:
+    law = m.contact_law if isinstance(m, Material) else m
+    rho = m.density if isinstance(m, Material) else density
+    return (
+        rho,
+        law.stiffness,
+        law.restitution,
+        law.friction,
+        law.tangential_stiffness_ratio,
+        law.tangential_damping_ratio,
+    )
+
+
+class Simulation:
+    """A soft-sphere DEM simulation (SPEC §1): linear spring–dashpot contacts with a
+    Coulomb-limited tangential spring, velocity-Verlet time stepping, Verlet neighbour lists.
+
+    Args:
+        positions: particle centres, shape (N, 3) [m].
+        radii: particle radii, shape (N,) [m], > 0.
+        material: the material of every particle (default: the seed powder), or
+        materials: a list of materials, with
+        material_index: for each particle the index into ``materials``, shape (N,).
+        velocities: initial velocities, shape (N, 3) [m/s] (default zero).
+        angular_velocities: initial angular velocities, shape (N, 3) [rad/s] (default zero).
+        walls: plane walls (each with its own material).
+        pair_laws: explicit contact laws for pairs of materials, ``{(a, b): ContactLaw}``.
+        gravity: [m/s²].
+        time_step: a fixed Δt [s]; refused above the stability limit. Default: chosen as
+            ``time_step_fraction`` × the shortest contact time t_c of the scene.
+        time_step_fraction: Δt / t_c when ``time_step`` is not given, in (0, 0.2].
+        skin: Verlet-list skin [m] (default 0.2 × the largest radius).
+        max_initial_overlap: the largest overlap allowed at start, as a fraction of the
+            smaller radius of the contact, in [0, 1].
+        threads: worker threads (default: one per core).
+
+    Particles keep the order they were given in: every array read back is in that order.
+    """
+
+    def __init__(
+        self,
+        positions: Any,
+        radii: Any,
+        *,
+        material: Material | None = None,
+        materials: Sequence[Material] | None = None,
+        material_index: Any = None,
+        velocities: Any = None,
+        angular_velocities: Any = None,
+        walls: Sequence[Wall] = (),
+        pair_laws: Mapping[tuple[Material, Material], ContactLaw] | None = None,
+        gravity: Sequence[float] = (0.0, 0.0, -9.81),
+        time_step: float | None = None,
+        time_step_fraction: float = 0.05,
+        skin: float | None = None,
+        max_initial_overlap: float = 0.05,
+        threads: int | None = None,
+    ) -> None:
+        pos = as_float_array("positions", positions, (None, 3))
+        n = pos.shape[0]
+        if n == 0:
+            raise InputError("invalid positions: no particles (allowed: at least one particle)")
+        rad = as_float_array("radii", radii, (n,))
+        bad = np.flatnonzero(~(rad > 0.0))
+        if bad.size:
+            raise InputError(
+                f"invalid radii[{bad[0]}]: got {rad[bad[0]]} (allowed: finite and > 0)"
+            )
+        vel = None if velocities is None else as_float_array("velocities", velocities, (n, 3))
+        omega = (
+            None
+            if angular_velocities is None
+            else as_float_array("angular_velocities", angular_velocities, (n, 3))
+        )
+
+        if material is not None and materials is not None:
+            raise InputError("invalid material: give either material or materials, not both")
+        mats: list[Material] = (
+            list(materials) if materials is not None else [material or Material.seed()]
+        )
+        if not mats:
+            raise InputError("invalid materials: empty list (allowed: at least one material)")
+        for k, m in enumerate(mats):
+            if not isinstance(m, Material):
+                raise InputError(f"invalid materials[{k}]: not a demcfd.Material")
+        index: list[int] | None = None
+        if material_index is not None:
+            idx = np.asarray(material_index)
+            if idx.shape != (n,) or idx.dtype.kind not in "iu":
+                raise InputError(
+                    f"invalid material_index: shape {idx.shape}, dtype {idx.dtype} "
+                    f"(allowed: integers of shape ({n},))"
+                )
+            if idx.size and (idx.min() < 0 or idx.max() >= len(mats)):
+                raise InputError(
+                    f"invalid material_index: values {idx.min()}..{idx.max()} "
+                    f"(allowed: 0..{len(mats) - 1})"
+                )
+            index = [int(i) for i in idx]
+        elif len(mats) > 1:
+            raise InputError("invalid material_index: required when several materials are given")
+
+        wall_list = list(walls)
+        all_mats = list(mats)
+        plane_walls: list[tuple[tuple[float, float, float], tuple[float, float, float], int]] = []
+        for k, w in enumerate(wall_list):
+            if not isinstance(w, PlaneWall):
+                raise InputError(f"invalid walls[{k}]: not a demcfd.PlaneWall")
+            if w.material not in all_mats:
+                all_mats.append(w.material)
+            plane_walls.append(
+                (
+                    as_vector("wall.point", w.point),
+                    as_vector("wall.normal", w.normal),
+                    all_mats.index(w.material),
+                )
+            )
+        laws = []
+        for key, law in (pair_laws or {}).items():
+            a, b = key
+            for m in (a, b):
+                if m not in all_mats:
+                    raise InputError(
+                        f"invalid pair_laws: material {m} is used by no particle or wall"
+                    )
+            if not isinstance(law, ContactLaw):
+                raise InputError("invalid pair_laws: values must be demcfd.ContactLaw")
+            laws.append((all_mats.index(a), all_mats.index(b), _material_tuple(law)))
+
+        g = as_vector("gravity", gravity)
+        dt = None if time_step is None else positive("time_step", time_step)
+        fraction = in_range("time_step_fraction", time_step_fraction, 0.0, 0.2, low_open=True)
+        sk = None if skin is None else positive("skin", skin)
+        overlap = in_range("max_initial_overlap", max_initial_overlap, 0.0, 1.0, low_open=False)
+        if threads is not None and (
+            isinstance(threads, bool) or not isinstance(threads, int) or threads < 1
+        ):
+            raise InputError(f"invalid threads: {threads!r} (allowed: an integer >= 1)")
+
+        self._materials = all_mats
+        self._walls = wall_list
+        self._core = _core.DemSystem(
+            pos,
+            rad,
+            [_material_tuple(m) for m in all_mats],
+            velocities=vel,
+            angular_velocities=omega,
+            material_index=index,
+            pair_laws=laws,
+            plane_walls=plane_walls,
+            gravity=g,
+            time_step=dt,
+            time_step_fraction=fraction,
+            skin=sk,
+            max_initial_overlap=overlap,
+            threads=threads,
+        )
+
+    # --- stepping -----------------------------------------------------------------------
+    def step(self, steps: int = 1) -> None:
+        """Advance ``steps`` time steps. Releases the GIL; Ctrl-C stops at a step boundary
+        and raises KeyboardInterrupt with the state intact."""
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+            raise InputError(f"invalid steps: {steps!r} (allowed: an integer >= 0)")
+        self._core.step(int(steps))
+
+    def run_until(self, end_time: float) -> int:
+        """Advance to simulated time ``end_time`` [s] (to the nearest step); returns the
+        number of steps taken."""
+        t = float(end_time)
+        if not math.isfinite(t):
+            raise InputError(f"invalid end_time: {end_time} (allowed: finite)")
+        steps = self._core.steps_until(t)
+        self._core.step(steps)
+        return steps
+
+    # --- state --------------------------------------------------------------------------
+    @property
+    def positions(self) -> FloatArray:
+        """Particle centres, shape (N, 3) [m] (a copy)."""
+        return self._core.positions
+
+    @property
+    def velocities(self) -> FloatArray:
+        """Velocities, shape (N, 3) [m/s] (a copy; assign to set them)."""
+        return self._core.velocities
+
+    @velocities.setter
+    def velocities(self, value: Any) -> None:
+        self._core.velocities = as_float_array("velocities", value, (self.particle_count, 3))
+
+    @property
+    def angular_velocities(self) -> FloatArray:
+        """Angular velocities, shape (N, 3) [rad/s]."""
+        return self._core.angular_velocities
+
+    @property
+    def forces(self) -> FloatArray:
+        """Total force on each particle at the last step (contacts + gravity), (N, 3) [N]."""
+        return self._core.forces
+
+    @property
+    def torques(self) -> FloatArray:
+        """Total torque on each particle at the last step, (N, 3) [N m]."""
+        return self._core.torques
+
+    @property
+    def radii(self) -> FloatArray:
+        """Radii, shape (N,) [m]."""
+        return self._core.radii
+
+    @property
+    def masses(self) -> FloatArray:
+        """Masses, shape (N,) [kg]."""
+        return self._core.masses
+
+    @property
+    def particle_count(self) -> int:
+        """Number of particles."""
+        return self._core.particle_count
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self._core.time
+
+    @property
+    def steps(self) -> int:
+        """Steps taken."""
+        return self._core.steps
+
+    @property
+    def time_step(self) -> float:
+        """Time step Δt [s]."""
+        return self._core.time_step
+
+    @property
+    def contact_time(self) -> float:
+        """Shortest contact time t_c of the scene [s]."""
+        return self._core.contact_time
+
+    @property
+    def critical_time_step(self) -> float:
+        """Stability limit of Δt [s]."""
+        return self._core.critical_time_step
+
+    @property
+    def threads(self) -> int:
+        """Worker threads."""
+        return self._core.threads
+
+    @property
+    def materials(self) -> list[Material]:
+        """Materials of particles and walls, in index order."""
+        return list(self._materials)
+
+    @property
+    def walls(self) -> list[Wall]:
+        """The walls."""
+        return list(self._walls)
+
+    def diagnostics(self) -> Diagnostics:
+        """Energies, momentum, largest overlap and contact counts of the current state."""
+        d = self._core.diagnostics()
+        return Diagnostics(
+            kinetic_energy=d["kinetic_energy"],
+            rotational_energy=d["rotational_energy"],
+            elastic_energy=d["elastic_energy"],
+            gravitational_energy=d["gravitational_energy"],
+            total_energy=d["total_energy"],
+            momentum=tuple(d["momentum"]),
+            max_overlap=d["max_overlap"],
+            max_relative_overlap=d["max_relative_overlap"],
+            pair_contacts=d["pair_contacts"],
+            wall_contacts=d["wall_contacts"],
+        )
+
+    def timers(self) -> dict[str, float]:
+        """Seconds of wall time spent per stage of the step."""
+        return dict(self._core.timers())
+
+    def neighbor_stats(self) -> dict[str, float]:
+        """Neighbour-list builds, pairs held, wall entries and the skin [m]."""
+        return dict(self._core.neighbor_stats())
+
+    def summary(self) -> str:
+        """A readable account of the run: models, counts, time step and time per stage."""
+        d = self.diagnostics()
+        nl = self.neighbor_stats()
+        timers = self.timers()
+        total = sum(timers.values())
+        lines = [
+            f"demcfd run summary: t = {self.time:.6g} s after {self.steps} steps "
+            f"(dt = {self.time_step:.4g} s = t_c/{self.contact_time / self.time_step:.1f})",
+            "  models: DEM (linear spring-dashpot, Coulomb friction)"
+            + (f", {len(self._walls)} plane wall(s)" if self._walls else ", no walls")
+            + "; gas: off",
+            f"  particles: {self.particle_count}, contacts: {d.pair_contacts} pair + "
+            f"{d.wall_contacts} wall, max overlap {d.max_relative_overlap:.3%} of radius",
+            f"  energy [J]: kinetic {d.kinetic_energy:.4e}, rotational {d.rotational_energy:.4e}, "
+            f"elastic {d.elastic_energy:.4e}",
+            f"  neighbour lists: {int(nl['builds'])} builds, {int(nl['pairs'])} pairs "
+            f"({nl['pairs'] / self.particle_count:.2f} per particle), skin {nl['skin']:.3g} m",
+            f"  wall time {total:.3f} s on {self.threads} thread(s)"
+            + (
+                f", {self.particle_count * self.steps / total:.3e} particle-steps/s"
+                if total > 0 and self.steps
+                else ""
+            ),
+        ]
+        for name, seconds in timers.items():
+            share = seconds / total if total > 0 else 0.0
+            lines.append(f"    {name:<20} {seconds:9.3f} s  {share:6.1%}")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return (
+            f"demcfd.Simulation({self.particle_count} particles, {len(self._walls)} walls, "
+            f"{len(self._materials)} materials, dt={self.time_step:.4g} s, "
+            f"t={self.time:.6g} s, steps={self.steps})"
+        )

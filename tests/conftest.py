@@ -1,0 +1,31 @@
+"""Shared fixtures: the seed particle and small scenes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import demcfd
+
+R = 125e-6  # seed particle radius [m]
+
+
+def lattice_bed(nx: int, ny: int, nz: int, spacing: float = 2.2 * R) -> np.ndarray:
+    """Particle centres on a cubic lattice resting above z = 0."""
+    i, j, k = np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij")
+    pos = np.stack([i, j, k], axis=-1).reshape(-1, 3) * spacing
+    return pos + np.array([spacing, spacing, R * 1.01])
+
+
+@pytest.fixture
+def floor() -> demcfd.PlaneWall:
+    return demcfd.PlaneWall((0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+
+
+@pytest.fixture
+def small_bed(floor: demcfd.PlaneWall) -> demcfd.Simulation:
+    pos = lattice_bed(6, 6, 4)
+    rng = np.random.default_rng(1)
+    return demcfd.Simulation(
+        pos, np.full(len(pos), R), walls=[floor], velocities=rng.normal(0.0, 0.05, pos.shape)
+    )

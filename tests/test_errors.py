@@ -1,0 +1,116 @@
+"""Bad input gives a demcfd exception that names the field and the allowed range; nothing
+crashes the interpreter."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import demcfd
+from conftest import R
+from demcfd import _core
+
+GOOD = np.array([[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0]])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field", "allowed"),
+    [
+        ({"positions": np.zeros((2, 2))}, "positions", "shape (N, 3)"),
+        ({"positions": np.zeros(6)}, "positions", "shape (N, 3)"),
+        ({"positions": np.array([["a", "b", "c"]])}, "positions", "real numbers"),
+        ({"positions": GOOD.astype(complex)}, "positions", "real numbers"),
+        ({"positions": np.zeros((0, 3))}, "positions", "at least one"),
+        ({"positions": np.array([[0, 0, 0], [np.nan, 0, 0]])}, "positions[1, 0]", "finite"),
+        ({"positions": np.array([[0, 0, 0], [np.inf, 0, 0]])}, "positions[1, 0]", "finite"),
+        ({"radii": [R]}, "radii", "shape (2,)"),
+        ({"radii": [R, -R]}, "radii[1]", "> 0"),
+        ({"radii": [R, 0.0]}, "radii[1]", "> 0"),
+        ({"radii": [R, np.nan]}, "radii[1]", "finite"),
+        ({"velocities": np.zeros((3, 3))}, "velocities", "shape (2, 3)"),
+        ({"velocities": np.full((2, 3), np.nan)}, "velocities[0, 0]", "finite"),
+        ({"angular_velocities": np.zeros((2, 4))}, "angular_velocities", "shape (2, 3)"),
+        ({"gravity": (0, 0)}, "gravity", "shape (3,)"),
+        ({"time_step": -1e-6}, "time_step", "> 0"),
+        ({"time_step_fraction": 0.5}, "time_step_fraction", "(0.0, 0.2]"),
+        ({"skin": 0.0}, "skin", "> 0"),
+        ({"max_initial_overlap": 2.0}, "max_initial_overlap", "[0.0, 1.0]"),
+        ({"threads": 0}, "threads", ">= 1"),
+        ({"material_index": [0, 5]}, "material_index", "0..0"),
+    ],
+)
+def test_bad_simulation_input_names_field(kwargs: dict, field: str, allowed: str) -> None:
+    args = {"positions": GOOD, "radii": [R, R], **kwargs}
+    positions = args.pop("positions")
+    radii = args.pop("radii")
+    with pytest.raises(demcfd.InputError) as info:
+        demcfd.Simulation(positions, radii, **args)
+    message = str(info.value)
+    assert field in message and allowed in message, message
+    assert isinstance(info.value, ValueError)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field", "allowed"),
+    [
+        ({"density": 0.0}, "density", "> 0"),
+        ({"density": -1.0}, "density", "> 0"),
+        ({"stiffness": 0.0}, "stiffness", "> 0"),
+        ({"stiffness": float("nan")}, "stiffness", "finite"),
+        ({"restitution": 0.0}, "restitution", "(0.0, 1.0]"),
+        ({"restitution": 1.1}, "restitution", "(0.0, 1.0]"),
+        ({"friction": -0.1}, "friction", ">= 0"),
+        ({"tangential_stiffness_ratio": 0.0}, "tangential_stiffness_ratio", "> 0"),
+        ({"tangential_damping_ratio": -1.0}, "tangential_damping_ratio", ">= 0"),
+        ({"friction": "0.3"}, "friction", "real number"),
+    ],
+)
+def test_bad_material_names_field(kwargs: dict, field: str, allowed: str) -> None:
+    args = {"density": 1500.0, "stiffness": 50.0, "restitution": 0.9, "friction": 0.3, **kwargs}
+    with pytest.raises(demcfd.InputError) as info:
+        demcfd.Material(**args)
+    assert field in str(info.value) and allowed in str(info.value)
+
+
+def test_bad_wall_names_field() -> None:
+    with pytest.raises(demcfd.InputError, match="wall.normal"):
+        demcfd.PlaneWall((0, 0, 0), (0, 0, 0))
+    with pytest.raises(demcfd.InputError, match="wall.point"):
+        demcfd.PlaneWall((0, np.nan, 0), (0, 0, 1))
+
+
+def test_overlapping_start_is_refused() -> None:
+    with pytest.raises(demcfd.InputError, match=r"ids 0 and 1.*max_initial_overlap = 0.05"):
+        demcfd.Simulation([[0, 0, 0], [1.8 * R, 0, 0]], [R, R])
+    # Allowed when the user raises the bound.
+    demcfd.Simulation([[0, 0, 0], [1.8 * R, 0, 0]], [R, R], max_initial_overlap=0.2)
+    floor = demcfd.PlaneWall((0, 0, 0), (0, 0, 1))
+    with pytest.raises(demcfd.InputError, match="wall 0"):
+        demcfd.Simulation([[0, 0, 0.5 * R]], [R], walls=[floor])
+
+
+def test_time_step_above_the_limit_names_the_critical_value() -> None:
+    with pytest.raises(demcfd.TimeStepError) as info:
+        demcfd.Simulation(GOOD, [R, R], time_step=1e-4)
+    message = str(info.value)
+    assert "stability limit 1.145" in message and "t_c = 3.48" in message, message
+
+
+def test_core_checks_again_without_the_python_layer() -> None:
+    """The compiled module validates on its own too (a second line of defence)."""
+    mat = [(1500.0, 50.0, 0.9, 0.3, 1.0, 1.0)]
+    with pytest.raises(demcfd.InputError, match="radii"):
+        _core.DemSystem(GOOD, np.array([R, -R]), mat)
+    with pytest.raises(demcfd.InputError, match=r"positions.*shape"):
+        _core.DemSystem(np.zeros((2, 2)), np.array([R, R]), mat)
+    with pytest.raises(demcfd.InputError, match="positions"):
+        _core.DemSystem(GOOD.astype(np.int64), np.array([R, R]), mat)
+    with pytest.raises(demcfd.InputError, match=r"materials\[0\].restitution"):
+        _core.DemSystem(GOOD, np.array([R, R]), [(1500.0, 50.0, 2.0, 0.3, 1.0, 1.0)])
+    with pytest.raises(demcfd.InputError, match=r"walls\[0\].normal"):
+        _core.DemSystem(GOOD, np.array([R, R]), mat, plane_walls=[((0, 0, 0), (0, 0, 0), 0)])
+
+
+def test_nan_during_a_run_raises_stability_error(small_bed: demcfd.Simulation) -> None:
+    with pytest.raises(demcfd.InputError, match=r"velocities\[0, 0\]"):
+        small_bed.velocities = np.full((small_bed.particle_count, 3), np.nan)
