@@ -33,16 +33,16 @@ pub struct ContactForce {
 
 /// Linear spring–dashpot contact with a Cundall–Strack tangential spring and Coulomb slider.
 ///
-/// Normal:      F_n = (k s − w η (v_rel·n)) n,   η = 2ζ sqrt(m* k) = `law.damping_per_sqrt_mass` sqrt(m*)
+/// Normal:      F_n = (k s − w η (v_rel·n)) n,   η = 2ζ sqrt(m* k) ([`normal_damping`])
 /// Tangential:  δ_t ← R(δ_t) + v_t Δt,   F_t = −k_t δ_t − w η_t v_t,   |F_t| ≤ μ max(F_n, 0)
 /// where R rotates the old history into the current tangent plane keeping its length and, when
 /// the slider slips, δ_t is reset to −(F_t + w η_t v_t)/k_t so that it stays on the limit.
 ///
 /// w is the dashpot's share of the kick window, [`dashpot_window_weight`]: 1 inside a contact,
-/// the in-contact fraction of the window in the step where a contact begins or ends. With
-/// `spring_displacement <= 0` (the window straddles the start or end of a contact but the
-/// overlap at the step is not positive) only the weighted dashpots act and the history is
-/// left untouched.
+/// the in-contact fraction of the window in the step where a contact begins or ends; the caller
+/// passes the weighted dashpot w η as `damping`. With `spring_displacement <= 0` (the window
+/// straddles the start or end of a contact but the overlap at the step is not positive) only
+/// the weighted dashpots act and the history is left untouched.
 ///
 /// | argument | symbol | unit |
 /// |---|---|---|
@@ -50,8 +50,7 @@ pub struct ContactForce {
 /// | `normal` | n (unit, towards i) | - |
 /// | `spring_displacement` | s = δ_n for a pair, δ_n \|∇φ\| for an SDF wall | m |
 /// | `relative_velocity` | v_rel (contact point of i relative to the other) | m/s |
-/// | `effective_mass` | m* | kg |
-/// | `dashpot_weight` | w in \[0, 1\] | - |
+/// | `damping` | w η, the weighted normal dashpot | N s/m |
 /// | `time_step` | Δt | s |
 /// | `history` | δ_t, updated in place | m |
 ///
@@ -64,12 +63,11 @@ pub fn spring_dashpot_contact(
     normal: Vec3,
     spring_displacement: f64,
     relative_velocity: Vec3,
-    effective_mass: f64,
-    dashpot_weight: f64,
+    damping: f64,
     time_step: f64,
     history: &mut Vec3,
 ) -> ContactForce {
-    let eta = dashpot_weight * law.damping_per_sqrt_mass * effective_mass.sqrt();
+    let eta = damping;
     let vn = relative_velocity.dot(&normal);
     let normal_force = law.stiffness * spring_displacement.max(0.0) - eta * vn;
     let vt = relative_velocity - normal * vn;
@@ -78,13 +76,18 @@ pub fn spring_dashpot_contact(
     let eta_t = eta * law.tangential_damping_ratio;
     let mut h = *history;
     if spring_displacement > 0.0 {
-        // Rotate the history into the current tangent plane, keeping its magnitude.
-        let old_len2 = h.norm_squared();
-        if old_len2 > 0.0 {
-            h -= normal * h.dot(&normal);
-            let new_len2 = h.norm_squared();
-            if new_len2 > 0.0 {
-                h *= (old_len2 / new_len2).sqrt();
+        // Rotate the history into the current tangent plane, keeping its magnitude. When the
+        // normal has turned so little that the length lost by projecting is below round-off
+        // ((δ_t·n)² <= 1e-16 |δ_t|²), the projection alone is that rotation.
+        let along = h.dot(&normal);
+        if along != 0.0 {
+            let old_len2 = h.norm_squared();
+            h -= normal * along;
+            if along * along > 1e-16 * old_len2 {
+                let new_len2 = h.norm_squared();
+                if new_len2 > 0.0 {
+                    h *= (old_len2 / new_len2).sqrt();
+                }
             }
         }
         h += vt * time_step;
@@ -139,6 +142,13 @@ pub fn effective_mass(inverse_mass_i: f64, inverse_mass_j: f64) -> f64 {
     1.0 / (inverse_mass_i + inverse_mass_j)
 }
 
+/// Normal dashpot η = 2ζ sqrt(m* k) \[N s/m\] of `law` at effective mass `effective_mass`
+/// \[kg\] (SPEC §1: η = −2 ln e sqrt(m* k / (π² + ln² e))).
+#[inline(always)]
+pub fn normal_damping(law: &PairLaw, effective_mass: f64) -> f64 {
+    law.damping_per_sqrt_mass * effective_mass.sqrt()
+}
+
 /// Relative velocity of i's contact point with respect to j's \[m/s\]:
 /// v_rel = v_i − v_j − (r_i ω_i + r_j ω_j) × n, with n the unit normal from j to i.
 #[inline(always)]
@@ -182,8 +192,7 @@ mod tests {
             Vec3::z(),
             1e-6,
             Vec3::zeros(),
-            1e-8,
-            1.0,
+            normal_damping(&law(), 1e-8),
             1e-6,
             &mut h,
         );
@@ -203,8 +212,7 @@ mod tests {
                 Vec3::z(),
                 1e-6,
                 Vec3::new(0.1, 0.0, 0.0),
-                1e-8,
-                1.0,
+                normal_damping(&l, 1e-8),
                 dt,
                 &mut h,
             );
@@ -216,8 +224,7 @@ mod tests {
             Vec3::z(),
             1e-6,
             Vec3::new(0.1, 0.0, 0.0),
-            1e-8,
-            1.0,
+            normal_damping(&l, 1e-8),
             dt,
             &mut h,
         );
@@ -228,7 +235,15 @@ mod tests {
     fn history_is_rotated_into_the_tangent_plane_with_its_length() {
         let mut h = Vec3::new(1e-7, 0.0, 0.0);
         let n = Vec3::new(0.1, 0.0, 1.0).normalize();
-        spring_dashpot_contact(&law(), n, 1e-5, Vec3::zeros(), 1e-8, 1.0, 1e-6, &mut h);
+        spring_dashpot_contact(
+            &law(),
+            n,
+            1e-5,
+            Vec3::zeros(),
+            normal_damping(&law(), 1e-8),
+            1e-6,
+            &mut h,
+        );
         assert!(h.dot(&n).abs() < 1e-20);
         assert!((h.norm() - 1e-7).abs() < 1e-20);
     }
@@ -242,8 +257,24 @@ mod tests {
         let v = Vec3::new(0.01, -0.3, 0.2);
         let mut hi = Vec3::new(1e-8, 2e-8, -1e-8);
         let mut hj = -hi;
-        let fi = spring_dashpot_contact(&l, n, 2e-6, v, 1e-8, 0.7, 1e-6, &mut hi);
-        let fj = spring_dashpot_contact(&l, -n, 2e-6, -v, 1e-8, 0.7, 1e-6, &mut hj);
+        let fi = spring_dashpot_contact(
+            &l,
+            n,
+            2e-6,
+            v,
+            0.7 * normal_damping(&l, 1e-8),
+            1e-6,
+            &mut hi,
+        );
+        let fj = spring_dashpot_contact(
+            &l,
+            -n,
+            2e-6,
+            -v,
+            0.7 * normal_damping(&l, 1e-8),
+            1e-6,
+            &mut hj,
+        );
         assert_eq!(fi.force, -fj.force);
         assert_eq!(hi, -hj);
         assert_eq!(fi.normal_cross_tangential, fj.normal_cross_tangential);
@@ -285,7 +316,7 @@ mod tests {
                 let n = sep / sep.norm();
                 let vrel = pair_relative_velocity(n, rot * Vec3::from(vi), rot * Vec3::from(vj), ri, rot * Vec3::from(wi), rj, rot * Vec3::from(wj));
                 let mut h = rot * Vec3::from(h0);
-                let f = spring_dashpot_contact(&law(), n, ri + rj - sep.norm(), vrel, 5e-9, 1.0, 1e-6, &mut h);
+                let f = spring_dashpot_contact(&law(), n, ri + rj - sep.norm(), vrel, normal_damping(&law(), 5e-9), 1e-6, &mut h);
                 (f, h)
             };
             let (f0, h0r) = eval(&nalgebra::Rotation3::identity(), Vec3::zeros());

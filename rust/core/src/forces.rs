@@ -4,7 +4,8 @@
 //! chunks and a fixed gather order make the result bit-identical for any thread count.
 
 use crate::contact::{
-    dashpot_window_weight, effective_mass, pair_relative_velocity, spring_dashpot_contact,
+    dashpot_window_weight, effective_mass, normal_damping, pair_relative_velocity,
+    spring_dashpot_contact,
 };
 use crate::material::PairTable;
 use crate::neighbor::{split_at_bounds, NeighborList, CHUNK};
@@ -13,13 +14,52 @@ use crate::walls::Wall;
 use crate::Vec3;
 use rayon::prelude::*;
 
-/// Per-pair results of [`pair_forces`] (scratch, never saved).
+/// The result of one pair, as the gather reads it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PairResult {
+    /// Force of the pair on its first particle \[N\] (the partner gets the opposite).
+    pub force: Vec3,
+    /// n × F_t of the pair \[N\]: torque −r (n × F_t) on either particle.
+    pub normal_cross_tangential: Vec3,
+}
+
+/// Per-pair scratch of the force stages (never saved; rebuilt with the lists).
 #[derive(Debug, Clone, Default)]
 pub struct PairBuffers {
-    /// Force of the pair on its first particle \[N\] (the partner gets the opposite).
-    pub force: Vec<Vec3>,
-    /// n × F_t of the pair \[N\]: torque −r_i (n × F_t) on either particle.
-    pub normal_cross_tangential: Vec<Vec3>,
+    /// This step's result of each pair.
+    pub results: Vec<PairResult>,
+    /// Normal dashpot η = 2ζ sqrt(m* k) of each pair \[N s/m\], set by [`pair_damping`].
+    pub damping: Vec<f64>,
+}
+
+/// Computes the normal dashpot η of every pair of the lists (after each rebuild): it depends
+/// only on the two masses and materials, so the step loop need not take square roots for it.
+pub fn pair_damping(
+    particles: &Particles,
+    neighbors: &NeighborList,
+    laws: &PairTable,
+    buffers: &mut PairBuffers,
+) {
+    let n = particles.len();
+    let (inv_m, mat) = (&particles.inverse_mass, &particles.material);
+    buffers.damping.resize(neighbors.pair_count(), 0.0);
+    buffers
+        .results
+        .resize(neighbors.pair_count(), PairResult::default());
+    let bounds = neighbors.pair_chunk_bounds();
+    split_at_bounds(&mut buffers.damping, &bounds)
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, damping)| {
+            let offset = bounds[c];
+            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                for q in neighbors.pair_start[i] as usize..neighbors.pair_start[i + 1] as usize {
+                    let j = neighbors.pair_partner[q] as usize;
+                    let law = laws.get(mat[i] as usize, mat[j] as usize);
+                    damping[q - offset] = normal_damping(law, effective_mass(inv_m[i], inv_m[j]));
+                }
+            }
+        });
 }
 
 /// Evaluates the linear spring–dashpot law (see [`spring_dashpot_contact`]) for every pair of
@@ -39,81 +79,103 @@ pub fn pair_forces(
     max_speed: f64,
     buffers: &mut PairBuffers,
 ) {
-    let window = time_step * max_speed;
-    let pairs = neighbors.pair_count();
-    buffers.force.resize(pairs, Vec3::zeros());
-    buffers.normal_cross_tangential.resize(pairs, Vec3::zeros());
+    debug_assert_eq!(buffers.results.len(), neighbors.pair_count());
     let bounds = neighbors.pair_chunk_bounds();
-    let start = &neighbors.pair_start;
-    let partner = &neighbors.pair_partner;
     let histories = split_at_bounds(&mut neighbors.pair_history, &bounds);
-    let forces = split_at_bounds(&mut buffers.force, &bounds);
-    let levers = split_at_bounds(&mut buffers.normal_cross_tangential, &bounds);
-    let n = particles.len();
-    let x = &particles.position;
-    let r = &particles.radius;
-    let inv_m = &particles.inverse_mass;
-    let mat = &particles.material;
+    let results = split_at_bounds(&mut buffers.results, &bounds);
+    let damping = &buffers.damping;
+    let chunk = PairChunkInputs {
+        particles,
+        predicted_velocity,
+        predicted_angular_velocity,
+        start: &neighbors.pair_start,
+        partner: &neighbors.pair_partner,
+        laws,
+        time_step,
+        window: time_step * max_speed,
+    };
     histories
         .into_par_iter()
-        .zip(forces)
-        .zip(levers)
+        .zip(results)
         .enumerate()
-        .for_each(|(c, ((hist, force), lever))| {
-            let first = c * CHUNK;
+        .for_each(|(c, (hist, out))| {
             let offset = bounds[c];
-            for i in first..(first + CHUNK).min(n) {
-                let (xi, ri) = (x[i], r[i]);
-                for p in start[i] as usize..start[i + 1] as usize {
-                    let k = p - offset;
-                    let j = partner[p] as usize;
-                    let sep = xi - x[j];
-                    let reach = ri + r[j];
-                    let d2 = sep.norm_squared();
-                    let reach_window = reach + window;
-                    if d2 >= reach_window * reach_window {
-                        hist[k] = Vec3::zeros();
-                        force[k] = Vec3::zeros();
-                        lever[k] = Vec3::zeros();
-                        continue;
-                    }
-                    let dist = d2.sqrt();
-                    let overlap = reach - dist;
-                    let normal = sep / dist;
-                    let v_rel = pair_relative_velocity(
-                        normal,
-                        predicted_velocity[i],
-                        predicted_velocity[j],
-                        ri,
-                        predicted_angular_velocity[i],
-                        r[j],
-                        predicted_angular_velocity[j],
-                    );
-                    let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), time_step);
-                    if overlap <= 0.0 {
-                        hist[k] = Vec3::zeros();
-                        if weight == 0.0 {
-                            force[k] = Vec3::zeros();
-                            lever[k] = Vec3::zeros();
-                            continue;
-                        }
-                    }
-                    let law = laws.get(mat[i] as usize, mat[j] as usize);
-                    let f = spring_dashpot_contact(
-                        law,
-                        normal,
-                        overlap,
-                        v_rel,
-                        effective_mass(inv_m[i], inv_m[j]),
-                        weight,
-                        time_step,
-                        &mut hist[k],
-                    );
-                    force[k] = f.force;
-                    lever[k] = f.normal_cross_tangential;
+            pair_chunk(
+                &chunk,
+                c * CHUNK,
+                &damping[offset..offset + hist.len()],
+                hist,
+                out,
+            )
+        });
+}
+
+/// Read-only inputs of [`pair_chunk`].
+struct PairChunkInputs<'a> {
+    particles: &'a Particles,
+    predicted_velocity: &'a [Vec3],
+    predicted_angular_velocity: &'a [Vec3],
+    start: &'a [u32],
+    partner: &'a [u32],
+    laws: &'a PairTable,
+    time_step: f64,
+    window: f64,
+}
+
+/// The pairs of particles `first..first + CHUNK`; the slices hold exactly their pairs.
+#[inline(never)]
+fn pair_chunk(
+    a: &PairChunkInputs<'_>,
+    first: usize,
+    damping: &[f64],
+    hist: &mut [Vec3],
+    out: &mut [PairResult],
+) {
+    let p = a.particles;
+    let (x, r, mat) = (&p.position, &p.radius, &p.material);
+    let (pv, pw) = (a.predicted_velocity, a.predicted_angular_velocity);
+    let n = p.len();
+    let offset = a.start[first] as usize;
+    let last = (first + CHUNK).min(n);
+    let mut q = 0;
+    for i in first..last {
+        let (xi, ri) = (x[i], r[i]);
+        let end = a.start[i + 1] as usize - offset;
+        while q < end {
+            let k = q;
+            q += 1;
+            let j = a.partner[k + offset] as usize;
+            let (h, res, eta) = (&mut hist[k], &mut out[k], damping[k]);
+            let sep = xi - x[j];
+            let reach = ri + r[j];
+            let d2 = sep.norm_squared();
+            let reach_window = reach + a.window;
+            if d2 >= reach_window * reach_window {
+                *h = Vec3::zeros();
+                *res = PairResult::default();
+                continue;
+            }
+            let dist = d2.sqrt();
+            let overlap = reach - dist;
+            let normal = sep * (1.0 / dist);
+            let v_rel = pair_relative_velocity(normal, pv[i], pv[j], ri, pw[i], r[j], pw[j]);
+            let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), a.time_step);
+            if overlap <= 0.0 {
+                *h = Vec3::zeros();
+                if weight == 0.0 {
+                    *res = PairResult::default();
+                    continue;
                 }
             }
-        });
+            let law = a.laws.get(mat[i] as usize, mat[j] as usize);
+            let f =
+                spring_dashpot_contact(law, normal, overlap, v_rel, weight * eta, a.time_step, h);
+            *res = PairResult {
+                force: f.force,
+                normal_cross_tangential: f.normal_cross_tangential,
+            };
+        }
+    }
 }
 
 /// Inputs of [`gather_and_kick`] besides the particles.
@@ -197,14 +259,15 @@ pub fn gather_and_kick(
                 let i = first + k;
                 let mut fi = g.gravity * mass[i];
                 let mut lever = Vec3::zeros();
-                for p in pair_start[i] as usize..pair_start[i + 1] as usize {
-                    fi += g.buffers.force[p];
-                    lever += g.buffers.normal_cross_tangential[p];
+                for res in &g.buffers.results[pair_start[i] as usize..pair_start[i + 1] as usize] {
+                    fi += res.force;
+                    lever += res.normal_cross_tangential;
                 }
-                for q in incoming_start[i] as usize..incoming_start[i + 1] as usize {
-                    let p = incoming_pair[q] as usize;
-                    fi -= g.buffers.force[p];
-                    lever += g.buffers.normal_cross_tangential[p];
+                for &p in &incoming_pair[incoming_start[i] as usize..incoming_start[i + 1] as usize]
+                {
+                    let res = &g.buffers.results[p as usize];
+                    fi -= res.force;
+                    lever += res.normal_cross_tangential;
                 }
                 let mut ti = lever * -radius[i];
                 for e in wall_start[i] as usize..wall_start[i + 1] as usize {
@@ -236,8 +299,7 @@ pub fn gather_and_kick(
                         normal,
                         overlap * grad_len,
                         v_rel,
-                        mass[i],
-                        weight,
+                        weight * normal_damping(law, mass[i]),
                         g.time_step,
                         h,
                     );

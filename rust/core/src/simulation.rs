@@ -4,7 +4,7 @@
 use crate::contact::effective_mass;
 use crate::diagnostics::{ordered_sum, ordered_sum3, Diagnostics};
 use crate::error::{require_finite3, require_positive, DemError, Result};
-use crate::forces::{gather_and_kick, pair_forces, GatherInputs, PairBuffers};
+use crate::forces::{gather_and_kick, pair_damping, pair_forces, GatherInputs, PairBuffers};
 use crate::integrate::{kick_and_drift, DriftBounds, KickDrift};
 use crate::material::{ContactParameters, Material, PairTable};
 use crate::neighbor::NeighborList;
@@ -363,6 +363,12 @@ impl Simulation {
         permute(&mut self.workspace.predicted_velocity, &order);
         permute(&mut self.workspace.predicted_angular_velocity, &order);
         self.neighbors.build(&self.particles, &self.walls, &order);
+        pair_damping(
+            &self.particles,
+            &self.neighbors,
+            &self.laws,
+            &mut self.workspace.pairs,
+        );
     }
 
     fn compute_pair_forces(&mut self) {

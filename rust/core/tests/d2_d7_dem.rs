@@ -15,12 +15,13 @@ fn seed_dt(fraction: f64) -> TimeStep {
 #[test]
 fn d2_bounce_sequence() {
     let h0 = 0.020;
-    // At Δt = t_c/50 (the D1 bound: restitution within 1e-3, measured 2.4e-4 at e = 0.9).
+    // Apex n compounds 2n restitution errors: at Δt = t_c/50 (2.1e-4 each, D1) the third apex
+    // is 0.14 % low, so the sequence runs at t_c/100 (5e-5 each, 0.03 % at the third).
     let cfg = config(
         material(0.9, 0.3),
         vec![plane([0.0; 3], [0.0, 0.0, 1.0])],
         [0.0, 0.0, -G],
-        seed_dt(0.02),
+        seed_dt(0.01),
     );
     let mut sim = Simulation::new(&input(&[[0.0, 0.0, R + h0]], &[[0.0; 3]]), cfg).unwrap();
     let mut apexes = Vec::new();
@@ -44,8 +45,8 @@ fn d2_bounce_sequence() {
             a * 1e3,
             exact * 1e3
         );
-        // Restitution error 2.4e-4 doubles in a height ratio; gravity during the contact adds
-        // g/(ω v) ~ 3e-4: 1e-3 holds it.
+        // 2n restitution errors of 5e-5 plus gravity during the contacts (g/(ω v) ~ 3e-4):
+        // 1e-3 holds it.
         assert!((a / exact - 1.0).abs() < 1e-3, "apex {n}: {a} vs {exact}");
         assert!((a - e).abs() < 0.01e-3);
     }

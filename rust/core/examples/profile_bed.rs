@@ -1,0 +1,92 @@
+//! A profiling harness (not the benchmark of record, which is benchmarks/dem_packed_bed.py):
+//! pours N seed particles from a loose lattice into a walled box, lets them settle for a
+//! number of steps, then times further steps and prints the cost per stage.
+//!
+//!     cargo run --release --example profile_bed -- 20000 30000 2000 2
+//!     (particles, settle steps, timed steps, threads)
+
+use demcfd_core::{
+    Material, ParticleInput, PlaneWall, Simulation, SimulationConfig, Stage, TimeStep, Wall,
+    WallShape,
+};
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<usize> = std::env::args()
+        .skip(1)
+        .map(|a| a.parse().expect("integer argument"))
+        .collect();
+    let (n, settle, timed, threads) = (args[0], args[1], args[2], args[3]);
+    let d = 250e-6;
+    let side = (n as f64 * std::f64::consts::PI / 6.0 * d * d * d / 0.6 / (12.0 * d)).sqrt();
+    let spacing = 1.25 * d;
+    let per_row = ((side - d) / spacing) as usize;
+    let mut input = ParticleInput::default();
+    let mut s = 1u64;
+    let mut rnd = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    'fill: for k in 0.. {
+        for j in 0..per_row {
+            for i in 0..per_row {
+                if input.positions.len() == n {
+                    break 'fill;
+                }
+                let mut c = |m: usize| (m as f64 + 0.5) * spacing + 0.2 * d * rnd();
+                input.positions.push([c(i), c(j), c(k)]);
+                input
+                    .velocities
+                    .push([0.02 * rnd(), 0.02 * rnd(), 0.02 * rnd()]);
+                input.radii.push(d / 2.0);
+            }
+        }
+    }
+    let plane = |p: [f64; 3], nrm: [f64; 3]| Wall {
+        shape: WallShape::Plane(PlaneWall::new(p, nrm).unwrap()),
+        material: 0,
+    };
+    let walls = vec![
+        plane([0.0; 3], [0.0, 0.0, 1.0]),
+        plane([0.0; 3], [1.0, 0.0, 0.0]),
+        plane([side, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+        plane([0.0; 3], [0.0, 1.0, 0.0]),
+        plane([0.0, side, 0.0], [0.0, -1.0, 0.0]),
+    ];
+    let config = SimulationConfig {
+        materials: vec![Material::seed()],
+        walls,
+        time_step: TimeStep::FractionOfContactTime(0.05),
+        threads: Some(threads),
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(&input, config).unwrap();
+    sim.step_n(settle as u64).unwrap();
+
+    let before = sim.timers().clone();
+    let builds = sim.neighbors().builds;
+    let t = Instant::now();
+    sim.step_n(timed as u64).unwrap();
+    let wall = t.elapsed().as_secs_f64();
+    let rate = (n * timed) as f64 / wall;
+    println!(
+        "N = {n}, {threads} thread(s): {:.2} M particle-steps/s, {:.1} ns/particle-step, {:.2} pairs/particle, {} rebuilds in {timed} steps, {} contacts",
+        rate / 1e6,
+        1e9 / rate,
+        sim.neighbors().pair_count() as f64 / n as f64,
+        sim.neighbors().builds - builds,
+        sim.diagnostics().pair_contacts
+    );
+    for stage in Stage::ALL {
+        let dt =
+            (sim.timers().elapsed[stage as usize] - before.elapsed[stage as usize]).as_secs_f64();
+        println!(
+            "  {:<20} {:8.3} s  {:6.1} ns/particle-step",
+            stage.name(),
+            dt,
+            dt * 1e9 / (n * timed) as f64
+        );
+    }
+}
