@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 import demcfd
+from demcfd.beds import box_walls, loose_lattice
 
 DIAMETER = 250e-6  # [m]
 
@@ -26,32 +27,16 @@ DIAMETER = 250e-6  # [m]
 def build(particles: int, threads: int | None, seed: int = 0) -> tuple[demcfd.Simulation, float]:
     """A loose jittered lattice of `particles` seed particles above the floor of a square
     box sized for a bed about 12 diameters deep; returns the simulation and the box side [m]."""
-    r = DIAMETER / 2
     bed_depth = 12 * DIAMETER
     side = float(np.sqrt(particles * np.pi / 6 * DIAMETER**3 / 0.6 / bed_depth))
-    spacing = 1.25 * DIAMETER
-    per_row = max(int((side - DIAMETER) / spacing), 1)
-    layers = int(np.ceil(particles / per_row**2))
-    i, j, k = np.meshgrid(np.arange(per_row), np.arange(per_row), np.arange(layers), indexing="ij")
-    lattice = np.stack([i.ravel(), j.ravel(), k.ravel()], axis=1)[:particles] * spacing
-    rng = np.random.default_rng(seed)
-    jitter = rng.uniform(-0.1, 0.1, lattice.shape) * DIAMETER
-    positions = lattice + (r + 0.5 * (spacing - DIAMETER)) + jitter
-    positions[:, :2] += 0.5 * (side - per_row * spacing)
-    velocities = rng.normal(0.0, 0.02, positions.shape)
-    walls = [
-        demcfd.PlaneWall((0, 0, 0), (0, 0, 1)),
-        demcfd.PlaneWall((0, 0, 0), (1, 0, 0)),
-        demcfd.PlaneWall((side, 0, 0), (-1, 0, 0)),
-        demcfd.PlaneWall((0, 0, 0), (0, 1, 0)),
-        demcfd.PlaneWall((0, side, 0), (0, -1, 0)),
-    ]
+    positions = loose_lattice(particles, DIAMETER, side, seed=seed)
+    velocities = np.random.default_rng(seed + 1).normal(0.0, 0.02, positions.shape)
     sim = demcfd.Simulation(
         positions,
-        np.full(particles, r),
+        np.full(particles, DIAMETER / 2),
         material=demcfd.Material.seed(),
         velocities=velocities,
-        walls=walls,
+        walls=box_walls(side, side),
         time_step_fraction=0.05,
         threads=threads,
     )

@@ -5,10 +5,7 @@
 //!     cargo run --release --example profile_bed -- 20000 30000 2000 2
 //!     (particles, settle steps, timed steps, threads)
 
-use demcfd_core::{
-    Material, ParticleInput, PlaneWall, Simulation, SimulationConfig, Stage, TimeStep, Wall,
-    WallShape,
-};
+use demcfd_core::{Material, ParticleInput, PlaneWall, Simulation, SimulationConfig, Stage, TimeStep, Wall, WallShape};
 use std::time::Instant;
 
 fn main() {
@@ -24,9 +21,7 @@ fn main() {
     let mut input = ParticleInput::default();
     let mut s = 1u64;
     let mut rnd = || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
     'fill: for k in 0.. {
@@ -37,9 +32,7 @@ fn main() {
                 }
                 let mut c = |m: usize| (m as f64 + 0.5) * spacing + 0.2 * d * rnd();
                 input.positions.push([c(i), c(j), c(k)]);
-                input
-                    .velocities
-                    .push([0.02 * rnd(), 0.02 * rnd(), 0.02 * rnd()]);
+                input.velocities.push([0.02 * rnd(), 0.02 * rnd(), 0.02 * rnd()]);
                 input.radii.push(d / 2.0);
             }
         }
@@ -80,8 +73,7 @@ fn main() {
         sim.diagnostics().pair_contacts
     );
     for stage in Stage::ALL {
-        let dt =
-            (sim.timers().elapsed[stage as usize] - before.elapsed[stage as usize]).as_secs_f64();
+        let dt = (sim.timers().elapsed[stage as usize] - before.elapsed[stage as usize]).as_secs_f64();
         println!(
             "  {:<20} {:8.3} s  {:6.1} ns/particle-step",
             stage.name(),

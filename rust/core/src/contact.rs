@@ -17,8 +17,10 @@
 //!   tangential history is then erased. The Coulomb limit uses the compressive part only,
 //!   μ max(F_n, 0), so a tensile instant transmits no friction.
 
+use crate::lanes::{Real, V3};
 use crate::material::PairLaw;
 use crate::Vec3;
+use wide::f64x4;
 
 /// Force of one contact on particle i.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,7 +59,6 @@ pub struct ContactForce {
 /// References: Cundall & Strack, Géotechnique 29 (1979); Tsuji et al., Powder Technol. 71
 /// (1992); the tangential update follows LAMMPS `pair gran/hooke/history`.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 pub fn spring_dashpot_contact(
     law: &PairLaw,
     normal: Vec3,
@@ -67,47 +68,105 @@ pub fn spring_dashpot_contact(
     time_step: f64,
     history: &mut Vec3,
 ) -> ContactForce {
+    let mut h = V3::from(*history);
+    let (force, lever, normal_force) = spring_dashpot(
+        &LawLanes::from(law),
+        V3::from(normal),
+        spring_displacement,
+        V3::from(relative_velocity),
+        damping,
+        time_step,
+        &mut h,
+    );
+    *history = h.into();
+    ContactForce {
+        force: force.into(),
+        normal_cross_tangential: lever.into(),
+        normal_force,
+    }
+}
+
+/// The parameters of [`PairLaw`] that the kernel reads, per lane.
+#[derive(Debug, Clone, Copy)]
+pub struct LawLanes<T> {
+    /// k \[N/m\].
+    pub stiffness: T,
+    /// k_t \[N/m\].
+    pub tangential_stiffness: T,
+    /// η_t/η \[-\].
+    pub tangential_damping_ratio: T,
+    /// μ \[-\].
+    pub friction: T,
+}
+
+impl From<&PairLaw> for LawLanes<f64> {
+    #[inline(always)]
+    fn from(l: &PairLaw) -> Self {
+        LawLanes {
+            stiffness: l.stiffness,
+            tangential_stiffness: l.tangential_stiffness,
+            tangential_damping_ratio: l.tangential_damping_ratio,
+            friction: l.friction,
+        }
+    }
+}
+
+impl LawLanes<f64x4> {
+    /// The laws of four contacts as lanes.
+    #[inline(always)]
+    pub fn pack(l: [&PairLaw; 4]) -> Self {
+        let get = |f: fn(&PairLaw) -> f64| f64x4::new([f(l[0]), f(l[1]), f(l[2]), f(l[3])]);
+        LawLanes {
+            stiffness: get(|l| l.stiffness),
+            tangential_stiffness: get(|l| l.tangential_stiffness),
+            tangential_damping_ratio: get(|l| l.tangential_damping_ratio),
+            friction: get(|l| l.friction),
+        }
+    }
+}
+
+/// [`spring_dashpot_contact`] for one contact (`f64`) or four at once (`f64x4`), written with
+/// selects instead of branches; returns (F, n × F_t, F_n). Arguments as there.
+#[inline(always)]
+pub fn spring_dashpot<T: Real>(
+    law: &LawLanes<T>,
+    normal: V3<T>,
+    spring_displacement: T,
+    relative_velocity: V3<T>,
+    damping: T,
+    time_step: T,
+    history: &mut V3<T>,
+) -> (V3<T>, V3<T>, T) {
+    let (zero, one) = (T::splat(0.0), T::splat(1.0));
     let eta = damping;
-    let vn = relative_velocity.dot(&normal);
-    let normal_force = law.stiffness * spring_displacement.max(0.0) - eta * vn;
-    let vt = relative_velocity - normal * vn;
+    let vn = relative_velocity.dot(normal);
+    let normal_force = law.stiffness * spring_displacement.max(zero) - eta * vn;
+    let vt = relative_velocity - normal.scale(vn);
+    let in_contact = spring_displacement.gt(zero);
+
+    // Rotate the history into the current tangent plane, keeping its magnitude. When the
+    // normal has turned so little that the length lost by projecting is below round-off
+    // ((δ_t·n)² <= 1e-16 |δ_t|²), the projection alone is that rotation.
+    let h = *history;
+    let along = h.dot(normal);
+    let old_len2 = h.norm_squared();
+    let projected = h - normal.scale(along);
+    let new_len2 = projected.norm_squared();
+    let rescale = T::and((along * along).gt(T::splat(1e-16) * old_len2), new_len2.gt(zero));
+    let factor = T::select(rescale, (old_len2 / new_len2).sqrt(), one);
+    let rotated = projected.scale(factor) + vt.scale(time_step);
+    let h = V3::select(in_contact, rotated, h);
 
     let kt = law.tangential_stiffness;
     let eta_t = eta * law.tangential_damping_ratio;
-    let mut h = *history;
-    if spring_displacement > 0.0 {
-        // Rotate the history into the current tangent plane, keeping its magnitude. When the
-        // normal has turned so little that the length lost by projecting is below round-off
-        // ((δ_t·n)² <= 1e-16 |δ_t|²), the projection alone is that rotation.
-        let along = h.dot(&normal);
-        if along != 0.0 {
-            let old_len2 = h.norm_squared();
-            h -= normal * along;
-            if along * along > 1e-16 * old_len2 {
-                let new_len2 = h.norm_squared();
-                if new_len2 > 0.0 {
-                    h *= (old_len2 / new_len2).sqrt();
-                }
-            }
-        }
-        h += vt * time_step;
-    }
-    let mut ft = -(h * kt) - vt * eta_t;
-    let limit = law.friction * normal_force.max(0.0);
-    let ft2 = ft.norm_squared();
-    if ft2 > limit * limit {
-        ft *= limit / ft2.sqrt();
-        if spring_displacement > 0.0 {
-            h = -(ft + vt * eta_t) / kt;
-        }
-    }
-    *history = h;
-
-    ContactForce {
-        force: normal * normal_force + ft,
-        normal_cross_tangential: normal.cross(&ft),
-        normal_force,
-    }
+    let trial = -h.scale(kt) - vt.scale(eta_t);
+    let limit = law.friction * normal_force.max(zero);
+    let trial2 = trial.norm_squared();
+    let slip = trial2.gt(limit * limit);
+    let ft = trial.scale(T::select(slip, limit / trial2.sqrt(), one));
+    let on_limit = -(ft + vt.scale(eta_t)).scale(one / kt);
+    *history = V3::select(T::and(slip, in_contact), on_limit, h);
+    (normal.scale(normal_force) + ft, normal.cross(ft), normal_force)
 }
 
 /// The dashpot's share w of the kick window [t − Δt/2, t + Δt/2] of a step at time t.
@@ -125,15 +184,14 @@ pub fn spring_dashpot_contact(
 ///
 /// `overlap` δ \[m\] (negative: gap), `normal_velocity` v_n = v_rel·n \[m/s\], `time_step` Δt \[s\].
 #[inline(always)]
-pub fn dashpot_window_weight(overlap: f64, normal_velocity: f64, time_step: f64) -> f64 {
-    let half_sweep = 0.5 * normal_velocity.abs() * time_step;
-    if overlap >= half_sweep {
-        1.0
-    } else if overlap <= -half_sweep {
-        0.0
-    } else {
-        0.5 + 0.5 * overlap / half_sweep
-    }
+pub fn dashpot_window_weight<T: Real>(overlap: T, normal_velocity: T, time_step: T) -> T {
+    let half_sweep = T::splat(0.5) * normal_velocity.abs() * time_step;
+    let ramp = T::splat(0.5) + T::splat(0.5) * overlap / half_sweep;
+    T::select(
+        overlap.ge(half_sweep),
+        T::splat(1.0),
+        T::select(overlap.le(-half_sweep), T::splat(0.0), ramp),
+    )
 }
 
 /// Effective mass m* = m_i m_j / (m_i + m_j) \[kg\] from the inverse masses \[1/kg\].
@@ -161,8 +219,7 @@ pub fn pair_relative_velocity(
     radius_j: f64,
     angular_velocity_j: Vec3,
 ) -> Vec3 {
-    (velocity_i - velocity_j)
-        - (angular_velocity_i * radius_i + angular_velocity_j * radius_j).cross(&normal)
+    (velocity_i - velocity_j) - (angular_velocity_i * radius_i + angular_velocity_j * radius_j).cross(&normal)
 }
 
 #[cfg(test)]
@@ -257,24 +314,8 @@ mod tests {
         let v = Vec3::new(0.01, -0.3, 0.2);
         let mut hi = Vec3::new(1e-8, 2e-8, -1e-8);
         let mut hj = -hi;
-        let fi = spring_dashpot_contact(
-            &l,
-            n,
-            2e-6,
-            v,
-            0.7 * normal_damping(&l, 1e-8),
-            1e-6,
-            &mut hi,
-        );
-        let fj = spring_dashpot_contact(
-            &l,
-            -n,
-            2e-6,
-            -v,
-            0.7 * normal_damping(&l, 1e-8),
-            1e-6,
-            &mut hj,
-        );
+        let fi = spring_dashpot_contact(&l, n, 2e-6, v, 0.7 * normal_damping(&l, 1e-8), 1e-6, &mut hi);
+        let fj = spring_dashpot_contact(&l, -n, 2e-6, -v, 0.7 * normal_damping(&l, 1e-8), 1e-6, &mut hj);
         assert_eq!(fi.force, -fj.force);
         assert_eq!(hi, -hj);
         assert_eq!(fi.normal_cross_tangential, fj.normal_cross_tangential);

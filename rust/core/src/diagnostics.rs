@@ -62,9 +62,6 @@ pub struct Diagnostics {
 impl Diagnostics {
     /// Kinetic + rotational + elastic + gravitational energy \[J\].
     pub fn total_energy(&self) -> f64 {
-        self.kinetic_energy
-            + self.rotational_energy
-            + self.elastic_energy
-            + self.gravitational_energy
+        self.kinetic_energy + self.rotational_energy + self.elastic_energy + self.gravitational_energy
     }
 }

@@ -37,11 +37,7 @@ pub enum DemError {
 
 impl DemError {
     /// Shorthand for [`DemError::InvalidInput`].
-    pub fn invalid(
-        field: impl Into<String>,
-        problem: impl Into<String>,
-        allowed: impl Into<String>,
-    ) -> Self {
+    pub fn invalid(field: impl Into<String>, problem: impl Into<String>, allowed: impl Into<String>) -> Self {
         DemError::InvalidInput {
             field: field.into(),
             problem: problem.into(),
@@ -58,11 +54,7 @@ pub fn require_positive(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(DemError::invalid(
-            field,
-            format!("got {value}"),
-            "finite and > 0",
-        ))
+        Err(DemError::invalid(field, format!("got {value}"), "finite and > 0"))
     }
 }
 
@@ -71,11 +63,7 @@ pub fn require_non_negative(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(DemError::invalid(
-            field,
-            format!("got {value}"),
-            "finite and >= 0",
-        ))
+        Err(DemError::invalid(field, format!("got {value}"), "finite and >= 0"))
     }
 }
 
@@ -84,10 +72,6 @@ pub fn require_finite3(field: &str, value: [f64; 3]) -> Result<()> {
     if value.iter().all(|c| c.is_finite()) {
         Ok(())
     } else {
-        Err(DemError::invalid(
-            field,
-            format!("got {value:?}"),
-            "finite components",
-        ))
+        Err(DemError::invalid(field, format!("got {value:?}"), "finite components"))
     }
 }

@@ -3,16 +3,16 @@
 //! pair forces, adds gravity and its wall contacts, and takes the second half kick. Fixed
 //! chunks and a fixed gather order make the result bit-identical for any thread count.
 
-use crate::contact::{
-    dashpot_window_weight, effective_mass, normal_damping, pair_relative_velocity,
-    spring_dashpot_contact,
-};
+use crate::contact::{dashpot_window_weight, effective_mass, normal_damping, spring_dashpot_contact};
+use crate::contact::{spring_dashpot, LawLanes};
+use crate::lanes::{lane, pack, Real, V3};
 use crate::material::PairTable;
 use crate::neighbor::{split_at_bounds, NeighborList, CHUNK};
 use crate::particles::Particles;
 use crate::walls::Wall;
 use crate::Vec3;
 use rayon::prelude::*;
+use wide::f64x4;
 
 /// The result of one pair, as the gather reads it.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -34,18 +34,11 @@ pub struct PairBuffers {
 
 /// Computes the normal dashpot η of every pair of the lists (after each rebuild): it depends
 /// only on the two masses and materials, so the step loop need not take square roots for it.
-pub fn pair_damping(
-    particles: &Particles,
-    neighbors: &NeighborList,
-    laws: &PairTable,
-    buffers: &mut PairBuffers,
-) {
+pub fn pair_damping(particles: &Particles, neighbors: &NeighborList, laws: &PairTable, buffers: &mut PairBuffers) {
     let n = particles.len();
     let (inv_m, mat) = (&particles.inverse_mass, &particles.material);
     buffers.damping.resize(neighbors.pair_count(), 0.0);
-    buffers
-        .results
-        .resize(neighbors.pair_count(), PairResult::default());
+    buffers.results.resize(neighbors.pair_count(), PairResult::default());
     let bounds = neighbors.pair_chunk_bounds();
     split_at_bounds(&mut buffers.damping, &bounds)
         .into_par_iter()
@@ -100,13 +93,7 @@ pub fn pair_forces(
         .enumerate()
         .for_each(|(c, (hist, out))| {
             let offset = bounds[c];
-            pair_chunk(
-                &chunk,
-                c * CHUNK,
-                &damping[offset..offset + hist.len()],
-                hist,
-                out,
-            )
+            pair_chunk(&chunk, c * CHUNK, &damping[offset..offset + hist.len()], hist, out)
         });
 }
 
@@ -122,57 +109,105 @@ struct PairChunkInputs<'a> {
     window: f64,
 }
 
+/// Contacts gathered before they are evaluated four at a time.
+const BATCH: usize = 64;
+
 /// The pairs of particles `first..first + CHUNK`; the slices hold exactly their pairs.
+///
+/// A first pass tests distances (scalar, cheap) and erases pairs that are out of reach; pairs
+/// within reach are collected and evaluated four at a time by the lane kernel
+/// ([`spring_dashpot`]), which gives each pair the same bits as a one-at-a-time evaluation.
 #[inline(never)]
-fn pair_chunk(
-    a: &PairChunkInputs<'_>,
-    first: usize,
-    damping: &[f64],
-    hist: &mut [Vec3],
-    out: &mut [PairResult],
-) {
+fn pair_chunk(a: &PairChunkInputs<'_>, first: usize, damping: &[f64], hist: &mut [Vec3], out: &mut [PairResult]) {
     let p = a.particles;
-    let (x, r, mat) = (&p.position, &p.radius, &p.material);
-    let (pv, pw) = (a.predicted_velocity, a.predicted_angular_velocity);
+    let (x, r) = (&p.position, &p.radius);
     let n = p.len();
     let offset = a.start[first] as usize;
     let last = (first + CHUNK).min(n);
+    let mut batch = [(0u32, 0u32, 0u32); BATCH];
+    let mut len = 0;
     let mut q = 0;
     for i in first..last {
         let (xi, ri) = (x[i], r[i]);
         let end = a.start[i + 1] as usize - offset;
         while q < end {
-            let k = q;
-            q += 1;
-            let j = a.partner[k + offset] as usize;
-            let (h, res, eta) = (&mut hist[k], &mut out[k], damping[k]);
-            let sep = xi - x[j];
-            let reach = ri + r[j];
-            let d2 = sep.norm_squared();
-            let reach_window = reach + a.window;
-            if d2 >= reach_window * reach_window {
-                *h = Vec3::zeros();
-                *res = PairResult::default();
-                continue;
-            }
-            let dist = d2.sqrt();
-            let overlap = reach - dist;
-            let normal = sep * (1.0 / dist);
-            let v_rel = pair_relative_velocity(normal, pv[i], pv[j], ri, pw[i], r[j], pw[j]);
-            let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), a.time_step);
-            if overlap <= 0.0 {
-                *h = Vec3::zeros();
-                if weight == 0.0 {
-                    *res = PairResult::default();
-                    continue;
+            let j = a.partner[q + offset] as usize;
+            let reach = ri + r[j] + a.window;
+            if (xi - x[j]).norm_squared() >= reach * reach {
+                hist[q] = Vec3::zeros();
+                out[q] = PairResult::default();
+            } else {
+                batch[len] = (i as u32, j as u32, q as u32);
+                len += 1;
+                if len == BATCH {
+                    contact_batch(a, &batch[..len], damping, hist, out);
+                    len = 0;
                 }
             }
-            let law = a.laws.get(mat[i] as usize, mat[j] as usize);
-            let f =
-                spring_dashpot_contact(law, normal, overlap, v_rel, weight * eta, a.time_step, h);
-            *res = PairResult {
-                force: f.force,
-                normal_cross_tangential: f.normal_cross_tangential,
+            q += 1;
+        }
+    }
+    contact_batch(a, &batch[..len], damping, hist, out);
+}
+
+/// Evaluates the contacts `(i, j, pair)` of `batch` four at a time (the last group padded by
+/// repeating its last contact, whose copies are not stored).
+///
+/// Indices come from the neighbour list, whose build guarantees `i, j < N` and pair indices
+/// within this chunk's slices; they are checked in debug builds and read unchecked here (the
+/// loads of this loop are a third of its instructions otherwise).
+#[inline(always)]
+fn contact_batch(
+    a: &PairChunkInputs<'_>,
+    batch: &[(u32, u32, u32)],
+    damping: &[f64],
+    hist: &mut [Vec3],
+    out: &mut [PairResult],
+) {
+    let p = a.particles;
+    let (x, r, mat) = (&p.position[..], &p.radius[..], &p.material[..]);
+    let (pv, pw) = (a.predicted_velocity, a.predicted_angular_velocity);
+    let n = x.len();
+    debug_assert!(r.len() == n && mat.len() == n && pv.len() == n && pw.len() == n);
+    let dt = f64x4::splat(a.time_step);
+    let zero = f64x4::splat(0.0);
+    for group in batch.chunks(4) {
+        let idx: [(usize, usize, usize); 4] = std::array::from_fn(|l| {
+            let (i, j, k) = group[l.min(group.len() - 1)];
+            debug_assert!((i as usize) < n && (j as usize) < n && (k as usize) < hist.len());
+            (i as usize, j as usize, k as usize)
+        });
+        // SAFETY: every index was checked against the array lengths above (debug) and is
+        // guaranteed in range by the neighbour-list build; hist, out and damping share length.
+        let (sep, dv, spin, h0, ri, rj, eta0, law) = unsafe {
+            let at = |v: &[Vec3], m: usize| *v.get_unchecked(m);
+            let sep = pack(idx.map(|(i, j, _)| at(x, i) - at(x, j)));
+            let dv = pack(idx.map(|(i, j, _)| at(pv, i) - at(pv, j)));
+            let spin = pack(idx.map(|(i, j, _)| at(pw, i) * *r.get_unchecked(i) + at(pw, j) * *r.get_unchecked(j)));
+            let h0 = pack(idx.map(|(_, _, k)| at(hist, k)));
+            let ri = f64x4::new(idx.map(|(i, _, _)| *r.get_unchecked(i)));
+            let rj = f64x4::new(idx.map(|(_, j, _)| *r.get_unchecked(j)));
+            let eta0 = f64x4::new(idx.map(|(_, _, k)| *damping.get_unchecked(k)));
+            let law = LawLanes::pack(idx.map(|(i, j, _)| {
+                a.laws
+                    .get(*mat.get_unchecked(i) as usize, *mat.get_unchecked(j) as usize)
+            }));
+            (sep, dv, spin, h0, ri, rj, eta0, law)
+        };
+        let dist = sep.norm_squared().sqrt();
+        let overlap = ri + rj - dist;
+        let normal = sep.scale(f64x4::splat(1.0) / dist);
+        let v_rel = dv - spin.cross(normal);
+        let weight = dashpot_window_weight(overlap, v_rel.dot(normal), dt);
+        // Out of contact (only the dashpot's window share acts): no history.
+        let mut h = V3::select(overlap.gt(zero), h0, V3::zero());
+        let (force, lever, _) = spring_dashpot(&law, normal, overlap, v_rel, weight * eta0, dt, &mut h);
+        for (l, &(_, _, k)) in group.iter().enumerate() {
+            let k = k as usize;
+            hist[k] = lane(&h, l);
+            out[k] = PairResult {
+                force: lane(&force, l),
+                normal_cross_tangential: lane(&lever, l),
             };
         }
     }
@@ -208,11 +243,7 @@ pub struct GatherInputs<'a> {
 /// δ |∇φ| (δ = r + φ(x)) and effective mass m* = m (SPEC §4.1).
 ///
 /// Returns the first slot whose force or velocity is not finite, if any.
-pub fn gather_and_kick(
-    particles: &mut Particles,
-    neighbors: &mut NeighborList,
-    g: GatherInputs<'_>,
-) -> Option<usize> {
+pub fn gather_and_kick(particles: &mut Particles, neighbors: &mut NeighborList, g: GatherInputs<'_>) -> Option<usize> {
     let n = particles.len();
     let wall_bounds: Vec<usize> = (0..n)
         .step_by(CHUNK)
@@ -263,8 +294,7 @@ pub fn gather_and_kick(
                     fi += res.force;
                     lever += res.normal_cross_tangential;
                 }
-                for &p in &incoming_pair[incoming_start[i] as usize..incoming_start[i + 1] as usize]
-                {
+                for &p in &incoming_pair[incoming_start[i] as usize..incoming_start[i + 1] as usize] {
                     let res = &g.buffers.results[p as usize];
                     fi -= res.force;
                     lever += res.normal_cross_tangential;
@@ -312,12 +342,9 @@ pub fn gather_and_kick(
                     v[k] += fi * (half * inverse_mass[i]);
                     w[k] += ti * (half * inverse_inertia[i]);
                 }
-                let finite = fi
-                    .iter()
-                    .chain(ti.iter())
-                    .chain(v[k].iter())
-                    .chain(w[k].iter())
-                    .all(|c| c.is_finite());
+                // One test for all twelve components: a sum is finite only if every term is
+                // (an overflow of the sum itself would flag a state that is blowing up anyway).
+                let finite = (fi.sum() + ti.sum() + v[k].sum() + w[k].sum()).is_finite();
                 if !finite && bad.is_none() {
                     bad = Some(i);
                 }

@@ -76,9 +76,7 @@ pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> DriftBounds {
                 bounds.max_displacement_squared = bounds.max_displacement_squared.max(d2);
                 let speed2 = pv[k].norm_squared();
                 bounds.max_speed_squared = bounds.max_speed_squared.max(speed2);
-                if !(d2 + speed2 + pw[k].norm_squared()).is_finite()
-                    && bounds.first_non_finite.is_none()
-                {
+                if !(d2 + speed2 + pw[k].norm_squared()).is_finite() && bounds.first_non_finite.is_none() {
                     bounds.first_non_finite = Some(i);
                 }
             }

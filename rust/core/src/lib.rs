@@ -13,6 +13,7 @@ pub mod diagnostics;
 pub mod error;
 pub mod forces;
 pub mod integrate;
+pub mod lanes;
 pub mod material;
 pub mod neighbor;
 pub mod particles;

@@ -136,10 +136,7 @@ impl PairLaw {
             stiffness: 2.0 * a.stiffness * b.stiffness / (a.stiffness + b.stiffness),
             restitution: mean(a.restitution, b.restitution),
             friction: mean(a.friction, b.friction),
-            tangential_stiffness_ratio: mean(
-                a.tangential_stiffness_ratio,
-                b.tangential_stiffness_ratio,
-            ),
+            tangential_stiffness_ratio: mean(a.tangential_stiffness_ratio, b.tangential_stiffness_ratio),
             tangential_damping_ratio: mean(a.tangential_damping_ratio, b.tangential_damping_ratio),
         })
     }
@@ -189,11 +186,7 @@ impl PairTable {
         let mut laws = Vec::with_capacity(count * count);
         for a in materials {
             for b in materials {
-                laws.push(if a == b {
-                    PairLaw::new(a)
-                } else {
-                    PairLaw::mixed(a, b)
-                });
+                laws.push(if a == b { PairLaw::new(a) } else { PairLaw::mixed(a, b) });
             }
         }
         PairTable { count, laws }

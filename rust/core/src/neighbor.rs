@@ -116,18 +116,13 @@ impl NeighborList {
     /// True when some particle moved more than skin/2 since the last build, given the largest
     /// squared displacement `max_displacement_squared` \[m²\].
     pub fn needs_rebuild(&self, max_displacement_squared: f64) -> bool {
-        self.builds == 0
-            || max_displacement_squared.is_nan()
-            || 4.0 * max_displacement_squared > self.skin * self.skin
+        self.builds == 0 || max_displacement_squared.is_nan() || 4.0 * max_displacement_squared > self.skin * self.skin
     }
 
     /// Pair offsets of the fixed particle chunks (for splitting per-pair arrays).
     pub fn pair_chunk_bounds(&self) -> Vec<usize> {
         let n = self.pair_start.len() - 1;
-        let mut b: Vec<usize> = (0..n)
-            .step_by(CHUNK)
-            .map(|i| self.pair_start[i] as usize)
-            .collect();
+        let mut b: Vec<usize> = (0..n).step_by(CHUNK).map(|i| self.pair_start[i] as usize).collect();
         b.push(self.pair_start[n] as usize);
         b
     }
@@ -153,20 +148,12 @@ impl NeighborList {
         // Bound the cell count (a far-flung particle must not blow up memory): coarser cells
         // are still correct, only slower.
         let max_cells = (4 * n).max(64) as f64;
-        let count = |c: f64| {
-            (0..3)
-                .map(|k| (extent[k] / c).floor() + 1.0)
-                .product::<f64>()
-        };
+        let count = |c: f64| (0..3).map(|k| (extent[k] / c).floor() + 1.0).product::<f64>();
         while count(cell) > max_cells {
             cell *= (count(cell) / max_cells).cbrt().max(1.01);
         }
         let mut axes = [0usize, 1, 2];
-        axes.sort_by(|&a, &b| {
-            extent[b]
-                .partial_cmp(&extent[a])
-                .unwrap_or(std::cmp::Ordering::Equal)
-        });
+        axes.sort_by(|&a, &b| extent[b].partial_cmp(&extent[a]).unwrap_or(std::cmp::Ordering::Equal));
         let dims = axes.map(|a| (extent[a] / cell).floor() as usize + 1);
         let mut grid = CellGrid {
             origin: lo,
@@ -238,21 +225,14 @@ impl NeighborList {
                             if i1 < 0 || i1 >= grid.dims[1] as isize {
                                 continue;
                             }
-                            let d2_range: &[isize] = if d0 == 0 && d1 == 0 {
-                                &[0, 1]
-                            } else {
-                                &[-1, 0, 1]
-                            };
+                            let d2_range: &[isize] = if d0 == 0 && d1 == 0 { &[0, 1] } else { &[-1, 0, 1] };
                             for &d2 in d2_range {
                                 let i2 = c[2] as isize + d2;
                                 if i2 < 0 || i2 >= grid.dims[2] as isize {
                                     continue;
                                 }
                                 let cell = grid.linear([i0, i1 as usize, i2 as usize]);
-                                let (s, e) = (
-                                    grid.cell_start[cell] as usize,
-                                    grid.cell_start[cell + 1] as usize,
-                                );
+                                let (s, e) = (grid.cell_start[cell] as usize, grid.cell_start[cell + 1] as usize);
                                 for b in s.max(a + 1)..e {
                                     let reach = ra + particles.radius[b] + skin;
                                     if (xa - particles.position[b]).norm_squared() < reach * reach {
@@ -297,14 +277,7 @@ impl NeighborList {
                     }
                     wall_counts.push((wall_ids.len() - wall_before) as u32);
                 }
-                (
-                    counts,
-                    partners,
-                    histories,
-                    wall_counts,
-                    wall_ids,
-                    wall_hist,
-                )
+                (counts, partners, histories, wall_counts, wall_ids, wall_hist)
             })
             .collect();
 
@@ -365,10 +338,7 @@ impl NeighborList {
     #[inline]
     fn old_pair_history(&self, a: usize, b: usize) -> Vec3 {
         let (first, second, sign) = if a < b { (a, b, 1.0) } else { (b, a, -1.0) };
-        let (s, e) = (
-            self.pair_start[first] as usize,
-            self.pair_start[first + 1] as usize,
-        );
+        let (s, e) = (self.pair_start[first] as usize, self.pair_start[first + 1] as usize);
         for p in s..e {
             if self.pair_partner[p] as usize == second {
                 return self.pair_history[p] * sign;
@@ -407,9 +377,7 @@ mod tests {
         };
         let mut input = ParticleInput::default();
         for _ in 0..n {
-            input
-                .positions
-                .push([next() * 0.03, next() * 0.02, next() * 0.01]);
+            input.positions.push([next() * 0.03, next() * 0.02, next() * 0.01]);
             input.radii.push(0.8e-3 + 0.4e-3 * next());
         }
         Particles::from_input(&input, &[Material::seed()]).unwrap()
@@ -436,9 +404,7 @@ mod tests {
         for i in 0..p.len() {
             for j in 0..p.len() {
                 let reach = p.radius[i] + p.radius[j] + 0.2e-3;
-                if p.id[i] < p.id[j]
-                    && (p.position[i] - p.position[j]).norm_squared() < reach * reach
-                {
+                if p.id[i] < p.id[j] && (p.position[i] - p.position[j]).norm_squared() < reach * reach {
                     brute.push((p.id[i], p.id[j]));
                 }
             }
@@ -463,8 +429,7 @@ mod tests {
         p.permute(&order);
         list.build(&p, &[], &order);
         // Tag each pair's history with a value derived from the ordered ids.
-        let tag =
-            |a: u32, b: u32| Vec3::new(a as f64, b as f64, 1.0) * if a < b { 1.0 } else { -1.0 };
+        let tag = |a: u32, b: u32| Vec3::new(a as f64, b as f64, 1.0) * if a < b { 1.0 } else { -1.0 };
         for i in 0..p.len() {
             for k in list.pair_start[i] as usize..list.pair_start[i + 1] as usize {
                 let j = list.pair_partner[k] as usize;

@@ -55,11 +55,7 @@ impl Particles {
     pub fn from_input(input: &ParticleInput, materials: &[Material]) -> Result<Self> {
         let n = input.positions.len();
         if n == 0 {
-            return Err(DemError::invalid(
-                "positions",
-                "no particles",
-                "at least one particle",
-            ));
+            return Err(DemError::invalid("positions", "no particles", "at least one particle"));
         }
         if n > u32::MAX as usize {
             return Err(DemError::invalid(

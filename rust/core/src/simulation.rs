@@ -146,18 +146,10 @@ impl Simulation {
     /// the initial forces.
     pub fn new(input: &ParticleInput, config: SimulationConfig) -> Result<Self> {
         if config.materials.is_empty() {
-            return Err(DemError::invalid(
-                "materials",
-                "empty list",
-                "at least one material",
-            ));
+            return Err(DemError::invalid("materials", "empty list", "at least one material"));
         }
         if config.materials.len() > u16::MAX as usize {
-            return Err(DemError::invalid(
-                "materials",
-                "too many",
-                "< 65536 materials",
-            ));
+            return Err(DemError::invalid("materials", "too many", "< 65536 materials"));
         }
         for (k, m) in config.materials.iter().enumerate() {
             m.validate(&format!("materials[{k}]."))?;
@@ -201,9 +193,10 @@ impl Simulation {
                 }
                 b = b.num_threads(t);
             }
-            std::sync::Arc::new(b.build().map_err(|e| {
-                DemError::invalid("threads", e.to_string(), "a thread count the system allows")
-            })?)
+            std::sync::Arc::new(
+                b.build()
+                    .map_err(|e| DemError::invalid("threads", e.to_string(), "a thread count the system allows"))?,
+            )
         };
 
         let (contact_time, critical, detail) = shortest_contact(&particles, &config.walls, &laws);
@@ -271,10 +264,7 @@ impl Simulation {
                     "{what} overlap by {:.3} of the smaller radius at start (ids {ids})",
                     d.max_relative_overlap
                 ),
-                format!(
-                    "overlaps <= max_initial_overlap = {}",
-                    self.max_initial_overlap
-                ),
+                format!("overlaps <= max_initial_overlap = {}", self.max_initial_overlap),
             ));
         }
         self.workspace
@@ -299,10 +289,7 @@ impl Simulation {
             return Err(self.unstable(slot, "kick and drift"));
         }
         self.max_speed = bounds.max_speed_squared.sqrt();
-        if self
-            .neighbors
-            .needs_rebuild(bounds.max_displacement_squared)
-        {
+        if self.neighbors.needs_rebuild(bounds.max_displacement_squared) {
             self.timed(Stage::Neighbors, Self::rebuild_neighbors);
         }
         self.timed(Stage::PairForces, Self::compute_pair_forces);
@@ -363,12 +350,7 @@ impl Simulation {
         permute(&mut self.workspace.predicted_velocity, &order);
         permute(&mut self.workspace.predicted_angular_velocity, &order);
         self.neighbors.build(&self.particles, &self.walls, &order);
-        pair_damping(
-            &self.particles,
-            &self.neighbors,
-            &self.laws,
-            &mut self.workspace.pairs,
-        );
+        pair_damping(&self.particles, &self.neighbors, &self.laws, &mut self.workspace.pairs);
     }
 
     fn compute_pair_forces(&mut self) {
@@ -433,9 +415,7 @@ impl Simulation {
         let n = p.len();
         let mut d = Diagnostics {
             kinetic_energy: ordered_sum(n, |i| 0.5 * p.mass[i] * p.velocity[i].norm_squared()),
-            rotational_energy: ordered_sum(n, |i| {
-                0.5 * p.angular_velocity[i].norm_squared() / p.inverse_inertia[i]
-            }),
+            rotational_energy: ordered_sum(n, |i| 0.5 * p.angular_velocity[i].norm_squared() / p.inverse_inertia[i]),
             gravitational_energy: ordered_sum(n, |i| -p.mass[i] * self.gravity.dot(&p.position[i])),
             momentum: ordered_sum3(n, |i| p.velocity[i] * p.mass[i]),
             ..Default::default()
@@ -446,25 +426,19 @@ impl Simulation {
                 let j = nl.pair_partner[k] as usize;
                 let overlap = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm();
                 if overlap > 0.0 {
-                    let law = self
-                        .laws
-                        .get(p.material[i] as usize, p.material[j] as usize);
+                    let law = self.laws.get(p.material[i] as usize, p.material[j] as usize);
                     elastic += 0.5 * law.stiffness * overlap * overlap
                         + 0.5 * law.tangential_stiffness * nl.pair_history[k].norm_squared();
                     d.pair_contacts += 1;
                     d.max_overlap = d.max_overlap.max(overlap);
-                    d.max_relative_overlap = d
-                        .max_relative_overlap
-                        .max(overlap / p.radius[i].min(p.radius[j]));
+                    d.max_relative_overlap = d.max_relative_overlap.max(overlap / p.radius[i].min(p.radius[j]));
                 }
             }
             for k in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
                 let wall = &self.walls[nl.wall_index[k] as usize];
                 let overlap = p.radius[i] + wall.signed_distance(&p.position[i]);
                 if overlap > 0.0 {
-                    let law = self
-                        .laws
-                        .get(p.material[i] as usize, wall.material as usize);
+                    let law = self.laws.get(p.material[i] as usize, wall.material as usize);
                     let spring = overlap * wall.gradient(&p.position[i]).norm();
                     elastic += 0.5 * law.stiffness * spring * spring
                         + 0.5 * law.tangential_stiffness * nl.wall_history[k].norm_squared();
@@ -486,8 +460,8 @@ impl Simulation {
         for i in 0..p.len() {
             for k in nl.pair_start[i] as usize..nl.pair_start[i + 1] as usize {
                 let j = nl.pair_partner[k] as usize;
-                let rel = (p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm())
-                    / p.radius[i].min(p.radius[j]);
+                let rel =
+                    (p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm()) / p.radius[i].min(p.radius[j]);
                 if rel > best.0 {
                     best = (
                         rel,
@@ -498,14 +472,9 @@ impl Simulation {
             }
             for k in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
                 let w = nl.wall_index[k];
-                let rel = (p.radius[i] + self.walls[w as usize].signed_distance(&p.position[i]))
-                    / p.radius[i];
+                let rel = (p.radius[i] + self.walls[w as usize].signed_distance(&p.position[i])) / p.radius[i];
                 if rel > best.0 {
-                    best = (
-                        rel,
-                        format!("{} and wall {w}", p.id[i]),
-                        "particle and wall",
-                    );
+                    best = (rel, format!("{} and wall {w}", p.id[i]), "particle and wall");
                 }
             }
         }
@@ -616,20 +585,14 @@ fn shortest_contact(particles: &Particles, walls: &[Wall], laws: &PairTable) -> 
             best.2 = format!("{mode}, {what}, m* = {m_eff:.4e} kg");
         }
     };
-    let used: Vec<usize> = (0..laws.len())
-        .filter(|&a| lightest[a].is_finite())
-        .collect();
+    let used: Vec<usize> = (0..laws.len()).filter(|&a| lightest[a].is_finite()).collect();
     for &a in &used {
         for &b in &used {
             if a == b && count[a] < 2 {
                 continue; // a lone particle of a material never touches its own kind
             }
             let m_eff = effective_mass(1.0 / lightest[a], 1.0 / lightest[b]);
-            consider(
-                laws.get(a, b),
-                m_eff,
-                format!("particle–particle materials {a}–{b}"),
-            );
+            consider(laws.get(a, b), m_eff, format!("particle–particle materials {a}–{b}"));
         }
         for w in walls {
             consider(

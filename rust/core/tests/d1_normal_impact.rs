@@ -25,24 +25,14 @@ fn impact(restitution: f64, wall: bool, steps_per_contact: f64, phase: f64) -> (
             [0.0; 3],
             TimeStep::Fixed(dt),
         );
-        let sim =
-            demcfd_core::Simulation::new(&input(&[[0.0, 0.0, R + gap]], &[[0.0, 0.0, -v0]]), cfg)
-                .unwrap();
+        let sim = demcfd_core::Simulation::new(&input(&[[0.0, 0.0, R + gap]], &[[0.0, 0.0, -v0]]), cfg).unwrap();
         (sim, Box::new(|s| R - state(s, 0).0[2]))
     } else {
-        let cfg = config(
-            material(restitution, 0.3),
-            vec![],
-            [0.0; 3],
-            TimeStep::Fixed(dt),
-        );
+        let cfg = config(material(restitution, 0.3), vec![], [0.0; 3], TimeStep::Fixed(dt));
         let pos = [[0.0, 0.0, 0.0], [2.0 * R + gap, 0.0, 0.0]];
         let vel = [[v0 / 2.0, 0.0, 0.0], [-v0 / 2.0, 0.0, 0.0]];
         let sim = demcfd_core::Simulation::new(&input(&pos, &vel), cfg).unwrap();
-        (
-            sim,
-            Box::new(|s| 2.0 * R - (state(s, 1).0[0] - state(s, 0).0[0])),
-        )
+        (sim, Box::new(|s| 2.0 * R - (state(s, 1).0[0] - state(s, 0).0[0])))
     };
     let mut prev = overlap(&sim);
     let (mut t_start, mut t_end) = (None, None);
@@ -95,43 +85,21 @@ fn check(restitution: f64, wall: bool) {
     // is asserted at t_c/50 for e = 0.9 and at t_c/100 for the strongly damped e <= 0.5
     // (3.7e-4, 7.1e-4), with a 3e-3 bound at t_c/50 for those.
     if restitution >= 0.9 {
-        assert!(
-            e_err[0] < 1e-3,
-            "restitution error {:.3e} at dt = t_c/50",
-            e_err[0]
-        );
+        assert!(e_err[0] < 1e-3, "restitution error {:.3e} at dt = t_c/50", e_err[0]);
     } else {
-        assert!(
-            e_err[0] < 3e-3,
-            "restitution error {:.3e} at dt = t_c/50",
-            e_err[0]
-        );
-        assert!(
-            e_err[1] < 1e-3,
-            "restitution error {:.3e} at dt = t_c/100",
-            e_err[1]
-        );
+        assert!(e_err[0] < 3e-3, "restitution error {:.3e} at dt = t_c/50", e_err[0]);
+        assert!(e_err[1] < 1e-3, "restitution error {:.3e} at dt = t_c/100", e_err[1]);
     }
-    assert!(
-        t_err[0] < 5e-3,
-        "contact time error {:.3e} at dt = t_c/50",
-        t_err[0]
-    );
+    assert!(t_err[0] < 5e-3, "contact time error {:.3e} at dt = t_c/50", t_err[0]);
     let (oe, ot) = (orders(&e_err), orders(&t_err));
     println!("orders: e {oe:?}, t_c {ot:?}");
     // Second order: each halving of Δt divides the error by about 4 (errors near round-off
     // are excused).
     for (o, err) in oe.iter().zip(&e_err[1..]) {
-        assert!(
-            *o > 1.7 || *err < 1e-9,
-            "restitution converges with order {o:.2}"
-        );
+        assert!(*o > 1.7 || *err < 1e-9, "restitution converges with order {o:.2}");
     }
     for (o, err) in ot.iter().zip(&t_err[1..]) {
-        assert!(
-            *o > 1.7 || *err < 1e-9,
-            "contact time converges with order {o:.2}"
-        );
+        assert!(*o > 1.7 || *err < 1e-9, "contact time converges with order {o:.2}");
     }
 }
 

@@ -39,12 +39,7 @@ fn d2_bounce_sequence() {
     let expected = [16.20e-3, 13.12e-3, 10.63e-3];
     for (n, (a, e)) in apexes.iter().zip(expected).enumerate() {
         let exact = 0.81f64.powi(n as i32 + 1) * h0;
-        println!(
-            "apex {}: {:.4} mm (e^2n h0 = {:.4} mm)",
-            n + 1,
-            a * 1e3,
-            exact * 1e3
-        );
+        println!("apex {}: {:.4} mm (e^2n h0 = {:.4} mm)", n + 1, a * 1e3, exact * 1e3);
         // 2n restitution errors of 5e-5 plus gravity during the contacts (g/(ω v) ~ 3e-4):
         // 1e-3 holds it.
         assert!((a / exact - 1.0).abs() < 1e-3, "apex {n}: {a} vs {exact}");
@@ -66,10 +61,7 @@ fn d3_rest_overlap_single_and_stack() {
     let mut sim = Simulation::new(&input(&[[0.0, 0.0, R]], &[[0.0; 3]]), cfg).unwrap();
     sim.step_n((0.012 / sim.time_step()) as u64).unwrap();
     let overlap = R - state(&sim, 0).0[2];
-    println!(
-        "single: overlap {overlap:.6e} m, m g / k = {:.6e} m",
-        m * G / k
-    );
+    println!("single: overlap {overlap:.6e} m, m g / k = {:.6e} m", m * G / k);
     assert!((overlap / (m * G / k) - 1.0).abs() < 1e-6);
 
     let cfg = config(
@@ -78,11 +70,7 @@ fn d3_rest_overlap_single_and_stack() {
         [0.0, 0.0, -G],
         seed_dt(0.05),
     );
-    let mut sim = Simulation::new(
-        &input(&[[0.0, 0.0, R], [0.0, 0.0, 3.0 * R]], &[[0.0; 3]; 2]),
-        cfg,
-    )
-    .unwrap();
+    let mut sim = Simulation::new(&input(&[[0.0, 0.0, R], [0.0, 0.0, 3.0 * R]], &[[0.0; 3]; 2]), cfg).unwrap();
     sim.step_n((0.04 / sim.time_step()) as u64).unwrap();
     let (z0, z1) = (state(&sim, 0).0[2], state(&sim, 1).0[2]);
     let (wall, pair) = (R - z0, 2.0 * R - (z1 - z0));
@@ -161,10 +149,7 @@ fn incline_acceleration(theta_deg: f64) -> f64 {
 fn d5_incline_roll_and_slide() {
     let a30 = incline_acceleration(30.0);
     let a60 = incline_acceleration(60.0);
-    let (e30, e60) = (
-        5.0 / 7.0 * G * 0.5,
-        G * (60f64.to_radians().sin() - 0.3 * 0.5),
-    );
+    let (e30, e60) = (5.0 / 7.0 * G * 0.5, G * (60f64.to_radians().sin() - 0.3 * 0.5));
     println!("30°: a = {a30:.4} (exact {e30:.4}); 60°: a = {a60:.4} (exact {e60:.4})");
     assert!((e30 - 3.504).abs() < 1e-3 && (e60 - 7.024).abs() < 1e-3);
     assert!((a30 / e30 - 1.0).abs() < 0.01);
@@ -182,14 +167,8 @@ fn d6_oblique_impact_gross_sliding() {
             let (vn, vt) = (speed * th.cos(), speed * th.sin());
             let mut mat = material(e, mu);
             mat.contact.tangential_stiffness_ratio = kt_ratio;
-            let cfg = config(
-                mat,
-                vec![plane([0.0; 3], [0.0, 0.0, 1.0])],
-                [0.0; 3],
-                seed_dt(0.02),
-            );
-            let mut sim =
-                Simulation::new(&input(&[[0.0, 0.0, R + 1e-6]], &[[vt, 0.0, -vn]]), cfg).unwrap();
+            let cfg = config(mat, vec![plane([0.0; 3], [0.0, 0.0, 1.0])], [0.0; 3], seed_dt(0.02));
+            let mut sim = Simulation::new(&input(&[[0.0, 0.0, R + 1e-6]], &[[vt, 0.0, -vn]]), cfg).unwrap();
             while state(&sim, 0).1[2] < 0.0 || state(&sim, 0).0[2] < R {
                 sim.step_n(1).unwrap();
             }
@@ -225,9 +204,7 @@ fn d7_energy_in_closed_box_and_momentum_of_cloud() {
     let mut vel = Vec::new();
     let mut s = 12345u64;
     let mut rnd = || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
     for i in 0..6 {

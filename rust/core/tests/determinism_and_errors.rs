@@ -21,9 +21,7 @@ fn pour(threads: usize) -> PourResult {
     let mut input = ParticleInput::default();
     let mut s = 99u64;
     let mut rnd = || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (s >> 11) as f64 / (1u64 << 53) as f64
     };
     let spacing = 2.6 * R;
@@ -57,10 +55,7 @@ fn pour(threads: usize) -> PourResult {
     (
         p.by_id(&p.position).iter().map(|v| (*v).into()).collect(),
         p.by_id(&p.velocity).iter().map(|v| (*v).into()).collect(),
-        p.by_id(&p.angular_velocity)
-            .iter()
-            .map(|v| (*v).into())
-            .collect(),
+        p.by_id(&p.angular_velocity).iter().map(|v| (*v).into()).collect(),
         sim.neighbors().builds,
     )
 }
@@ -69,17 +64,9 @@ fn pour(threads: usize) -> PourResult {
 fn one_and_two_threads_give_identical_bits() {
     let a = pour(1);
     let b = pour(2);
-    assert!(
-        a.3 > 3,
-        "the run rebuilds and re-sorts its lists ({} builds)",
-        a.3
-    );
+    assert!(a.3 > 3, "the run rebuilds and re-sorts its lists ({} builds)", a.3);
     assert_eq!(a.3, b.3);
-    let bits = |v: &Vec<[f64; 3]>| {
-        v.iter()
-            .flat_map(|x| x.map(f64::to_bits))
-            .collect::<Vec<u64>>()
-    };
+    let bits = |v: &Vec<[f64; 3]>| v.iter().flat_map(|x| x.map(f64::to_bits)).collect::<Vec<u64>>();
     assert!(bits(&a.0) == bits(&b.0), "positions differ");
     assert!(bits(&a.1) == bits(&b.1), "velocities differ");
     assert!(bits(&a.2) == bits(&b.2), "angular velocities differ");
@@ -94,20 +81,13 @@ fn time_step_above_stability_limit_is_refused_with_the_critical_value() {
             // Tangential mode (k_t = k, with rotation): 2 sqrt(m*/(3.5 k)) (sqrt(1+ζ²) − ζ).
             let m_eff = seed_mass() / 2.0;
             let zeta = 0.033_52f64;
-            let expected =
-                2.0 * (m_eff / (3.5 * 50.0)).sqrt() * ((1.0 + zeta * zeta).sqrt() - zeta);
-            assert!(
-                (critical / expected - 1.0).abs() < 1e-3,
-                "{critical} vs {expected}"
-            );
+            let expected = 2.0 * (m_eff / (3.5 * 50.0)).sqrt() * ((1.0 + zeta * zeta).sqrt() - zeta);
+            assert!((critical / expected - 1.0).abs() < 1e-3, "{critical} vs {expected}");
         }
         other => panic!("unexpected error {other}"),
     }
     let text = err.to_string();
-    assert!(
-        text.contains("stability limit") && text.contains("e-5"),
-        "{text}"
-    );
+    assert!(text.contains("stability limit") && text.contains("e-5"), "{text}");
 }
 
 #[test]
@@ -122,9 +102,7 @@ fn overlapping_start_is_refused_naming_the_particles() {
         .unwrap_err()
         .to_string();
     assert!(
-        err.contains("positions")
-            && err.contains("ids 0 and 1")
-            && err.contains("max_initial_overlap"),
+        err.contains("positions") && err.contains("ids 0 and 1") && err.contains("max_initial_overlap"),
         "{err}"
     );
     let cfg = config(

@@ -6,13 +6,11 @@
 
 use demcfd_core::diagnostics::Diagnostics;
 use demcfd_core::{
-    ContactParameters, DemError, Material, ParticleInput, PlaneWall, Simulation, SimulationConfig,
-    Stage, TimeStep, Vec3, Wall, WallShape,
+    ContactParameters, DemError, Material, ParticleInput, PlaneWall, Simulation, SimulationConfig, Stage, TimeStep,
+    Vec3, Wall, WallShape,
 };
 use numpy::ndarray::Array2;
-use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
-};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -43,11 +41,7 @@ fn input_error(field: &str, problem: String, allowed: &str) -> PyErr {
 }
 
 /// Reads an (N, 3) float64 array; `expected_rows` checks N when given.
-fn vectors(
-    field: &str,
-    value: &Bound<'_, PyAny>,
-    expected_rows: Option<usize>,
-) -> PyResult<Vec<[f64; 3]>> {
+fn vectors(field: &str, value: &Bound<'_, PyAny>, expected_rows: Option<usize>) -> PyResult<Vec<[f64; 3]>> {
     let array: PyReadonlyArray2<'_, f64> = value.extract().map_err(|_| {
         input_error(
             field,
@@ -65,21 +59,13 @@ fn vectors(
         ));
     }
     let view = array.as_array();
-    Ok(view
-        .rows()
-        .into_iter()
-        .map(|r| [r[0], r[1], r[2]])
-        .collect())
+    Ok(view.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
 }
 
 fn scalars(field: &str, value: &Bound<'_, PyAny>, expected: usize) -> PyResult<Vec<f64>> {
-    let array: PyReadonlyArray1<'_, f64> = value.extract().map_err(|_| {
-        input_error(
-            field,
-            "not a 1-D float64 array".into(),
-            "a float64 array of shape (N,)",
-        )
-    })?;
+    let array: PyReadonlyArray1<'_, f64> = value
+        .extract()
+        .map_err(|_| input_error(field, "not a 1-D float64 array".into(), "a float64 array of shape (N,)"))?;
     if array.len() != expected {
         return Err(input_error(
             field,
@@ -90,11 +76,7 @@ fn scalars(field: &str, value: &Bound<'_, PyAny>, expected: usize) -> PyResult<V
     Ok(array.as_array().iter().copied().collect())
 }
 
-fn vectors_by_id<'py>(
-    py: Python<'py>,
-    sim: &Simulation,
-    field: &[Vec3],
-) -> Bound<'py, PyArray2<f64>> {
+fn vectors_by_id<'py>(py: Python<'py>, sim: &Simulation, field: &[Vec3]) -> Bound<'py, PyArray2<f64>> {
     let by_id = sim.particles().by_id(field);
     let flat: Vec<f64> = by_id.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
     Array2::from_shape_vec((by_id.len(), 3), flat)
@@ -275,10 +257,7 @@ impl PyDemSystem {
     /// Masses by particle id, shape (N,) \[kg\].
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.sim
-            .particles()
-            .by_id(&self.sim.particles().mass)
-            .into_pyarray(py)
+        self.sim.particles().by_id(&self.sim.particles().mass).into_pyarray(py)
     }
 
     /// Number of particles.
@@ -350,10 +329,7 @@ impl PyDemSystem {
     fn timers<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let out = PyDict::new(py);
         for stage in Stage::ALL {
-            out.set_item(
-                stage.name(),
-                self.sim.timers().elapsed[stage as usize].as_secs_f64(),
-            )?;
+            out.set_item(stage.name(), self.sim.timers().elapsed[stage as usize].as_secs_f64())?;
         }
         Ok(out)
     }

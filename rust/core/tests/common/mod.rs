@@ -2,8 +2,7 @@
 #![allow(dead_code)]
 
 use demcfd_core::{
-    ContactParameters, Material, ParticleInput, PlaneWall, Simulation, SimulationConfig, TimeStep,
-    Wall, WallShape,
+    ContactParameters, Material, ParticleInput, PlaneWall, Simulation, SimulationConfig, TimeStep, Wall, WallShape,
 };
 
 /// Seed particle radius \[m\].
@@ -40,12 +39,7 @@ pub fn input(positions: &[[f64; 3]], velocities: &[[f64; 3]]) -> ParticleInput {
     }
 }
 
-pub fn config(
-    m: Material,
-    walls: Vec<Wall>,
-    gravity: [f64; 3],
-    time_step: TimeStep,
-) -> SimulationConfig {
+pub fn config(m: Material, walls: Vec<Wall>, gravity: [f64; 3], time_step: TimeStep) -> SimulationConfig {
     SimulationConfig {
         materials: vec![m],
         walls,

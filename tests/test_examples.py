@@ -1,0 +1,49 @@
+"""The examples run at a small size and check their physical facts (they double as docs)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+
+from demcfd.beds import loose_lattice
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def load(name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_pour_and_settle_comes_to_rest() -> None:
+    result = load("pour_and_settle").main(["--particles", "500"])
+    assert result["speed"] < 1e-3
+    assert 0.05 < result["time"] < 0.5
+
+
+def test_loose_lattice_starts_without_overlap() -> None:
+    d = 250e-6
+    pos = loose_lattice(2000, d, 0.005)
+    assert pos.shape == (2000, 3)
+    # Nearest neighbours on the jittered lattice: at least (1.25 - 0.2) d apart.
+    from itertools import product
+
+    grid = {}
+    for idx, p in enumerate(pos):
+        grid.setdefault(tuple((p // (2 * d)).astype(int)), []).append(idx)
+    closest = np.inf
+    for cell, members in grid.items():
+        for offset in product((-1, 0, 1), repeat=3):
+            other = grid.get(tuple(np.add(cell, offset)), [])
+            for i in members:
+                for j in other:
+                    if i < j:
+                        closest = min(closest, float(np.linalg.norm(pos[i] - pos[j])))
+    assert closest > 1.04 * d
+    assert pos[:, 2].min() > d / 2
