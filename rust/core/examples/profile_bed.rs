@@ -5,7 +5,8 @@
 //!     cargo run --release --example profile_bed -- 20000 30000 2000 2
 //!     (particles, settle steps, timed steps, threads)
 
-use demcfd_core::{Material, ParticleInput, PlaneWall, Simulation, SimulationConfig, Stage, TimeStep, Wall, WallShape};
+use demcfd_core::walls::open_box;
+use demcfd_core::{Material, ParticleInput, Simulation, SimulationConfig, Stage, TimeStep};
 use std::time::Instant;
 
 fn main() {
@@ -37,17 +38,7 @@ fn main() {
             }
         }
     }
-    let plane = |p: [f64; 3], nrm: [f64; 3]| Wall {
-        shape: WallShape::Plane(PlaneWall::new(p, nrm).unwrap()),
-        material: 0,
-    };
-    let walls = vec![
-        plane([0.0; 3], [0.0, 0.0, 1.0]),
-        plane([0.0; 3], [1.0, 0.0, 0.0]),
-        plane([side, 0.0, 0.0], [-1.0, 0.0, 0.0]),
-        plane([0.0; 3], [0.0, 1.0, 0.0]),
-        plane([0.0, side, 0.0], [0.0, -1.0, 0.0]),
-    ];
+    let walls = open_box(side, side, 0);
     let config = SimulationConfig {
         materials: vec![Material::seed()],
         walls,

@@ -39,8 +39,8 @@ pub fn pair_damping(particles: &Particles, neighbors: &NeighborList, laws: &Pair
     let (inv_m, mat) = (&particles.inverse_mass, &particles.material);
     buffers.damping.resize(neighbors.pair_count(), 0.0);
     buffers.results.resize(neighbors.pair_count(), PairResult::default());
-    let bounds = neighbors.pair_chunk_bounds();
-    split_at_bounds(&mut buffers.damping, &bounds)
+    let bounds = &neighbors.pair_chunk_bounds;
+    split_at_bounds(&mut buffers.damping, bounds)
         .into_par_iter()
         .enumerate()
         .for_each(|(c, damping)| {
@@ -73,9 +73,9 @@ pub fn pair_forces(
     buffers: &mut PairBuffers,
 ) {
     debug_assert_eq!(buffers.results.len(), neighbors.pair_count());
-    let bounds = neighbors.pair_chunk_bounds();
-    let histories = split_at_bounds(&mut neighbors.pair_history, &bounds);
-    let results = split_at_bounds(&mut buffers.results, &bounds);
+    let bounds = &neighbors.pair_chunk_bounds;
+    let histories = split_at_bounds(&mut neighbors.pair_history, bounds);
+    let results = split_at_bounds(&mut buffers.results, bounds);
     let damping = &buffers.damping;
     let chunk = PairChunkInputs {
         particles,
@@ -244,12 +244,6 @@ pub struct GatherInputs<'a> {
 ///
 /// Returns the first slot whose force or velocity is not finite, if any.
 pub fn gather_and_kick(particles: &mut Particles, neighbors: &mut NeighborList, g: GatherInputs<'_>) -> Option<usize> {
-    let n = particles.len();
-    let wall_bounds: Vec<usize> = (0..n)
-        .step_by(CHUNK)
-        .map(|i| neighbors.wall_start[i] as usize)
-        .chain(std::iter::once(neighbors.wall_start[n] as usize))
-        .collect();
     let NeighborList {
         pair_start,
         incoming_start,
@@ -257,9 +251,11 @@ pub fn gather_and_kick(particles: &mut Particles, neighbors: &mut NeighborList, 
         wall_start,
         wall_index,
         wall_history,
+        wall_chunk_bounds,
         ..
     } = neighbors;
-    let wall_histories = split_at_bounds(wall_history, &wall_bounds);
+    let wall_bounds = &wall_chunk_bounds[..];
+    let wall_histories = split_at_bounds(wall_history, wall_bounds);
     let Particles {
         position,
         velocity,

@@ -82,6 +82,8 @@ pub struct NeighborList {
     /// Number of builds so far.
     pub builds: u64,
     grid: CellGrid,
+    pub(crate) pair_chunk_bounds: Vec<usize>,
+    pub(crate) wall_chunk_bounds: Vec<usize>,
 }
 
 /// Lists of one chunk of particles, built in parallel and then concatenated in order:
@@ -120,11 +122,13 @@ impl NeighborList {
     }
 
     /// Pair offsets of the fixed particle chunks (for splitting per-pair arrays).
-    pub fn pair_chunk_bounds(&self) -> Vec<usize> {
-        let n = self.pair_start.len() - 1;
-        let mut b: Vec<usize> = (0..n).step_by(CHUNK).map(|i| self.pair_start[i] as usize).collect();
-        b.push(self.pair_start[n] as usize);
-        b
+    pub fn pair_chunk_bounds(&self) -> &[usize] {
+        &self.pair_chunk_bounds
+    }
+
+    /// Wall-entry offsets of the fixed particle chunks.
+    pub fn wall_chunk_bounds(&self) -> &[usize] {
+        &self.wall_chunk_bounds
     }
 
     /// Computes the cell grid of `positions` and returns the spatial order: new slot k takes
@@ -331,6 +335,15 @@ impl NeighborList {
         self.wall_index = wall_index;
         self.wall_history = wall_history;
         self.position_at_build = particles.position.clone();
+        let chunk_bounds = |start: &[u32]| -> Vec<usize> {
+            (0..n)
+                .step_by(CHUNK)
+                .chain(std::iter::once(n))
+                .map(|i| start[i] as usize)
+                .collect()
+        };
+        self.pair_chunk_bounds = chunk_bounds(&self.pair_start);
+        self.wall_chunk_bounds = chunk_bounds(&self.wall_start);
         self.builds += 1;
     }
 

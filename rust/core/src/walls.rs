@@ -81,6 +81,22 @@ impl Wall {
     }
 }
 
+/// A floor at z = 0 and four side walls enclosing [0, `side_x`] × [0, `side_y`] \[m\], all of
+/// material `material`: a box open at the top.
+pub fn open_box(side_x: f64, side_y: f64, material: u16) -> Vec<Wall> {
+    let plane = |point: [f64; 3], normal: [f64; 3]| Wall {
+        shape: WallShape::Plane(PlaneWall::new(point, normal).expect("unit axis normals")),
+        material,
+    };
+    vec![
+        plane([0.0; 3], [0.0, 0.0, 1.0]),
+        plane([0.0; 3], [1.0, 0.0, 0.0]),
+        plane([side_x, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+        plane([0.0; 3], [0.0, 1.0, 0.0]),
+        plane([0.0, side_y, 0.0], [0.0, -1.0, 0.0]),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

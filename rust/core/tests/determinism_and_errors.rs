@@ -11,13 +11,7 @@ type PourResult = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>, u64);
 /// A polydisperse cloud falling into a box: contacts, wall contacts, rebuilds and re-sorts.
 fn pour(threads: usize) -> PourResult {
     let side = 0.01;
-    let walls = vec![
-        plane([0.0; 3], [0.0, 0.0, 1.0]),
-        plane([0.0; 3], [1.0, 0.0, 0.0]),
-        plane([side, 0.0, 0.0], [-1.0, 0.0, 0.0]),
-        plane([0.0; 3], [0.0, 1.0, 0.0]),
-        plane([0.0, side, 0.0], [0.0, -1.0, 0.0]),
-    ];
+    let walls = demcfd_core::walls::open_box(side, side, 0);
     let mut input = ParticleInput::default();
     let mut s = 99u64;
     let mut rnd = || {
