@@ -130,3 +130,25 @@ def test_materials_per_particle_and_pair_laws() -> None:
     m = sim.masses
     assert m[1] / m[0] == pytest.approx(2.0)
     sim.step(10)
+
+
+def test_step_releases_the_gil(floor: demcfd.PlaneWall) -> None:
+    """Another Python thread keeps running while the core steps."""
+    pos = lattice_bed(20, 20, 3)
+    sim = demcfd.Simulation(pos, np.full(len(pos), R), walls=[floor], threads=1)
+    ticks = 0
+    done = threading.Event()
+
+    def count() -> None:
+        nonlocal ticks
+        while not done.is_set():
+            ticks += 1
+
+    worker = threading.Thread(target=count)
+    worker.start()
+    before = ticks
+    sim.step(3000)  # ~0.1 s: with the GIL held the counter could not move meanwhile
+    during = ticks - before
+    done.set()
+    worker.join()
+    assert during > 1000
