@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import time
@@ -52,11 +51,13 @@ def settled_tile() -> tuple[np.ndarray, float]:
     start = time.perf_counter()
     while True:
         sim.run_until(sim.time + 0.01)
-        speed = float(np.max(np.linalg.norm(sim.velocities, axis=1)))
+        # A few rattlers on the free surface of an e = 0.9 bed keep bouncing long after the bed
+        # is packed: settle on the 99th percentile of the speed, for at most 0.15 s.
+        speed = float(np.percentile(np.linalg.norm(sim.velocities, axis=1), 99))
         print(
-            f"  settling: t = {sim.time:.2f} s, fastest particle {speed * 1e3:.2f} mm/s", flush=True
+            f"  settling: t = {sim.time:.2f} s, 99 % slower than {speed * 1e3:.2f} mm/s", flush=True
         )
-        if speed < 5e-3 or sim.time > 0.5:
+        if speed < 5e-3 or sim.time >= 0.15:
             break
     print(f"  settled the {TILE}-particle tile in {time.perf_counter() - start:.0f} s", flush=True)
     np.savez(path, positions=sim.positions, side=side)
@@ -64,20 +65,38 @@ def settled_tile() -> tuple[np.ndarray, float]:
 
 
 def tiled_bed(count: int) -> tuple[np.ndarray, float, float]:
-    """The tile repeated on an nx × ny grid with nx·ny·TILE >= count particles."""
+    """The tile repeated on an nx × ny grid with nx·ny·TILE >= count particles. Every other
+    tile is mirrored, so that the particle layers that pressed on a tile's side wall now press
+    on their own mirror images: the shared faces stay in balance and the bed stays at rest."""
     tile, side = settled_tile()
     tiles = max(1, int(np.ceil(count / TILE)))
     nx = int(np.floor(np.sqrt(tiles)))
     while tiles % nx:
         nx -= 1
     ny = tiles // nx
-    parts = [tile + np.array([ix * side, iy * side, 0.0]) for ix in range(nx) for iy in range(ny)]
+    parts = []
+    for ix in range(nx):
+        for iy in range(ny):
+            copy = tile.copy()
+            if ix % 2:
+                copy[:, 0] = side - copy[:, 0]
+            if iy % 2:
+                copy[:, 1] = side - copy[:, 1]
+            parts.append(copy + np.array([ix * side, iy * side, 0.0]))
     return np.concatenate(parts), nx * side, ny * side
+
+
+def memory_kb(field: str) -> int:
+    """A line of /proc/self/status in kB: VmRSS (now) or VmHWM (this process's peak)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1])
+    return 0
 
 
 def measure(count: int, threads: int, steps: int) -> dict[str, float]:
     """Runs in a child process: build the bed, warm up, time `steps` steps."""
-    baseline = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    baseline = memory_kb("VmRSS")
     positions, sx, sy = tiled_bed(count)
     n = len(positions)
     sim = demcfd.Simulation(
@@ -89,7 +108,7 @@ def measure(count: int, threads: int, steps: int) -> dict[str, float]:
         time_step_fraction=0.05,
     )
     del positions
-    sim.step(200)  # the tile faces settle against each other
+    sim.step(200)  # the mirrored tile faces settle against each other (nm overlaps)
     before = sim.timers()
     builds = sim.neighbor_stats()["builds"]
     start = time.perf_counter()
@@ -98,7 +117,7 @@ def measure(count: int, threads: int, steps: int) -> dict[str, float]:
     after = sim.timers()
     stats = sim.neighbor_stats()
     rebuilds = stats["builds"] - builds
-    peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    peak_kb = memory_kb("VmHWM")
     return {
         "particles": n,
         "threads": threads,
@@ -120,7 +139,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[50_000, 500_000, 2_000_000])
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    parser.add_argument("--steps", type=int, default=500)
+    parser.add_argument("--steps", type=int, default=400)
     parser.add_argument("--child", type=str, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
