@@ -92,13 +92,20 @@ def test_one_and_two_threads_give_identical_bits(floor: demcfd.PlaneWall) -> Non
 def test_ctrl_c_stops_cleanly_between_steps(floor: demcfd.PlaneWall) -> None:
     pos = lattice_bed(30, 30, 4)
     sim = demcfd.Simulation(pos, np.full(len(pos), R), walls=[floor])
-    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        sim.step(10_000_000)
-    timer.cancel()
+    # A shell may start the tests with SIGINT ignored (background jobs, some CI runners);
+    # install Python's own handler, as an interactive session has it.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    requested = 300_000  # ~30 s if the interrupt were lost
+    try:
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            sim.step(requested)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     # The state is consistent and the simulation goes on.
-    assert 0 < sim.steps < 10_000_000
+    assert 0 < sim.steps < requested
     assert sim.time == pytest.approx(sim.steps * sim.time_step, rel=1e-12)
     before = sim.steps
     sim.step(5)
