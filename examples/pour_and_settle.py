@@ -6,7 +6,7 @@ walls and falls under gravity until it is at rest. The run prints its summary (m
 time step, contacts, time per stage, particle-steps per second) and the mean solid fraction
 of the bed interior, and checks that the bed is at rest in a random packing.
 
-    python examples/pour_and_settle.py              # 3,000 particles, about 10 s
+    python examples/pour_and_settle.py              # 3,000 particles, about 25 s
     python examples/pour_and_settle.py --full       # 50,000 particles
     python examples/pour_and_settle.py --particles 500 --threads 1
 """
