@@ -9,7 +9,7 @@ use crate::lanes::{lane, pack, Real, V3};
 use crate::material::PairTable;
 use crate::neighbor::{split_at_bounds, NeighborList, CHUNK};
 use crate::particles::Particles;
-use crate::walls::Wall;
+use crate::walls::{PlacedWall, WallLoad};
 use crate::Vec3;
 use rayon::prelude::*;
 use wide::f64x4;
@@ -221,8 +221,8 @@ pub struct GatherInputs<'a> {
     pub predicted_velocity: &'a [Vec3],
     /// Predicted ω* \[rad/s\].
     pub predicted_angular_velocity: &'a [Vec3],
-    /// Walls.
-    pub walls: &'a [Wall],
+    /// Walls at their poses of this force evaluation.
+    pub walls: &'a [PlacedWall<'a>],
     /// Contact laws.
     pub laws: &'a PairTable,
     /// Gravity g \[m/s²\].
@@ -231,7 +231,7 @@ pub struct GatherInputs<'a> {
     pub time_step: f64,
     /// Whether to take the second half kick (false for the initial force evaluation).
     pub kick: bool,
-    /// Bound on |v*| of particles and walls \[m/s\] (see [`pair_forces`]).
+    /// Bound on |v*| of the particles \[m/s\] (see [`pair_forces`]).
     pub max_speed: f64,
 }
 
@@ -239,11 +239,21 @@ pub struct GatherInputs<'a> {
 /// T = −r Σ (n × F_t), stores them, and takes the second half kick
 /// v(t+Δt) = v(t+Δt/2) + Δt/2 F/m, ω(t+Δt) = ω(t+Δt/2) + Δt/2 T/I.
 ///
-/// A wall contact uses the same law as a pair with n = −∇φ/|∇φ|, spring displacement
-/// δ |∇φ| (δ = r + φ(x)) and effective mass m* = m (SPEC §4.1).
+/// A wall contact uses the same law as a pair (SPEC §4.1) with n = −∇φ/|∇φ|, spring
+/// displacement δ |∇φ| (δ = r + φ(x)), effective mass m* = m, and the relative velocity of the
+/// particle's contact point x_c = x − r n against the wall material there, v(x_c) of the
+/// wall's motion. The reaction on the wall is summed per wall into `wall_loads` (force, and
+/// torque (x_c − d) × F about the wall's reference point d), per fixed chunk in `scratch` and
+/// then in chunk order, so the loads too are independent of the thread count.
 ///
 /// Returns the first slot whose force or velocity is not finite, if any.
-pub fn gather_and_kick(particles: &mut Particles, neighbors: &mut NeighborList, g: GatherInputs<'_>) -> Option<usize> {
+pub fn gather_and_kick(
+    particles: &mut Particles,
+    neighbors: &mut NeighborList,
+    scratch: &mut Vec<WallLoad>,
+    wall_loads: &mut [WallLoad],
+    g: GatherInputs<'_>,
+) -> Option<usize> {
     let NeighborList {
         pair_start,
         incoming_start,
@@ -269,83 +279,173 @@ pub fn gather_and_kick(particles: &mut Particles, neighbors: &mut NeighborList, 
         material,
         ..
     } = particles;
-    let half = 0.5 * g.time_step;
-    let window = g.time_step * g.max_speed;
-    velocity
+    let walls_per_chunk = g.walls.len().max(1);
+    let chunks = velocity.len().div_ceil(CHUNK);
+    scratch.resize(chunks * walls_per_chunk, WallLoad::default());
+    let lists = GatherLists {
+        pair_start,
+        incoming_start,
+        incoming_pair,
+        wall_start,
+        wall_index,
+    };
+    let fixed = GatherParticles {
+        position,
+        radius,
+        mass,
+        inverse_mass,
+        inverse_inertia,
+        material,
+    };
+    let bad = velocity
         .par_chunks_mut(CHUNK)
         .zip(angular_velocity.par_chunks_mut(CHUNK))
         .zip(force.par_chunks_mut(CHUNK))
         .zip(torque.par_chunks_mut(CHUNK))
         .zip(wall_histories)
+        .zip(scratch.par_chunks_mut(walls_per_chunk))
         .enumerate()
-        .filter_map(|(c, ((((v, w), f), t), wall_hist))| {
-            let first = c * CHUNK;
-            let wall_offset = wall_bounds[c];
-            let mut bad = None;
-            for k in 0..v.len() {
-                let i = first + k;
-                let mut fi = g.gravity * mass[i];
-                let mut lever = Vec3::zeros();
-                for res in &g.buffers.results[pair_start[i] as usize..pair_start[i + 1] as usize] {
-                    fi += res.force;
-                    lever += res.normal_cross_tangential;
-                }
-                for &p in &incoming_pair[incoming_start[i] as usize..incoming_start[i + 1] as usize] {
-                    let res = &g.buffers.results[p as usize];
-                    fi -= res.force;
-                    lever += res.normal_cross_tangential;
-                }
-                let mut ti = lever * -radius[i];
-                for e in wall_start[i] as usize..wall_start[i + 1] as usize {
-                    let wall = &g.walls[wall_index[e] as usize];
-                    let h = &mut wall_hist[e - wall_offset];
-                    let xi = position[i];
-                    let phi = wall.signed_distance(&xi);
-                    let overlap = radius[i] + phi;
-                    if overlap <= 0.0 {
-                        *h = Vec3::zeros();
-                    }
-                    if overlap <= -window {
-                        continue;
-                    }
-                    let grad = wall.gradient(&xi);
-                    let grad_len = grad.norm();
-                    let normal = -grad / grad_len;
-                    let contact_point = xi - normal * radius[i];
-                    let v_rel = g.predicted_velocity[i]
-                        - wall.velocity_at(&contact_point)
-                        - (g.predicted_angular_velocity[i] * radius[i]).cross(&normal);
-                    let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), g.time_step);
-                    if overlap <= 0.0 && weight == 0.0 {
-                        continue;
-                    }
-                    let law = g.laws.get(material[i] as usize, wall.material as usize);
-                    let fc = spring_dashpot_contact(
-                        law,
-                        normal,
-                        overlap * grad_len,
-                        v_rel,
-                        weight * normal_damping(law, mass[i]),
-                        g.time_step,
-                        h,
-                    );
-                    fi += fc.force;
-                    ti -= fc.normal_cross_tangential * radius[i];
-                }
-                f[k] = fi;
-                t[k] = ti;
-                if g.kick {
-                    v[k] += fi * (half * inverse_mass[i]);
-                    w[k] += ti * (half * inverse_inertia[i]);
-                }
-                // One test for all twelve components: a sum is finite only if every term is
-                // (an overflow of the sum itself would flag a state that is blowing up anyway).
-                let finite = (fi.sum() + ti.sum() + v[k].sum() + w[k].sum()).is_finite();
-                if !finite && bad.is_none() {
-                    bad = Some(i);
-                }
-            }
-            bad
+        .filter_map(|(c, (((((v, w), f), t), wall_hist), loads))| {
+            let out = GatherOutputs {
+                v,
+                w,
+                f,
+                t,
+                wall_hist,
+                loads,
+            };
+            gather_chunk(&g, &lists, &fixed, c * CHUNK, wall_bounds[c], out)
         })
-        .min()
+        .min();
+    for load in wall_loads.iter_mut() {
+        *load = WallLoad::default();
+    }
+    if !g.walls.is_empty() {
+        for chunk in scratch.chunks(walls_per_chunk) {
+            for (total, part) in wall_loads.iter_mut().zip(chunk) {
+                *total += *part;
+            }
+        }
+    }
+    bad
+}
+
+/// The list arrays [`gather_chunk`] reads.
+struct GatherLists<'a> {
+    pair_start: &'a [u32],
+    incoming_start: &'a [u32],
+    incoming_pair: &'a [u32],
+    wall_start: &'a [u32],
+    wall_index: &'a [u16],
+}
+
+/// The particle arrays [`gather_chunk`] reads.
+struct GatherParticles<'a> {
+    position: &'a [Vec3],
+    radius: &'a [f64],
+    mass: &'a [f64],
+    inverse_mass: &'a [f64],
+    inverse_inertia: &'a [f64],
+    material: &'a [u16],
+}
+
+/// The slices of one chunk that [`gather_chunk`] writes.
+struct GatherOutputs<'a> {
+    v: &'a mut [Vec3],
+    w: &'a mut [Vec3],
+    f: &'a mut [Vec3],
+    t: &'a mut [Vec3],
+    wall_hist: &'a mut [Vec3],
+    loads: &'a mut [WallLoad],
+}
+
+/// [`gather_and_kick`] for the particles `first..first + CHUNK`.
+#[inline(never)]
+fn gather_chunk(
+    g: &GatherInputs<'_>,
+    lists: &GatherLists<'_>,
+    p: &GatherParticles<'_>,
+    first: usize,
+    wall_offset: usize,
+    out: GatherOutputs<'_>,
+) -> Option<usize> {
+    let half = 0.5 * g.time_step;
+    let window = g.time_step * g.max_speed;
+    let mut bad = None;
+    for load in out.loads.iter_mut() {
+        *load = WallLoad::default();
+    }
+    for k in 0..out.v.len() {
+        let i = first + k;
+        let mut fi = g.gravity * p.mass[i];
+        let mut lever = Vec3::zeros();
+        for res in &g.buffers.results[lists.pair_start[i] as usize..lists.pair_start[i + 1] as usize] {
+            fi += res.force;
+            lever += res.normal_cross_tangential;
+        }
+        for &q in &lists.incoming_pair[lists.incoming_start[i] as usize..lists.incoming_start[i + 1] as usize] {
+            let res = &g.buffers.results[q as usize];
+            fi -= res.force;
+            lever += res.normal_cross_tangential;
+        }
+        let (xi, ri) = (p.position[i], p.radius[i]);
+        let mut ti = lever * -ri;
+        for e in lists.wall_start[i] as usize..lists.wall_start[i + 1] as usize {
+            let w = lists.wall_index[e] as usize;
+            let wall = &g.walls[w];
+            let h = &mut out.wall_hist[e - wall_offset];
+            let sdf = wall.evaluate(&xi);
+            let overlap = ri + sdf.value;
+            if overlap <= 0.0 {
+                *h = Vec3::zeros();
+            }
+            let wall_window = if wall.is_moving() {
+                g.time_step * (g.max_speed + wall.velocity_at(&xi).norm() + wall.pose.angular_velocity.norm() * ri)
+            } else {
+                window
+            };
+            if overlap <= -wall_window {
+                continue;
+            }
+            let grad_len = sdf.gradient.norm();
+            let normal = -sdf.gradient / grad_len;
+            let contact_point = xi - normal * ri;
+            let v_rel = g.predicted_velocity[i]
+                - wall.velocity_at(&contact_point)
+                - (g.predicted_angular_velocity[i] * ri).cross(&normal);
+            let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), g.time_step);
+            if overlap <= 0.0 && weight == 0.0 {
+                continue;
+            }
+            let law = g.laws.get(p.material[i] as usize, wall.wall.material as usize);
+            let fc = spring_dashpot_contact(
+                law,
+                normal,
+                overlap * grad_len,
+                v_rel,
+                weight * normal_damping(law, p.mass[i]),
+                g.time_step,
+                h,
+            );
+            fi += fc.force;
+            ti -= fc.normal_cross_tangential * ri;
+            out.loads[w] += WallLoad {
+                force: -fc.force,
+                torque: (contact_point - wall.pose.translation).cross(&-fc.force),
+            };
+        }
+        out.f[k] = fi;
+        out.t[k] = ti;
+        if g.kick {
+            out.v[k] += fi * (half * p.inverse_mass[i]);
+            out.w[k] += ti * (half * p.inverse_inertia[i]);
+        }
+        // One test for all twelve components: a sum is finite only if every term is
+        // (an overflow of the sum itself would flag a state that is blowing up anyway).
+        let finite = (fi.sum() + ti.sum() + out.v[k].sum() + out.w[k].sum()).is_finite();
+        if !finite && bad.is_none() {
+            bad = Some(i);
+        }
+    }
+    bad
 }

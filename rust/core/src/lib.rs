@@ -1,7 +1,7 @@
 //! # demcfd-core
 //!
 //! The pure-Rust engine of demcfd: soft-sphere DEM particles (this crate's first part); the
-//! gas, SDF walls and the immersed boundary plug into the same time step. No Python here:
+//! SDF walls (sdf, walls, motion, mesh); the gas and the immersed boundary plug into the same time step. No Python here:
 //! `cargo test` exercises everything. See `ARCHITECTURE.md` at the repository root for the
 //! stages of a time step and where each lives.
 
@@ -15,8 +15,11 @@ pub mod forces;
 pub mod integrate;
 pub mod lanes;
 pub mod material;
+pub mod mesh;
+pub mod motion;
 pub mod neighbor;
 pub mod particles;
+pub mod sdf;
 pub mod simulation;
 pub mod walls;
 
@@ -25,6 +28,8 @@ pub type Vec3 = nalgebra::Vector3<f64>;
 
 pub use error::{DemError, Result};
 pub use material::{ContactParameters, Material, PairLaw};
+pub use motion::{Motion, Pose};
 pub use particles::{ParticleInput, Particles};
+pub use sdf::{SampledField, Shape};
 pub use simulation::{Simulation, SimulationConfig, Stage, TimeStep};
-pub use walls::{PlaneWall, Wall, WallShape};
+pub use walls::{Wall, WallLoad};

@@ -12,7 +12,7 @@
 //! fixed order (deterministic for any thread count) without atomics.
 
 use crate::particles::Particles;
-use crate::walls::Wall;
+use crate::walls::PlacedWall;
 use crate::Vec3;
 use rayon::prelude::*;
 
@@ -115,6 +115,11 @@ impl NeighborList {
         self.pair_partner.len()
     }
 
+    /// The Verlet skin \[m\].
+    pub fn skin(&self) -> f64 {
+        self.skin
+    }
+
     /// True when some particle moved more than skin/2 since the last build, given the largest
     /// squared displacement `max_displacement_squared` \[m²\].
     pub fn needs_rebuild(&self, max_displacement_squared: f64) -> bool {
@@ -193,9 +198,17 @@ impl NeighborList {
     /// Builds the lists for `particles`, which must already be in the order returned by the
     /// last [`NeighborList::spatial_order`]; `order` maps each new slot to the old slot the
     /// particle had, so the histories of the previous lists carry over.
-    pub fn build(&mut self, particles: &Particles, walls: &[Wall], order: &[u32]) {
+    ///
+    /// A wall enters the list of a particle whose sphere grown by the skin reaches it,
+    /// φ(x) + r + skin > 0. φ is evaluated only for particles within reach of the wall's surface
+    /// bounding box; farther ones are inside the wall only if the wall's exterior is solid.
+    pub fn build(&mut self, particles: &Particles, walls: &[PlacedWall<'_>], order: &[u32]) {
         let n = particles.len();
         let skin = self.skin;
+        let wall_reach: Vec<(crate::sdf::Aabb, bool)> = walls
+            .iter()
+            .map(|w| (w.surface_bounds(), w.wall.shape.exterior_is_solid()))
+            .collect();
         let grid = &self.grid;
         let old = &*self;
         let old_has_lists = old.builds > 0;
@@ -269,8 +282,14 @@ impl NeighborList {
                     counts.push((partners.len() - before) as u32);
 
                     let wall_before = wall_ids.len();
-                    for (w, wall) in walls.iter().enumerate() {
-                        if wall.signed_distance(&xa) + ra + skin > 0.0 {
+                    for (w, (wall, (bounds, exterior_solid))) in walls.iter().zip(&wall_reach).enumerate() {
+                        let reach = ra + skin;
+                        let near = if bounds.distance_squared(&xa) >= reach * reach {
+                            *exterior_solid
+                        } else {
+                            wall.evaluate(&xa).value + reach > 0.0
+                        };
+                        if near {
                             wall_ids.push(w as u16);
                             wall_hist.push(if old_has_lists {
                                 old.old_wall_history(oa, w as u16)

@@ -157,6 +157,14 @@ impl Particles {
         out
     }
 
+    /// Lower and upper corners of the particle centres' bounding box \[m\].
+    pub fn bounding_box(&self) -> (Vec3, Vec3) {
+        self.position.iter().fold(
+            (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+            |(lo, hi), x| (lo.inf(x), hi.sup(x)),
+        )
+    }
+
     /// Largest radius \[m\].
     pub fn max_radius(&self) -> f64 {
         self.radius.iter().copied().fold(0.0, f64::max)

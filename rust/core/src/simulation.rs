@@ -7,9 +7,10 @@ use crate::error::{require_finite3, require_positive, DemError, Result};
 use crate::forces::{gather_and_kick, pair_damping, pair_forces, GatherInputs, PairBuffers};
 use crate::integrate::{kick_and_drift, DriftBounds, KickDrift};
 use crate::material::{ContactParameters, Material, PairTable};
+use crate::motion::Pose;
 use crate::neighbor::NeighborList;
 use crate::particles::{ParticleInput, Particles};
-use crate::walls::Wall;
+use crate::walls::{PlacedWall, Wall, WallLoad};
 use crate::Vec3;
 use std::time::{Duration, Instant};
 
@@ -105,6 +106,22 @@ struct Workspace {
     predicted_velocity: Vec<Vec3>,
     predicted_angular_velocity: Vec<Vec3>,
     pairs: PairBuffers,
+    /// Per-chunk wall loads of the last gather, `chunks × walls` (summed in chunk order).
+    wall_loads: Vec<WallLoad>,
+}
+
+/// The walls' placement: poses at the force evaluation, and at the last neighbour build.
+#[derive(Debug, Clone, Default)]
+struct WallPlacement {
+    /// Pose of each wall at the current time.
+    now: Vec<Pose>,
+    /// Pose of each wall at the last neighbour build.
+    at_build: Vec<Pose>,
+    /// For each wall, the largest distance from its reference point at the build to a point
+    /// any particle can reach before the next build \[m\] (bounds the arc of a rotation).
+    extent_at_build: Vec<f64>,
+    /// Whether any wall ever moves.
+    any_moving: bool,
 }
 
 /// A DEM simulation.
@@ -112,6 +129,9 @@ pub struct Simulation {
     particles: Particles,
     neighbors: NeighborList,
     walls: Vec<Wall>,
+    placement: WallPlacement,
+    /// Load of the particles on each wall at the last force evaluation.
+    wall_loads: Vec<WallLoad>,
     laws: PairTable,
     gravity: Vec3,
     time_step: f64,
@@ -163,6 +183,10 @@ impl Simulation {
                     format!("0..{}", config.materials.len()),
                 ));
             }
+            w.validate(&format!("walls[{k}]"))?;
+        }
+        if config.walls.len() > u16::MAX as usize {
+            return Err(DemError::invalid("walls", "too many", "< 65536 walls"));
         }
         let m = config.max_initial_overlap;
         if !(m.is_finite() && (0.0..=1.0).contains(&m)) {
@@ -173,6 +197,21 @@ impl Simulation {
             ));
         }
         let particles = Particles::from_input(input, &config.materials)?;
+        let smallest_radius = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        for (k, w) in config.walls.iter().enumerate() {
+            if let Some(h) = w.shape.coarsest_sample_spacing() {
+                if h > 2.0 * smallest_radius {
+                    return Err(DemError::invalid(
+                        format!("walls[{k}].spacing"),
+                        format!(
+                            "sampled SDF spacing {h:.3e} m is coarser than the smallest particle diameter {:.3e} m",
+                            2.0 * smallest_radius
+                        ),
+                        "spacing <= the smallest particle diameter",
+                    ));
+                }
+            }
+        }
         let contact: Vec<ContactParameters> = config.materials.iter().map(|m| m.contact).collect();
         let mut laws = PairTable::mixed(&contact);
         for (a, b, p) in &config.pair_laws {
@@ -227,10 +266,17 @@ impl Simulation {
         }
 
         let n = particles.len();
+        let placement = WallPlacement {
+            now: config.walls.iter().map(|w| w.motion.pose(0.0)).collect(),
+            any_moving: config.walls.iter().any(|w| !w.motion.is_static()),
+            ..Default::default()
+        };
         let mut sim = Simulation {
             particles,
             neighbors: NeighborList::new(skin),
+            wall_loads: vec![WallLoad::default(); config.walls.len()],
             walls: config.walls,
+            placement,
             laws,
             gravity: Vec3::from(config.gravity),
             time_step,
@@ -244,6 +290,7 @@ impl Simulation {
                 predicted_velocity: vec![Vec3::zeros(); n],
                 predicted_angular_velocity: vec![Vec3::zeros(); n],
                 pairs: PairBuffers::default(),
+                wall_loads: Vec::new(),
             },
             timers: StageTimers::default(),
             pool,
@@ -279,17 +326,24 @@ impl Simulation {
 
     /// Advances one time step Δt. The stages, in order:
     ///
-    /// 1. half kick and drift (velocity Verlet), predicting v*(t+Δt);
-    /// 2. neighbour rebuild with spatial re-sort, when the skin is used up;
+    /// 1. half kick and drift (velocity Verlet), predicting v*(t+Δt); moving walls placed at
+    ///    t+Δt;
+    /// 2. neighbour rebuild with spatial re-sort, when the skin is used up (by the particles,
+    ///    or by a particle and a wall moving towards each other);
     /// 3. particle–particle contact forces;
-    /// 4. gather with gravity and wall contacts, then the second half kick.
+    /// 4. gather with gravity and wall contacts (and the loads on the walls), then the second
+    ///    half kick.
     pub fn step(&mut self) -> Result<()> {
         let bounds = self.timed(Stage::KickDrift, Self::kick_and_drift);
         if let Some(slot) = bounds.first_non_finite {
             return Err(self.unstable(slot, "kick and drift"));
         }
         self.max_speed = bounds.max_speed_squared.sqrt();
-        if self.neighbors.needs_rebuild(bounds.max_displacement_squared) {
+        let wall_travel = self.place_walls((self.steps + 1) as f64 * self.time_step);
+        let particle_travel = bounds.max_displacement_squared.sqrt();
+        if self.neighbors.needs_rebuild(bounds.max_displacement_squared)
+            || particle_travel + wall_travel > self.neighbors.skin()
+        {
             self.timed(Stage::Neighbors, Self::rebuild_neighbors);
         }
         self.timed(Stage::PairForces, Self::compute_pair_forces);
@@ -342,6 +396,33 @@ impl Simulation {
         )
     }
 
+    /// Places the moving walls at time `t` \[s\]; returns the largest distance a wall surface
+    /// has moved since the last neighbour build \[m\] (0 when no wall moves).
+    fn place_walls(&mut self, t: f64) -> f64 {
+        if !self.placement.any_moving {
+            return 0.0;
+        }
+        let pl = &mut self.placement;
+        let mut travel: f64 = 0.0;
+        for (k, w) in self.walls.iter().enumerate() {
+            if w.motion.is_static() {
+                continue;
+            }
+            let pose = w.motion.pose(t);
+            if let Some(b) = pl.at_build.get(k) {
+                let turned = (pose.rotation * b.rotation.inverse()).angle();
+                travel = travel.max((pose.translation - b.translation).norm() + turned * pl.extent_at_build[k]);
+            }
+            pl.now[k] = pose;
+        }
+        travel
+    }
+
+    /// The walls at their current poses.
+    fn placed_walls(&self) -> Vec<PlacedWall<'_>> {
+        place(&self.walls, &self.placement.now)
+    }
+
     fn rebuild_neighbors(&mut self) {
         let order = self
             .neighbors
@@ -349,7 +430,26 @@ impl Simulation {
         self.particles.permute(&order);
         permute(&mut self.workspace.predicted_velocity, &order);
         permute(&mut self.workspace.predicted_angular_velocity, &order);
-        self.neighbors.build(&self.particles, &self.walls, &order);
+        let placed = place(&self.walls, &self.placement.now);
+        self.neighbors.build(&self.particles, &placed, &order);
+        if self.placement.any_moving {
+            let (lo, hi) = self.particles.bounding_box();
+            let reach = self.particles.max_radius() + self.neighbors.skin();
+            let pl = &mut self.placement;
+            pl.at_build = pl.now.clone();
+            pl.extent_at_build = pl
+                .now
+                .iter()
+                .map(|pose| {
+                    let far = (0..3).map(|a| {
+                        (lo[a] - reach - pose.translation[a])
+                            .abs()
+                            .max((hi[a] + reach - pose.translation[a]).abs())
+                    });
+                    far.map(|c| c * c).sum::<f64>().sqrt()
+                })
+                .collect();
+        }
         pair_damping(&self.particles, &self.neighbors, &self.laws, &mut self.workspace.pairs);
     }
 
@@ -367,14 +467,17 @@ impl Simulation {
     }
 
     fn gather_forces(&mut self, kick: bool) -> Result<()> {
+        let placed = place(&self.walls, &self.placement.now);
         let bad = gather_and_kick(
             &mut self.particles,
             &mut self.neighbors,
+            &mut self.workspace.wall_loads,
+            &mut self.wall_loads,
             GatherInputs {
                 buffers: &self.workspace.pairs,
                 predicted_velocity: &self.workspace.predicted_velocity,
                 predicted_angular_velocity: &self.workspace.predicted_angular_velocity,
-                walls: &self.walls,
+                walls: &placed,
                 laws: &self.laws,
                 gravity: self.gravity,
                 time_step: self.time_step,
@@ -421,6 +524,7 @@ impl Simulation {
             ..Default::default()
         };
         let mut elastic = 0.0;
+        let walls = self.placed_walls();
         for i in 0..n {
             for k in nl.pair_start[i] as usize..nl.pair_start[i + 1] as usize {
                 let j = nl.pair_partner[k] as usize;
@@ -435,11 +539,12 @@ impl Simulation {
                 }
             }
             for k in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
-                let wall = &self.walls[nl.wall_index[k] as usize];
-                let overlap = p.radius[i] + wall.signed_distance(&p.position[i]);
+                let wall = &walls[nl.wall_index[k] as usize];
+                let e = wall.evaluate(&p.position[i]);
+                let overlap = p.radius[i] + e.value;
                 if overlap > 0.0 {
-                    let law = self.laws.get(p.material[i] as usize, wall.material as usize);
-                    let spring = overlap * wall.gradient(&p.position[i]).norm();
+                    let law = self.laws.get(p.material[i] as usize, wall.wall.material as usize);
+                    let spring = overlap * e.gradient.norm();
                     elastic += 0.5 * law.stiffness * spring * spring
                         + 0.5 * law.tangential_stiffness * nl.wall_history[k].norm_squared();
                     d.wall_contacts += 1;
@@ -457,6 +562,7 @@ impl Simulation {
         let p = &self.particles;
         let nl = &self.neighbors;
         let mut best = (0.0, String::new(), "particles");
+        let walls = self.placed_walls();
         for i in 0..p.len() {
             for k in nl.pair_start[i] as usize..nl.pair_start[i + 1] as usize {
                 let j = nl.pair_partner[k] as usize;
@@ -472,7 +578,7 @@ impl Simulation {
             }
             for k in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
                 let w = nl.wall_index[k];
-                let rel = (p.radius[i] + self.walls[w as usize].signed_distance(&p.position[i])) / p.radius[i];
+                let rel = (p.radius[i] + walls[w as usize].evaluate(&p.position[i]).value) / p.radius[i];
                 if rel > best.0 {
                     best = (rel, format!("{} and wall {w}", p.id[i]), "particle and wall");
                 }
@@ -489,6 +595,17 @@ impl Simulation {
     /// The walls.
     pub fn walls(&self) -> &[Wall] {
         &self.walls
+    }
+
+    /// Load of the particles on each wall at the current time (force and torque about the
+    /// wall's reference point d(t)).
+    pub fn wall_loads(&self) -> &[WallLoad] {
+        &self.wall_loads
+    }
+
+    /// Pose of each wall at the current time.
+    pub fn wall_poses(&self) -> &[Pose] {
+        &self.placement.now
     }
 
     /// The neighbour lists.
@@ -558,6 +675,11 @@ impl Simulation {
         }
         Ok(())
     }
+}
+
+/// Each wall at its pose.
+fn place<'a>(walls: &'a [Wall], poses: &[Pose]) -> Vec<PlacedWall<'a>> {
+    walls.iter().zip(poses).map(|(w, p)| PlacedWall::new(w, *p)).collect()
 }
 
 fn permute(values: &mut Vec<Vec3>, order: &[u32]) {

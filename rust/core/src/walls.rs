@@ -1,28 +1,41 @@
-//! Walls for the particles. The sign convention is the seed's (SPEC §4.1): the signed
-//! distance φ(x) is **positive inside the wall and negative in the open space**; a particle of
-//! radius r overlaps the wall by δ = r + φ(x) where that is positive, and the wall pushes it
-//! along −N with N = ∇φ/|∇φ|.
+//! Walls for the particles: a [`Shape`] (signed distance function), a material and a
+//! prescribed [`Motion`]. The sign convention is the seed's (SPEC §4.1): φ(x) is **positive
+//! inside the wall and negative in the open space**; a particle of radius r overlaps the wall
+//! by δ = r + φ(x) where that is positive, and the wall pushes it along −N, N = ∇φ/|∇φ|.
 //!
-//! This module holds the plane (half-space); general SDF shapes plug into [`Wall`] through the
-//! same two queries, `signed_distance` and `gradient`, and reuse the same contact law.
+//! A moving wall is evaluated in its reference frame: φ(x, t) = φ_ref(R(t)ᵀ (x − d(t))),
+//! ∇φ = R ∇φ_ref, and its material velocity v(x) = ḋ + ω × (x − d) enters the relative
+//! velocity of a contact.
 
 use crate::error::{require_finite3, DemError, Result};
+use crate::motion::{Motion, Pose};
+use crate::sdf::{Aabb, Evaluation, Shape};
 use crate::Vec3;
 
-/// The half-space behind a plane: the wall occupies {x : (x − p)·n̂ < 0}, n̂ points into
-/// the open space. φ(x) = −(x − p)·n̂, ∇φ = −n̂.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlaneWall {
-    /// A point on the surface \[m\].
-    pub point: Vec3,
-    /// Unit normal pointing out of the wall into the open space \[-\].
-    pub normal: Vec3,
+/// A wall: its shape as built (the reference placement), its material and its motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Wall {
+    /// Geometry at the reference placement.
+    pub shape: Shape,
+    /// Index into the material list \[-\].
+    pub material: u16,
+    /// Prescribed rigid motion.
+    pub motion: Motion,
 }
 
-impl PlaneWall {
-    /// A plane through `point` \[m\] with outward normal `normal` (normalised here; must be
-    /// finite and non-zero).
-    pub fn new(point: [f64; 3], normal: [f64; 3]) -> Result<Self> {
+impl Wall {
+    /// A static wall.
+    pub fn new(shape: Shape, material: u16) -> Self {
+        Wall {
+            shape,
+            material,
+            motion: Motion::Static,
+        }
+    }
+
+    /// The half-space behind the plane through `point` \[m\] whose normal `normal` points out
+    /// of the wall into the open space (normalised here; must be finite and non-zero).
+    pub fn plane(point: [f64; 3], normal: [f64; 3], material: u16) -> Result<Self> {
         require_finite3("wall.point", point)?;
         require_finite3("wall.normal", normal)?;
         let n = Vec3::from(normal);
@@ -34,60 +47,111 @@ impl PlaneWall {
                 "a non-zero vector",
             ));
         }
-        Ok(PlaneWall {
-            point: Vec3::from(point),
-            normal: n / len,
+        Ok(Wall::new(
+            Shape::HalfSpace {
+                point: Vec3::from(point),
+                normal: n / len,
+            },
+            material,
+        ))
+    }
+
+    /// This wall with a motion.
+    pub fn moving(self, motion: Motion) -> Self {
+        Wall { motion, ..self }
+    }
+
+    /// Validates shape and motion; `field` names the wall (`"walls[2]"`).
+    pub fn validate(&self, field: &str) -> Result<()> {
+        self.shape.validate(field)?;
+        self.motion.validate(&format!("{field}.motion"))
+    }
+}
+
+/// A wall at one time: its pose, and whether it is displaced at all (the static fast path).
+#[derive(Debug, Clone, Copy)]
+pub struct PlacedWall<'a> {
+    /// The wall.
+    pub wall: &'a Wall,
+    /// Its pose now.
+    pub pose: Pose,
+    displaced: bool,
+}
+
+impl<'a> PlacedWall<'a> {
+    /// `wall` at time `t` \[s\].
+    pub fn at(wall: &'a Wall, t: f64) -> Self {
+        Self::new(wall, wall.motion.pose(t))
+    }
+
+    /// `wall` at `pose`.
+    pub fn new(wall: &'a Wall, pose: Pose) -> Self {
+        let displaced = pose.translation != Vec3::zeros() || pose.rotation.angle() != 0.0;
+        PlacedWall { wall, pose, displaced }
+    }
+
+    /// φ \[m\] and ∇φ at world point `x` \[m\].
+    #[inline]
+    pub fn evaluate(&self, x: &Vec3) -> Evaluation {
+        if !self.displaced {
+            return self.wall.shape.evaluate(x);
+        }
+        let e = self.wall.shape.evaluate(&self.pose.inverse_apply(x));
+        Evaluation {
+            value: e.value,
+            gradient: self.pose.rotation.transform_vector(&e.gradient),
+        }
+    }
+
+    /// Whether the wall is moving now.
+    #[inline]
+    pub fn is_moving(&self) -> bool {
+        !self.pose.is_at_rest()
+    }
+
+    /// Velocity of the wall at world point `x` \[m/s\].
+    #[inline]
+    pub fn velocity_at(&self, x: &Vec3) -> Vec3 {
+        self.pose.velocity_at(x)
+    }
+
+    /// A world box holding the wall's surface now (infinite for unbounded surfaces).
+    pub fn surface_bounds(&self) -> Aabb {
+        let b = self.wall.shape.surface_bounds();
+        if !self.displaced {
+            return b;
+        }
+        if !b.is_finite() {
+            return Aabb::everything();
+        }
+        let c = b.corners().map(|c| self.pose.apply(&c));
+        c.iter().skip(1).fold(Aabb { min: c[0], max: c[0] }, |acc, p| Aabb {
+            min: acc.min.inf(p),
+            max: acc.max.sup(p),
         })
     }
 }
 
-/// A wall shape with its material index into the simulation's material list.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum WallShape {
-    /// An infinite plane (half-space).
-    Plane(PlaneWall),
+/// Resultant load of the particles on one wall \[N, N m\].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct WallLoad {
+    /// Σ of the contact forces the particles exert on the wall \[N\].
+    pub force: Vec3,
+    /// Σ (x_c − d) × F about the wall's reference point d(t) (its translation) \[N m\].
+    pub torque: Vec3,
 }
 
-/// A wall: its shape and its material.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Wall {
-    /// Geometry.
-    pub shape: WallShape,
-    /// Index into the material list \[-\].
-    pub material: u16,
-}
-
-impl Wall {
-    /// Signed distance φ(x) \[m\]: positive inside the wall.
-    #[inline(always)]
-    pub fn signed_distance(&self, x: &Vec3) -> f64 {
-        match &self.shape {
-            WallShape::Plane(p) => -(x - p.point).dot(&p.normal),
-        }
-    }
-
-    /// Gradient ∇φ(x) \[-\] (unit length for exact distance functions).
-    #[inline(always)]
-    pub fn gradient(&self, _x: &Vec3) -> Vec3 {
-        match &self.shape {
-            WallShape::Plane(p) => -p.normal,
-        }
-    }
-
-    /// Velocity of the wall surface at `x` \[m/s\] (static walls: zero).
-    #[inline(always)]
-    pub fn velocity_at(&self, _x: &Vec3) -> Vec3 {
-        Vec3::zeros()
+impl std::ops::AddAssign for WallLoad {
+    fn add_assign(&mut self, o: WallLoad) {
+        self.force += o.force;
+        self.torque += o.torque;
     }
 }
 
 /// A floor at z = 0 and four side walls enclosing [0, `side_x`] × [0, `side_y`] \[m\], all of
 /// material `material`: a box open at the top.
 pub fn open_box(side_x: f64, side_y: f64, material: u16) -> Vec<Wall> {
-    let plane = |point: [f64; 3], normal: [f64; 3]| Wall {
-        shape: WallShape::Plane(PlaneWall::new(point, normal).expect("unit axis normals")),
-        material,
-    };
+    let plane = |point: [f64; 3], normal: [f64; 3]| Wall::plane(point, normal, material).expect("unit axis normals");
     vec![
         plane([0.0; 3], [0.0, 0.0, 1.0]),
         plane([0.0; 3], [1.0, 0.0, 0.0]),
@@ -100,21 +164,62 @@ pub fn open_box(side_x: f64, side_y: f64, material: u16) -> Vec<Wall> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::UnitQuaternion;
 
     #[test]
     fn plane_sign_convention_positive_inside() {
-        let w = Wall {
-            shape: WallShape::Plane(PlaneWall::new([0.0, 0.0, 1.0], [0.0, 0.0, 2.0]).unwrap()),
-            material: 0,
-        };
-        assert_eq!(w.signed_distance(&Vec3::new(5.0, 1.0, 0.5)), 0.5);
-        assert_eq!(w.signed_distance(&Vec3::new(0.0, 0.0, 3.0)), -2.0);
-        assert_eq!(w.gradient(&Vec3::zeros()), Vec3::new(0.0, 0.0, -1.0));
+        let w = Wall::plane([0.0, 0.0, 1.0], [0.0, 0.0, 2.0], 0).unwrap();
+        let p = PlacedWall::at(&w, 0.0);
+        assert_eq!(p.evaluate(&Vec3::new(5.0, 1.0, 0.5)).value, 0.5);
+        assert_eq!(p.evaluate(&Vec3::new(0.0, 0.0, 3.0)).value, -2.0);
+        assert_eq!(p.evaluate(&Vec3::zeros()).gradient, Vec3::new(0.0, 0.0, -1.0));
     }
 
     #[test]
     fn zero_normal_is_refused() {
-        let e = PlaneWall::new([0.0; 3], [0.0; 3]).unwrap_err().to_string();
+        let e = Wall::plane([0.0; 3], [0.0; 3], 0).unwrap_err().to_string();
         assert!(e.contains("wall.normal"));
+    }
+
+    #[test]
+    fn moving_wall_carries_its_field_and_velocity() {
+        let punch = Wall::new(
+            Shape::Box {
+                half_extents: Vec3::new(1.0, 1.0, 1.0),
+            },
+            0,
+        )
+        .moving(Motion::Linear {
+            velocity: Vec3::new(0.0, 0.0, -0.5),
+            start: 0.0,
+            stop: 2.0,
+        });
+        let p = PlacedWall::at(&punch, 1.0);
+        // Top face moved from z = 1 to z = 0.5.
+        let e = p.evaluate(&Vec3::new(0.0, 0.0, 0.4));
+        assert!((e.value - 0.1).abs() < 1e-15 && e.gradient == Vec3::new(0.0, 0.0, -1.0));
+        assert_eq!(p.velocity_at(&Vec3::zeros()), Vec3::new(0.0, 0.0, -0.5));
+        assert_eq!(p.surface_bounds().max.z, 0.5);
+
+        let turning = Wall::new(
+            Shape::HalfSpace {
+                point: Vec3::zeros(),
+                normal: Vec3::z(),
+            },
+            0,
+        )
+        .moving(Motion::Spin {
+            axis: Vec3::x_axis(),
+            center: Vec3::zeros(),
+            rate: 1.0,
+            start: 0.0,
+            stop: f64::INFINITY,
+        });
+        let p = PlacedWall::at(&turning, std::f64::consts::FRAC_PI_2);
+        // The floor has turned into the plane y = 0 with the solid at y > 0.
+        let e = p.evaluate(&Vec3::new(0.0, 0.3, 0.0));
+        assert!((e.value - 0.3).abs() < 1e-12);
+        let expect = UnitQuaternion::from_axis_angle(&Vec3::x_axis(), std::f64::consts::FRAC_PI_2) * Vec3::z();
+        assert!((e.gradient + expect).norm() < 1e-12);
     }
 }

@@ -1,9 +1,7 @@
 //! Helpers shared by the verification tests: the seed particle and small scenes.
 #![allow(dead_code)]
 
-use demcfd_core::{
-    ContactParameters, Material, ParticleInput, PlaneWall, Simulation, SimulationConfig, TimeStep, Wall, WallShape,
-};
+use demcfd_core::{ContactParameters, Material, ParticleInput, Simulation, SimulationConfig, TimeStep, Wall};
 
 /// Seed particle radius \[m\].
 pub const R: f64 = 125e-6;
@@ -24,10 +22,7 @@ pub fn material(restitution: f64, friction: f64) -> Material {
 }
 
 pub fn plane(point: [f64; 3], normal: [f64; 3]) -> Wall {
-    Wall {
-        shape: WallShape::Plane(PlaneWall::new(point, normal).unwrap()),
-        material: 0,
-    }
+    Wall::plane(point, normal, 0).unwrap()
 }
 
 pub fn input(positions: &[[f64; 3]], velocities: &[[f64; 3]]) -> ParticleInput {
