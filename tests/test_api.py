@@ -19,7 +19,7 @@ def test_repr_and_summary_describe_the_run(small_bed: demcfd.Simulation) -> None
     assert "144 particles" in text and "1 walls" in text and "dt=" in text
     small_bed.step(50)
     summary = small_bed.summary()
-    assert "50 steps" in summary and "plane wall" in summary and "gas: off" in summary
+    assert "50 steps" in summary and "1 SDF wall(s) (0 moving)" in summary and "gas: off" in summary
     for stage in ("kick_drift", "pair_forces", "walls_gather_kick", "neighbor_rebuild"):
         assert stage in summary
 

@@ -73,9 +73,9 @@ def test_bad_material_names_field(kwargs: dict, field: str, allowed: str) -> Non
 
 
 def test_bad_wall_names_field() -> None:
-    with pytest.raises(demcfd.InputError, match="wall.normal"):
+    with pytest.raises(demcfd.InputError, match="HalfSpace.normal"):
         demcfd.PlaneWall((0, 0, 0), (0, 0, 0))
-    with pytest.raises(demcfd.InputError, match="wall.point"):
+    with pytest.raises(demcfd.InputError, match="HalfSpace.point"):
         demcfd.PlaneWall((0, np.nan, 0), (0, 0, 1))
 
 
@@ -108,7 +108,21 @@ def test_core_checks_again_without_the_python_layer() -> None:
     with pytest.raises(demcfd.InputError, match=r"materials\[0\].restitution"):
         _core.DemSystem(GOOD, np.array([R, R]), [(1500.0, 50.0, 2.0, 0.3, 1.0, 1.0)])
     with pytest.raises(demcfd.InputError, match=r"walls\[0\].normal"):
-        _core.DemSystem(GOOD, np.array([R, R]), mat, plane_walls=[((0, 0, 0), (0, 0, 0), 0)])
+        _core.DemSystem(
+            GOOD,
+            np.array([R, R]),
+            mat,
+            walls=[(("half_space", (0, 0, 0), (0, 0, 0)), 0, ("static",))],
+        )
+    with pytest.raises(demcfd.InputError, match=r"walls\[0\].radius"):
+        _core.DemSystem(GOOD, np.array([R, R]), mat, walls=[(("sphere", -1.0), 0, ("static",))])
+    with pytest.raises(demcfd.InputError, match=r"walls\[0\].motion.stop"):
+        _core.DemSystem(
+            GOOD,
+            np.array([R, R]),
+            mat,
+            walls=[(("sphere", 1e-3), 0, ("linear", (0, 0, 1), 1.0, 0.5))],
+        )
 
 
 def test_nan_during_a_run_raises_stability_error(small_bed: demcfd.Simulation) -> None:

@@ -1,7 +1,8 @@
 """demcfd: gas–solid flows with the Advanced DEM-CFD method.
 
-Soft-sphere DEM particles (this release), with the volume-averaged gas, SDF walls and the
-immersed boundary to follow. SI units throughout; numpy arrays in and out.
+Soft-sphere DEM particles and walls of any shape as signed distance functions
+(:mod:`demcfd.shapes`) with prescribed motion (:mod:`demcfd.motion`); the volume-averaged gas
+and the immersed boundary to follow. SI units throughout; numpy arrays in and out.
 
     >>> import demcfd
     >>> sim = demcfd.Simulation(positions, radii, material=demcfd.Material.seed(),
@@ -9,11 +10,12 @@ immersed boundary to follow. SI units throughout; numpy arrays in and out.
     >>> sim.run_until(0.1)
 """
 
+from . import motion, shapes
 from ._core import __version__
 from .errors import DemcfdError, InputError, StabilityError, TimeStepError
 from .materials import ContactLaw, Material
 from .simulation import Diagnostics, Simulation
-from .walls import PlaneWall
+from .walls import PlaneWall, Wall
 
 __all__ = [
     "ContactLaw",
@@ -25,5 +27,8 @@ __all__ = [
     "Simulation",
     "StabilityError",
     "TimeStepError",
+    "Wall",
     "__version__",
+    "motion",
+    "shapes",
 ]

@@ -7,7 +7,7 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
-__all__ = ["DemSystem", "__version__"]
+__all__ = ["DemSystem", "__version__", "evaluate_shape", "motion_pose", "read_stl", "sample_mesh"]
 
 _MaterialTuple = tuple[float, float, float, float, float, float]
 
@@ -25,7 +25,7 @@ class DemSystem:
         angular_velocities: npt.NDArray[np.float64] | None = None,
         material_index: list[int] | None = None,
         pair_laws: list[tuple[int, int, _MaterialTuple]] = ...,
-        plane_walls: list[tuple[tuple[float, float, float], tuple[float, float, float], int]] = ...,
+        walls: list[tuple[tuple[Any, ...], int, tuple[Any, ...]]] = ...,
         gravity: tuple[float, float, float] = ...,
         time_step: float | None = None,
         time_step_fraction: float = 0.05,
@@ -54,6 +54,12 @@ class DemSystem:
     @property
     def masses(self) -> npt.NDArray[np.float64]: ...
     @property
+    def wall_forces(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def wall_torques(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def wall_translations(self) -> npt.NDArray[np.float64]: ...
+    @property
     def particle_count(self) -> int: ...
     @property
     def wall_count(self) -> int: ...
@@ -75,3 +81,30 @@ class DemSystem:
         """Seconds per stage of the step."""
     def neighbor_stats(self) -> dict[str, float]:
         """Neighbour-list builds, pairs, wall entries, skin [m]."""
+
+def evaluate_shape(
+    spec: tuple[Any, ...], points: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """φ [m] and ∇φ of a shape description at points (N, 3)."""
+
+def read_stl(path: Any, scale: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]:
+    """Vertices (V, 3) and triangles (T, 3) of an STL file."""
+
+def sample_mesh(
+    vertices: npt.NDArray[np.float64],
+    triangles: npt.NDArray[np.int64],
+    spacing: float,
+    margin: float,
+) -> tuple[npt.NDArray[np.float64], tuple[float, float, float], tuple[int, int, int]]:
+    """Signed distance of a closed mesh on a grid: (values x fastest, origin, dims)."""
+
+def motion_pose(
+    spec: tuple[Any, ...], t: float
+) -> tuple[
+    tuple[float, float, float],
+    npt.NDArray[np.float64],
+    tuple[float, float, float],
+    tuple[float, float, float],
+    float,
+]:
+    """(translation, rotation matrix, velocity, angular velocity, stop time) of a motion."""

@@ -6,10 +6,10 @@ import numpy as np
 
 from ._validate import FloatArray, positive
 from .errors import InputError
-from .walls import PlaneWall
+from .walls import PlaneWall, Wall
 
 
-def box_walls(side_x: float, side_y: float) -> list[PlaneWall]:
+def box_walls(side_x: float, side_y: float) -> list[Wall]:
     """A floor at z = 0 and four side walls enclosing [0, side_x] × [0, side_y] [m]."""
     positive("side_x", side_x)
     positive("side_y", side_y)

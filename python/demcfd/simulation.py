@@ -13,9 +13,7 @@ from . import _core
 from ._validate import FloatArray, as_float_array, as_vector, in_range, positive
 from .errors import InputError
 from .materials import ContactLaw, Material
-from .walls import PlaneWall
-
-Wall = PlaneWall
+from .walls import Wall
 
 
 @dataclass(frozen=True)
@@ -61,7 +59,8 @@ class Simulation:
         material_index: for each particle the index into ``materials``, shape (N,).
         velocities: initial velocities, shape (N, 3) [m/s] (default zero).
         angular_velocities: initial angular velocities, shape (N, 3) [rad/s] (default zero).
-        walls: plane walls (each with its own material).
+        walls: :class:`demcfd.Wall` objects: a shape from :mod:`demcfd.shapes`, a material and
+            a motion from :mod:`demcfd.motion` each.
         pair_laws: explicit contact laws for pairs of materials, ``{(a, b): ContactLaw}``.
         gravity: [m/s²].
         time_step: a fixed Δt [s]; refused above the stability limit. Default: chosen as
@@ -140,19 +139,13 @@ class Simulation:
 
         wall_list = list(walls)
         all_mats = list(mats)
-        plane_walls: list[tuple[tuple[float, float, float], tuple[float, float, float], int]] = []
+        wall_specs: list[tuple[Any, int, Any]] = []
         for k, w in enumerate(wall_list):
-            if not isinstance(w, PlaneWall):
-                raise InputError(f"invalid walls[{k}]: not a demcfd.PlaneWall")
+            if not isinstance(w, Wall):
+                raise InputError(f"invalid walls[{k}]: {type(w).__name__} is not a demcfd.Wall")
             if w.material not in all_mats:
                 all_mats.append(w.material)
-            plane_walls.append(
-                (
-                    as_vector("wall.point", w.point),
-                    as_vector("wall.normal", w.normal),
-                    all_mats.index(w.material),
-                )
-            )
+            wall_specs.append((w.shape._spec(), all_mats.index(w.material), w.motion._spec()))
         laws = []
         for key, law in (pair_laws or {}).items():
             a, b = key
@@ -185,7 +178,7 @@ class Simulation:
             angular_velocities=omega,
             material_index=index,
             pair_laws=laws,
-            plane_walls=plane_walls,
+            walls=wall_specs,
             gravity=g,
             time_step=dt,
             time_step_fraction=fraction,
@@ -297,6 +290,23 @@ class Simulation:
         """The walls."""
         return list(self._walls)
 
+    @property
+    def wall_forces(self) -> FloatArray:
+        """Force of the particles on each wall at the current time, shape (W, 3) [N]
+        (the punch force of the die-filling case)."""
+        return np.asarray(self._core.wall_forces)
+
+    @property
+    def wall_torques(self) -> FloatArray:
+        """Torque of the particles on each wall about its reference point d(t) (the origin of
+        its shape moved by its motion), shape (W, 3) [N m]."""
+        return np.asarray(self._core.wall_torques)
+
+    @property
+    def wall_translations(self) -> FloatArray:
+        """Translation d(t) of each wall from its placement at t = 0, shape (W, 3) [m]."""
+        return np.asarray(self._core.wall_translations)
+
     def diagnostics(self) -> Diagnostics:
         """Energies, momentum, largest overlap and contact counts of the current state."""
         d = self._core.diagnostics()
@@ -331,7 +341,11 @@ class Simulation:
             f"demcfd run summary: t = {self.time:.6g} s after {self.steps} steps "
             f"(dt = {self.time_step:.4g} s = t_c/{self.contact_time / self.time_step:.1f})",
             "  models: DEM (linear spring-dashpot, Coulomb friction)"
-            + (f", {len(self._walls)} plane wall(s)" if self._walls else ", no walls")
+            + (
+                f", {len(self._walls)} SDF wall(s) ({sum(not w.motion.is_static for w in self._walls)} moving)"
+                if self._walls
+                else ", no walls"
+            )
             + "; gas: off",
             f"  particles: {self.particle_count}, contacts: {d.pair_contacts} pair + "
             f"{d.wall_contacts} wall, max overlap {d.max_relative_overlap:.3%} of radius",

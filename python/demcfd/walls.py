@@ -1,49 +1,78 @@
-"""Walls for the particles.
+"""Walls for the particles: a shape (signed distance function), a material and a motion.
 
 Sign convention (SPEC §4.1): the signed distance φ is positive inside the wall and negative
-in the open space; a particle of radius r overlaps the wall by δ = r + φ where positive.
+in the open space; a particle of radius r overlaps the wall by δ = r + φ where positive, and
+feels −k δ |∇φ| N − η v_n with N = ∇φ/|∇φ| and v_n taken relative to the wall's own motion.
+
+    >>> from demcfd import Wall, motion, shapes
+    >>> punch = Wall(shapes.Box((0.01, 0.01, 0.02), center=(0, 0, -0.01)),
+    ...              motion=motion.Linear((0, 0, -0.1), stop=0.2), name="punch")
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
-import numpy as np
-
-from ._validate import as_vector
 from .errors import InputError
 from .materials import Material
+from .motion import Motion, Static
+from .shapes import HalfSpace, Shape
 
 
-@dataclass(frozen=True)
-class PlaneWall:
+class Wall:
+    """A wall.
+
+    Args:
+        shape: its geometry at t = 0 (a :mod:`demcfd.shapes` object).
+        material: its material (the density is not used).
+        motion: its prescribed motion (:mod:`demcfd.motion`; default static).
+        name: a label for summaries and outputs.
+    """
+
+    def __init__(
+        self,
+        shape: Shape,
+        material: Material | None = None,
+        motion: Motion | None = None,
+        name: str = "",
+    ) -> None:
+        if not isinstance(shape, Shape):
+            raise InputError(f"invalid wall.shape: {type(shape).__name__} is not a demcfd shape")
+        material = Material.seed() if material is None else material
+        if not isinstance(material, Material):
+            raise InputError("invalid wall.material: not a demcfd.Material")
+        motion = Static() if motion is None else motion
+        if not isinstance(motion, Motion):
+            raise InputError("invalid wall.motion: not a demcfd.motion object")
+        self.shape, self.material, self.motion, self.name = shape, material, motion, str(name)
+
+    def signed_distance(self, x: Sequence[float]) -> float:
+        """φ(x) [m] at t = 0: positive inside the wall."""
+        return float(self.shape.signed_distance([x])[0])
+
+    def __repr__(self) -> str:
+        label = f"{self.name!r}, " if self.name else ""
+        return f"Wall({label}{self.shape!r}, motion={self.motion!r})"
+
+
+class PlaneWall(Wall):
     """A half-space wall: the solid lies behind the plane through ``point`` [m], and
     ``normal`` points out of the wall into the open space (normalised here).
 
     Attributes:
         point: a point of the surface [m].
-        normal: outward normal (any non-zero length).
+        normal: the unit outward normal.
         material: the wall's material (its density is not used).
     """
 
-    point: Sequence[float]
-    normal: Sequence[float]
-    material: Material = field(default_factory=Material.seed)
-
-    def __post_init__(self) -> None:
-        point = as_vector("wall.point", self.point)
-        normal = np.array(as_vector("wall.normal", self.normal))
-        length = float(np.linalg.norm(normal))
-        if not length > 1e-12:
-            raise InputError(f"invalid wall.normal: {self.normal} (allowed: a non-zero vector)")
-        object.__setattr__(self, "point", point)
-        object.__setattr__(self, "normal", tuple(float(c) for c in normal / length))
-        if not isinstance(self.material, Material):
-            raise InputError("invalid wall.material: not a demcfd.Material")
-
-    def signed_distance(self, x: Sequence[float]) -> float:
-        """φ(x) [m]: positive inside the wall."""
-        p = np.asarray(self.point)
-        n = np.asarray(self.normal)
-        return float(-(np.asarray(x, dtype=float) - p) @ n)
+    def __init__(
+        self,
+        point: Sequence[float],
+        normal: Sequence[float],
+        material: Material | None = None,
+        motion: Motion | None = None,
+        name: str = "",
+    ) -> None:
+        plane = HalfSpace(point, normal)
+        super().__init__(plane, material, motion, name)
+        self.point, self.normal = plane.point, plane.normal

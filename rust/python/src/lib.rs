@@ -6,8 +6,7 @@
 
 use demcfd_core::diagnostics::Diagnostics;
 use demcfd_core::{
-    ContactParameters, DemError, Material, ParticleInput, PlaneWall, Simulation, SimulationConfig, Stage, TimeStep,
-    Vec3, Wall, WallShape,
+    ContactParameters, DemError, Material, ParticleInput, Simulation, SimulationConfig, Stage, TimeStep, Vec3, Wall,
 };
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
@@ -15,6 +14,8 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::time::Instant;
+
+mod shapes;
 
 /// Raises the `demcfd.errors` exception that matches a core error.
 fn to_py_err(err: DemError) -> PyErr {
@@ -112,7 +113,7 @@ impl PyDemSystem {
     #[new]
     #[pyo3(signature = (
         positions, radii, materials, *, velocities=None, angular_velocities=None, material_index=None,
-        pair_laws=Vec::new(), plane_walls=Vec::new(), gravity=[0.0, 0.0, -9.81], time_step=None,
+        pair_laws=Vec::new(), walls=Vec::new(), gravity=[0.0, 0.0, -9.81], time_step=None,
         time_step_fraction=0.05, skin=None, max_initial_overlap=0.05, threads=None
     ))]
     #[allow(clippy::too_many_arguments)]
@@ -124,7 +125,7 @@ impl PyDemSystem {
         angular_velocities: Option<&Bound<'_, PyAny>>,
         material_index: Option<Vec<u16>>,
         pair_laws: Vec<(usize, usize, MaterialTuple)>,
-        plane_walls: Vec<([f64; 3], [f64; 3], u16)>,
+        walls: Vec<(Bound<'_, PyAny>, u16, Bound<'_, PyAny>)>,
         gravity: [f64; 3],
         time_step: Option<f64>,
         time_step_fraction: f64,
@@ -147,25 +148,18 @@ impl PyDemSystem {
             material_index: material_index.unwrap_or_default(),
             positions,
         };
-        let mut walls = Vec::with_capacity(plane_walls.len());
-        for (k, (point, normal, mat)) in plane_walls.into_iter().enumerate() {
-            let plane = PlaneWall::new(point, normal).map_err(|e| match e {
-                DemError::InvalidInput {
-                    field,
-                    problem,
-                    allowed,
-                } => to_py_err(DemError::invalid(
-                    field.replace("wall.", &format!("walls[{k}].")),
-                    problem,
-                    allowed,
-                )),
-                other => to_py_err(other),
-            })?;
-            walls.push(Wall {
-                shape: WallShape::Plane(plane),
-                material: mat,
-            });
-        }
+        let walls = walls
+            .iter()
+            .enumerate()
+            .map(|(k, (shape, material, motion))| {
+                let field = format!("walls[{k}]");
+                Ok(Wall {
+                    shape: shapes::shape_from_py(shape, &field)?,
+                    material: *material,
+                    motion: shapes::motion_from_py(motion, &format!("{field}.motion"))?,
+                })
+            })
+            .collect::<PyResult<Vec<_>>>()?;
         let config = SimulationConfig {
             materials: materials.iter().map(material).collect(),
             pair_laws: pair_laws
@@ -334,6 +328,28 @@ impl PyDemSystem {
         Ok(out)
     }
 
+    /// Force of the particles on each wall at the current time, shape (W, 3) \[N\].
+    #[getter]
+    fn wall_forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let loads = self.sim.wall_loads();
+        Array2::from_shape_fn((loads.len(), 3), |(w, a)| loads[w].force[a]).into_pyarray(py)
+    }
+
+    /// Torque of the particles on each wall about its reference point d(t), shape (W, 3)
+    /// \[N m\].
+    #[getter]
+    fn wall_torques<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let loads = self.sim.wall_loads();
+        Array2::from_shape_fn((loads.len(), 3), |(w, a)| loads[w].torque[a]).into_pyarray(py)
+    }
+
+    /// Translation d(t) of each wall from its reference placement, shape (W, 3) \[m\].
+    #[getter]
+    fn wall_translations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let poses = self.sim.wall_poses();
+        Array2::from_shape_fn((poses.len(), 3), |(w, a)| poses[w].translation[a]).into_pyarray(py)
+    }
+
     /// Neighbour-list statistics: builds, pairs in the list, skin \[m\].
     fn neighbor_stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let nl = self.sim.neighbors();
@@ -354,6 +370,10 @@ impl PyDemSystem {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyDemSystem>()?;
+    m.add_function(wrap_pyfunction!(shapes::evaluate_shape, m)?)?;
+    m.add_function(wrap_pyfunction!(shapes::read_stl, m)?)?;
+    m.add_function(wrap_pyfunction!(shapes::sample_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(shapes::motion_pose, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
