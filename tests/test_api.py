@@ -20,7 +20,7 @@ def test_repr_and_summary_describe_the_run(small_bed: demcfd.Simulation) -> None
     small_bed.step(50)
     summary = small_bed.summary()
     assert "50 steps" in summary and "1 SDF wall(s) (0 moving)" in summary and "gas: off" in summary
-    for stage in ("kick_drift", "pair_forces", "walls_gather_kick", "neighbor_rebuild"):
+    for stage in ("kick_drift", "pair_forces", "wall_contacts", "gather_kick", "neighbor_rebuild"):
         assert stage in summary
 
 

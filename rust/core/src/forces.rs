@@ -7,7 +7,7 @@ use crate::contact::{dashpot_window_weight, effective_mass, normal_damping, spri
 use crate::contact::{spring_dashpot, LawLanes};
 use crate::lanes::{lane, pack, Real, V3};
 use crate::material::PairTable;
-use crate::neighbor::{split_at_bounds, NeighborList, CHUNK};
+use crate::neighbor::{split_at_bounds, NeighborList, CHUNK, WALL_CHUNK};
 use crate::particles::Particles;
 use crate::walls::{PlacedWall, WallLoad};
 use crate::Vec3;
@@ -213,10 +213,17 @@ fn contact_batch(
     }
 }
 
-/// Inputs of [`gather_and_kick`] besides the particles.
-pub struct GatherInputs<'a> {
-    /// Pair results of this step.
-    pub buffers: &'a PairBuffers,
+/// The force and torque of one particle–wall entry on its particle.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct WallResult {
+    /// Contact force on the particle \[N\].
+    pub force: Vec3,
+    /// Torque on the particle, −r (n × F_t) \[N m\].
+    pub torque: Vec3,
+}
+
+/// Inputs of [`wall_forces`] besides the particles and lists.
+pub struct WallInputs<'a> {
     /// Predicted v* \[m/s\].
     pub predicted_velocity: &'a [Vec3],
     /// Predicted ω* \[rad/s\].
@@ -225,182 +232,103 @@ pub struct GatherInputs<'a> {
     pub walls: &'a [PlacedWall<'a>],
     /// Contact laws.
     pub laws: &'a PairTable,
-    /// Gravity g \[m/s²\].
-    pub gravity: Vec3,
     /// Δt \[s\].
     pub time_step: f64,
-    /// Whether to take the second half kick (false for the initial force evaluation).
-    pub kick: bool,
     /// Bound on |v*| of the particles \[m/s\] (see [`pair_forces`]).
     pub max_speed: f64,
 }
 
-/// Sums for each particle F = m g + Σ_pairs ± F_pair + Σ_walls F_wall and
-/// T = −r Σ (n × F_t), stores them, and takes the second half kick
-/// v(t+Δt) = v(t+Δt/2) + Δt/2 F/m, ω(t+Δt) = ω(t+Δt/2) + Δt/2 T/I.
+/// Evaluates every particle–wall entry of the near-wall list, visiting only the particles
+/// that have one ([`NeighborList::wall_particles`], in fixed chunks of [`WALL_CHUNK`]).
 ///
 /// A wall contact uses the same law as a pair (SPEC §4.1) with n = −∇φ/|∇φ|, spring
 /// displacement δ |∇φ| (δ = r + φ(x)), effective mass m* = m, and the relative velocity of the
 /// particle's contact point x_c = x − r n against the wall material there, v(x_c) of the
-/// wall's motion. The reaction on the wall is summed per wall into `wall_loads` (force, and
-/// torque (x_c − d) × F about the wall's reference point d), per fixed chunk in `scratch` and
-/// then in chunk order, so the loads too are independent of the thread count.
+/// wall's motion:
 ///
-/// Returns the first slot whose force or velocity is not finite, if any.
-pub fn gather_and_kick(
-    particles: &mut Particles,
+///   F = −k δ |∇φ| N − w η v_n + F_t,   v_rel = v* − V_wall(x_c) − r ω* × n.
+///
+/// The result of each entry goes to `results` (read by [`gather_and_kick`]); the reaction on
+/// the wall is summed per wall into `wall_loads` (force, and torque (x_c − d) × F about the
+/// wall's reference point d), per chunk in `scratch` and then in chunk order, so the loads do
+/// not depend on the thread count. Histories of entries out of contact are erased.
+pub fn wall_forces(
+    particles: &Particles,
     neighbors: &mut NeighborList,
+    w: WallInputs<'_>,
+    results: &mut Vec<WallResult>,
     scratch: &mut Vec<WallLoad>,
     wall_loads: &mut [WallLoad],
-    g: GatherInputs<'_>,
-) -> Option<usize> {
+) {
     let NeighborList {
-        pair_start,
-        incoming_start,
-        incoming_pair,
         wall_start,
         wall_index,
         wall_history,
-        wall_chunk_bounds,
+        wall_particles,
+        wall_particle_bounds,
         ..
     } = neighbors;
-    let wall_bounds = &wall_chunk_bounds[..];
-    let wall_histories = split_at_bounds(wall_history, wall_bounds);
-    let Particles {
-        position,
-        velocity,
-        angular_velocity,
-        force,
-        torque,
-        radius,
-        mass,
-        inverse_mass,
-        inverse_inertia,
-        material,
-        ..
-    } = particles;
-    let walls_per_chunk = g.walls.len().max(1);
-    let chunks = velocity.len().div_ceil(CHUNK);
+    results.resize(wall_index.len(), WallResult::default());
+    let walls_per_chunk = w.walls.len().max(1);
+    let chunks = wall_particle_bounds.len().saturating_sub(1);
     scratch.resize(chunks * walls_per_chunk, WallLoad::default());
-    let lists = GatherLists {
-        pair_start,
-        incoming_start,
-        incoming_pair,
-        wall_start,
-        wall_index,
-    };
-    let fixed = GatherParticles {
-        position,
-        radius,
-        mass,
-        inverse_mass,
-        inverse_inertia,
-        material,
-    };
-    let bad = velocity
-        .par_chunks_mut(CHUNK)
-        .zip(angular_velocity.par_chunks_mut(CHUNK))
-        .zip(force.par_chunks_mut(CHUNK))
-        .zip(torque.par_chunks_mut(CHUNK))
-        .zip(wall_histories)
+    let bounds = &wall_particle_bounds[..];
+    split_at_bounds(wall_history, bounds)
+        .into_par_iter()
+        .zip(split_at_bounds(results, bounds))
         .zip(scratch.par_chunks_mut(walls_per_chunk))
         .enumerate()
-        .filter_map(|(c, (((((v, w), f), t), wall_hist), loads))| {
-            let out = GatherOutputs {
-                v,
-                w,
-                f,
-                t,
-                wall_hist,
-                loads,
-            };
-            gather_chunk(&g, &lists, &fixed, c * CHUNK, wall_bounds[c], out)
-        })
-        .min();
+        .for_each(|(c, ((hist, out), loads))| {
+            let slots = &wall_particles[c * WALL_CHUNK..((c + 1) * WALL_CHUNK).min(wall_particles.len())];
+            wall_chunk(
+                particles, &w, wall_start, wall_index, slots, bounds[c], hist, out, loads,
+            );
+        });
     for load in wall_loads.iter_mut() {
         *load = WallLoad::default();
     }
-    if !g.walls.is_empty() {
+    if !w.walls.is_empty() {
         for chunk in scratch.chunks(walls_per_chunk) {
             for (total, part) in wall_loads.iter_mut().zip(chunk) {
                 *total += *part;
             }
         }
     }
-    bad
 }
 
-/// The list arrays [`gather_chunk`] reads.
-struct GatherLists<'a> {
-    pair_start: &'a [u32],
-    incoming_start: &'a [u32],
-    incoming_pair: &'a [u32],
-    wall_start: &'a [u32],
-    wall_index: &'a [u16],
-}
-
-/// The particle arrays [`gather_chunk`] reads.
-struct GatherParticles<'a> {
-    position: &'a [Vec3],
-    radius: &'a [f64],
-    mass: &'a [f64],
-    inverse_mass: &'a [f64],
-    inverse_inertia: &'a [f64],
-    material: &'a [u16],
-}
-
-/// The slices of one chunk that [`gather_chunk`] writes.
-struct GatherOutputs<'a> {
-    v: &'a mut [Vec3],
-    w: &'a mut [Vec3],
-    f: &'a mut [Vec3],
-    t: &'a mut [Vec3],
-    wall_hist: &'a mut [Vec3],
-    loads: &'a mut [WallLoad],
-}
-
-/// [`gather_and_kick`] for the particles `first..first + CHUNK`.
+/// [`wall_forces`] for the near-wall particles `slots`, whose entries start at `offset`.
+#[allow(clippy::too_many_arguments)]
 #[inline(never)]
-fn gather_chunk(
-    g: &GatherInputs<'_>,
-    lists: &GatherLists<'_>,
-    p: &GatherParticles<'_>,
-    first: usize,
-    wall_offset: usize,
-    out: GatherOutputs<'_>,
-) -> Option<usize> {
-    let half = 0.5 * g.time_step;
-    let window = g.time_step * g.max_speed;
-    let mut bad = None;
-    for load in out.loads.iter_mut() {
+fn wall_chunk(
+    p: &Particles,
+    w: &WallInputs<'_>,
+    wall_start: &[u32],
+    wall_index: &[u16],
+    slots: &[u32],
+    offset: usize,
+    hist: &mut [Vec3],
+    out: &mut [WallResult],
+    loads: &mut [WallLoad],
+) {
+    for load in loads.iter_mut() {
         *load = WallLoad::default();
     }
-    for k in 0..out.v.len() {
-        let i = first + k;
-        let mut fi = g.gravity * p.mass[i];
-        let mut lever = Vec3::zeros();
-        for res in &g.buffers.results[lists.pair_start[i] as usize..lists.pair_start[i + 1] as usize] {
-            fi += res.force;
-            lever += res.normal_cross_tangential;
-        }
-        for &q in &lists.incoming_pair[lists.incoming_start[i] as usize..lists.incoming_start[i + 1] as usize] {
-            let res = &g.buffers.results[q as usize];
-            fi -= res.force;
-            lever += res.normal_cross_tangential;
-        }
+    let window = w.time_step * w.max_speed;
+    for &slot in slots {
+        let i = slot as usize;
         let (xi, ri) = (p.position[i], p.radius[i]);
-        let mut ti = lever * -ri;
-        for e in lists.wall_start[i] as usize..lists.wall_start[i + 1] as usize {
-            let w = lists.wall_index[e] as usize;
-            let wall = &g.walls[w];
-            let h = &mut out.wall_hist[e - wall_offset];
+        for e in wall_start[i] as usize..wall_start[i + 1] as usize {
+            let k = e - offset;
+            out[k] = WallResult::default();
+            let wi = wall_index[e] as usize;
+            let wall = &w.walls[wi];
             let sdf = wall.evaluate(&xi);
             let overlap = ri + sdf.value;
             if overlap <= 0.0 {
-                *h = Vec3::zeros();
+                hist[k] = Vec3::zeros();
             }
             let wall_window = if wall.is_moving() {
-                g.time_step * (g.max_speed + wall.velocity_at(&xi).norm() + wall.pose.angular_velocity.norm() * ri)
+                w.time_step * (w.max_speed + wall.velocity_at(&xi).norm() + wall.pose.angular_velocity.norm() * ri)
             } else {
                 window
             };
@@ -410,42 +338,116 @@ fn gather_chunk(
             let grad_len = sdf.gradient.norm();
             let normal = -sdf.gradient / grad_len;
             let contact_point = xi - normal * ri;
-            let v_rel = g.predicted_velocity[i]
+            let v_rel = w.predicted_velocity[i]
                 - wall.velocity_at(&contact_point)
-                - (g.predicted_angular_velocity[i] * ri).cross(&normal);
-            let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), g.time_step);
+                - (w.predicted_angular_velocity[i] * ri).cross(&normal);
+            let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), w.time_step);
             if overlap <= 0.0 && weight == 0.0 {
                 continue;
             }
-            let law = g.laws.get(p.material[i] as usize, wall.wall.material as usize);
+            let law = w.laws.get(p.material[i] as usize, wall.wall.material as usize);
             let fc = spring_dashpot_contact(
                 law,
                 normal,
                 overlap * grad_len,
                 v_rel,
                 weight * normal_damping(law, p.mass[i]),
-                g.time_step,
-                h,
+                w.time_step,
+                &mut hist[k],
             );
-            fi += fc.force;
-            ti -= fc.normal_cross_tangential * ri;
-            out.loads[w] += WallLoad {
+            out[k] = WallResult {
+                force: fc.force,
+                torque: fc.normal_cross_tangential * -ri,
+            };
+            loads[wi] += WallLoad {
                 force: -fc.force,
                 torque: (contact_point - wall.pose.translation).cross(&-fc.force),
             };
         }
-        out.f[k] = fi;
-        out.t[k] = ti;
-        if g.kick {
-            out.v[k] += fi * (half * p.inverse_mass[i]);
-            out.w[k] += ti * (half * p.inverse_inertia[i]);
-        }
-        // One test for all twelve components: a sum is finite only if every term is
-        // (an overflow of the sum itself would flag a state that is blowing up anyway).
-        let finite = (fi.sum() + ti.sum() + out.v[k].sum() + out.w[k].sum()).is_finite();
-        if !finite && bad.is_none() {
-            bad = Some(i);
-        }
     }
-    bad
+}
+
+/// Inputs of [`gather_and_kick`] besides the particles.
+pub struct GatherInputs<'a> {
+    /// Pair results of this step.
+    pub buffers: &'a PairBuffers,
+    /// Wall-entry results of this step (in wall-list order).
+    pub wall_results: &'a [WallResult],
+    /// Gravity g \[m/s²\].
+    pub gravity: Vec3,
+    /// Δt \[s\].
+    pub time_step: f64,
+    /// Whether to take the second half kick (false for the initial force evaluation).
+    pub kick: bool,
+}
+
+/// Sums for each particle F = m g + Σ_pairs ± F_pair + Σ_walls F_wall and
+/// T = −r Σ (n × F_t) + Σ_walls T_wall, stores them, and takes the second half kick
+/// v(t+Δt) = v(t+Δt/2) + Δt/2 F/m, ω(t+Δt) = ω(t+Δt/2) + Δt/2 T/I.
+///
+/// Returns the first slot whose force or velocity is not finite, if any.
+pub fn gather_and_kick(particles: &mut Particles, neighbors: &NeighborList, g: GatherInputs<'_>) -> Option<usize> {
+    let NeighborList {
+        pair_start,
+        incoming_start,
+        incoming_pair,
+        wall_start,
+        ..
+    } = neighbors;
+    let Particles {
+        velocity,
+        angular_velocity,
+        force,
+        torque,
+        radius,
+        mass,
+        inverse_mass,
+        inverse_inertia,
+        ..
+    } = particles;
+    let half = 0.5 * g.time_step;
+    let results = &g.buffers.results;
+    velocity
+        .par_chunks_mut(CHUNK)
+        .zip(angular_velocity.par_chunks_mut(CHUNK))
+        .zip(force.par_chunks_mut(CHUNK))
+        .zip(torque.par_chunks_mut(CHUNK))
+        .enumerate()
+        .filter_map(|(c, (((v, w), f), t))| {
+            let first = c * CHUNK;
+            let mut bad = None;
+            for k in 0..v.len() {
+                let i = first + k;
+                let mut fi = g.gravity * mass[i];
+                let mut lever = Vec3::zeros();
+                for res in &results[pair_start[i] as usize..pair_start[i + 1] as usize] {
+                    fi += res.force;
+                    lever += res.normal_cross_tangential;
+                }
+                for &q in &incoming_pair[incoming_start[i] as usize..incoming_start[i + 1] as usize] {
+                    let res = &results[q as usize];
+                    fi -= res.force;
+                    lever += res.normal_cross_tangential;
+                }
+                let mut ti = lever * -radius[i];
+                for res in &g.wall_results[wall_start[i] as usize..wall_start[i + 1] as usize] {
+                    fi += res.force;
+                    ti += res.torque;
+                }
+                f[k] = fi;
+                t[k] = ti;
+                if g.kick {
+                    v[k] += fi * (half * inverse_mass[i]);
+                    w[k] += ti * (half * inverse_inertia[i]);
+                }
+                // One test for all twelve components: a sum is finite only if every term is
+                // (an overflow of the sum itself would flag a state that is blowing up anyway).
+                let finite = (fi.sum() + ti.sum() + v[k].sum() + w[k].sum()).is_finite();
+                if !finite && bad.is_none() {
+                    bad = Some(i);
+                }
+            }
+            bad
+        })
+        .min()
 }

@@ -84,7 +84,15 @@ pub struct NeighborList {
     grid: CellGrid,
     pub(crate) pair_chunk_bounds: Vec<usize>,
     pub(crate) wall_chunk_bounds: Vec<usize>,
+    /// Slots that have at least one wall entry, ascending: the wall stage visits only these.
+    pub wall_particles: Vec<u32>,
+    /// Wall-entry offsets at every [`WALL_CHUNK`]-th slot of `wall_particles` (and the end).
+    pub(crate) wall_particle_bounds: Vec<usize>,
 }
+
+/// Near-wall particles per parallel work item of the wall stage (fixed, so that wall loads
+/// never depend on the thread count).
+pub const WALL_CHUNK: usize = 256;
 
 /// Lists of one chunk of particles, built in parallel and then concatenated in order:
 /// (pair counts, partners, pair histories, wall counts, wall indices, wall histories).
@@ -363,6 +371,16 @@ impl NeighborList {
         };
         self.pair_chunk_bounds = chunk_bounds(&self.pair_start);
         self.wall_chunk_bounds = chunk_bounds(&self.wall_start);
+        self.wall_particles = (0..n as u32)
+            .filter(|&i| self.wall_start[i as usize + 1] > self.wall_start[i as usize])
+            .collect();
+        self.wall_particle_bounds = self
+            .wall_particles
+            .iter()
+            .step_by(WALL_CHUNK)
+            .map(|&i| self.wall_start[i as usize] as usize)
+            .chain(std::iter::once(self.wall_index.len()))
+            .collect();
         self.builds += 1;
     }
 

@@ -4,7 +4,9 @@
 use crate::contact::effective_mass;
 use crate::diagnostics::{ordered_sum, ordered_sum3, Diagnostics};
 use crate::error::{require_finite3, require_positive, DemError, Result};
-use crate::forces::{gather_and_kick, pair_damping, pair_forces, GatherInputs, PairBuffers};
+use crate::forces::{
+    gather_and_kick, pair_damping, pair_forces, wall_forces, GatherInputs, PairBuffers, WallInputs, WallResult,
+};
 use crate::integrate::{kick_and_drift, DriftBounds, KickDrift};
 use crate::material::{ContactParameters, Material, PairTable};
 use crate::motion::Pose;
@@ -68,17 +70,20 @@ pub enum Stage {
     Neighbors = 1,
     /// Particle–particle contact forces.
     PairForces = 2,
-    /// Gather of pair forces, wall contacts, gravity and the second half kick.
-    GatherWallsKick = 3,
+    /// Particle–wall contact forces (only particles near a wall; skipped without walls).
+    WallContacts = 3,
+    /// Gather of pair and wall forces with gravity, and the second half kick.
+    GatherKick = 4,
 }
 
 impl Stage {
     /// All stages in step order.
-    pub const ALL: [Stage; 4] = [
+    pub const ALL: [Stage; 5] = [
         Stage::KickDrift,
         Stage::Neighbors,
         Stage::PairForces,
-        Stage::GatherWallsKick,
+        Stage::WallContacts,
+        Stage::GatherKick,
     ];
 
     /// A short name.
@@ -87,7 +92,8 @@ impl Stage {
             Stage::KickDrift => "kick_drift",
             Stage::Neighbors => "neighbor_rebuild",
             Stage::PairForces => "pair_forces",
-            Stage::GatherWallsKick => "walls_gather_kick",
+            Stage::WallContacts => "wall_contacts",
+            Stage::GatherKick => "gather_kick",
         }
     }
 }
@@ -96,7 +102,7 @@ impl Stage {
 #[derive(Debug, Clone, Default)]
 pub struct StageTimers {
     /// Accumulated time per [`Stage`] (indexed by `stage as usize`).
-    pub elapsed: [Duration; 4],
+    pub elapsed: [Duration; 5],
 }
 
 /// Scratch arrays of the step (never saved; reused, so the step loop does not allocate
@@ -106,7 +112,9 @@ struct Workspace {
     predicted_velocity: Vec<Vec3>,
     predicted_angular_velocity: Vec<Vec3>,
     pairs: PairBuffers,
-    /// Per-chunk wall loads of the last gather, `chunks × walls` (summed in chunk order).
+    /// This step's result of each particle–wall entry.
+    wall_results: Vec<WallResult>,
+    /// Per-chunk wall loads of the wall stage, `chunks × walls` (summed in chunk order).
     wall_loads: Vec<WallLoad>,
 }
 
@@ -290,6 +298,7 @@ impl Simulation {
                 predicted_velocity: vec![Vec3::zeros(); n],
                 predicted_angular_velocity: vec![Vec3::zeros(); n],
                 pairs: PairBuffers::default(),
+                wall_results: Vec::new(),
                 wall_loads: Vec::new(),
             },
             timers: StageTimers::default(),
@@ -321,6 +330,7 @@ impl Simulation {
             .predicted_angular_velocity
             .copy_from_slice(&self.particles.angular_velocity);
         self.compute_pair_forces();
+        self.compute_wall_forces();
         self.gather_forces(false)
     }
 
@@ -331,8 +341,8 @@ impl Simulation {
     /// 2. neighbour rebuild with spatial re-sort, when the skin is used up (by the particles,
     ///    or by a particle and a wall moving towards each other);
     /// 3. particle–particle contact forces;
-    /// 4. gather with gravity and wall contacts (and the loads on the walls), then the second
-    ///    half kick.
+    /// 4. particle–wall contact forces and the loads on the walls (walls only);
+    /// 5. gather with gravity, then the second half kick.
     pub fn step(&mut self) -> Result<()> {
         let bounds = self.timed(Stage::KickDrift, Self::kick_and_drift);
         if let Some(slot) = bounds.first_non_finite {
@@ -347,7 +357,10 @@ impl Simulation {
             self.timed(Stage::Neighbors, Self::rebuild_neighbors);
         }
         self.timed(Stage::PairForces, Self::compute_pair_forces);
-        self.timed(Stage::GatherWallsKick, |s| s.gather_forces(true))?;
+        if !self.walls.is_empty() {
+            self.timed(Stage::WallContacts, Self::compute_wall_forces);
+        }
+        self.timed(Stage::GatherKick, |s| s.gather_forces(true))?;
         self.steps += 1;
         self.time = self.steps as f64 * self.time_step;
         Ok(())
@@ -466,23 +479,35 @@ impl Simulation {
         );
     }
 
-    fn gather_forces(&mut self, kick: bool) -> Result<()> {
+    fn compute_wall_forces(&mut self) {
         let placed = place(&self.walls, &self.placement.now);
-        let bad = gather_and_kick(
-            &mut self.particles,
+        wall_forces(
+            &self.particles,
             &mut self.neighbors,
-            &mut self.workspace.wall_loads,
-            &mut self.wall_loads,
-            GatherInputs {
-                buffers: &self.workspace.pairs,
+            WallInputs {
                 predicted_velocity: &self.workspace.predicted_velocity,
                 predicted_angular_velocity: &self.workspace.predicted_angular_velocity,
                 walls: &placed,
                 laws: &self.laws,
+                time_step: self.time_step,
+                max_speed: self.max_speed,
+            },
+            &mut self.workspace.wall_results,
+            &mut self.workspace.wall_loads,
+            &mut self.wall_loads,
+        );
+    }
+
+    fn gather_forces(&mut self, kick: bool) -> Result<()> {
+        let bad = gather_and_kick(
+            &mut self.particles,
+            &self.neighbors,
+            GatherInputs {
+                buffers: &self.workspace.pairs,
+                wall_results: &self.workspace.wall_results,
                 gravity: self.gravity,
                 time_step: self.time_step,
                 kick,
-                max_speed: self.max_speed,
             },
         );
         match bad {
