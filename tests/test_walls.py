@@ -228,5 +228,6 @@ def test_bed_in_the_half_cylinder_container_stays_inside() -> None:
     sim.run_until(0.15)
     phi = container.shape.signed_distance(sim.positions)
     assert np.all(phi < -0.5 * R)
+    assert sim.diagnostics().particles_inside_walls == 0
     weight = len(pts) * float(sim.masses[0]) * G
     assert -sim.wall_forces[0, 2] == pytest.approx(weight, rel=1e-3)

@@ -30,6 +30,7 @@ class Diagnostics:
     max_relative_overlap: float
     pair_contacts: int
     wall_contacts: int
+    particles_inside_walls: int
 
 
 def _material_tuple(
@@ -321,6 +322,7 @@ class Simulation:
             max_relative_overlap=d["max_relative_overlap"],
             pair_contacts=d["pair_contacts"],
             wall_contacts=d["wall_contacts"],
+            particles_inside_walls=d["particles_inside_walls"],
         )
 
     def timers(self) -> dict[str, float]:
@@ -348,7 +350,8 @@ class Simulation:
             )
             + "; gas: off",
             f"  particles: {self.particle_count}, contacts: {d.pair_contacts} pair + "
-            f"{d.wall_contacts} wall, max overlap {d.max_relative_overlap:.3%} of radius",
+            f"{d.wall_contacts} wall, max overlap {d.max_relative_overlap:.3%} of radius"
+            + (f", {d.particles_inside_walls} INSIDE WALLS" if d.particles_inside_walls else ""),
             f"  energy [J]: kinetic {d.kinetic_energy:.4e}, rotational {d.rotational_energy:.4e}, "
             f"elastic {d.elastic_energy:.4e}",
             f"  neighbour lists: {int(nl['builds'])} builds, {int(nl['pairs'])} pairs "

@@ -57,6 +57,9 @@ pub struct Diagnostics {
     pub pair_contacts: usize,
     /// Particle–wall contacts (δ > 0).
     pub wall_contacts: usize,
+    /// Particles whose centre lies inside a wall (φ(x) > 0): escaped through it or placed
+    /// inside; zero in a sound run.
+    pub particles_inside_walls: usize,
 }
 
 impl Diagnostics {

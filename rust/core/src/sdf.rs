@@ -127,18 +127,14 @@ impl Profile {
     /// Standard 2-D signed distance d (negative inside) and its gradient at p.
     fn distance(&self, p: Vec2) -> (f64, Vec2) {
         match self {
-            Profile::Disc { radius } => {
-                let rho = p.norm();
-                let g = if rho > 0.0 { p / rho } else { Vec2::x() };
-                (rho - radius, g)
-            }
+            Profile::Disc { radius } => (p.norm() - radius, unit2(&p).unwrap_or_else(Vec2::x)),
             Profile::HalfDisc { radius } => {
                 let r = *radius;
                 let rho = p.norm();
-                let arc = if p.y >= 0.0 && rho > 0.0 {
-                    p * (r / rho)
-                } else {
-                    Vec2::new(if p.x >= 0.0 { r } else { -r }, 0.0)
+                let radial = unit2(&p);
+                let arc = match radial {
+                    Some(u) if p.y >= 0.0 => u * r,
+                    _ => Vec2::new(if p.x >= 0.0 { r } else { -r }, 0.0),
                 };
                 let seg = Vec2::new(p.x.clamp(-r, r), 0.0);
                 let (da, ds) = ((p - arc).norm_squared(), (p - seg).norm_squared());
@@ -146,7 +142,7 @@ impl Profile {
                 let (c, feature_normal) = if ds <= da {
                     (seg, Vec2::new(0.0, -1.0))
                 } else {
-                    (arc, if rho > 0.0 { p / rho } else { Vec2::y() })
+                    (arc, radial.unwrap_or_else(Vec2::y))
                 };
                 signed_from_closest(p, c, inside, feature_normal)
             }
@@ -189,11 +185,32 @@ impl Profile {
     }
 }
 
+/// `v / |v|` computed on `v` scaled by its largest component first, so that vectors near
+/// the underflow threshold still give unit length; `None` for the zero vector.
+#[inline]
+fn unit3(v: &Vec3) -> Option<Vec3> {
+    let m = v.amax();
+    (m > 0.0).then(|| {
+        let s = v / m;
+        s / s.norm()
+    })
+}
+
+/// [`unit3`] in two dimensions.
+#[inline]
+fn unit2(v: &Vec2) -> Option<Vec2> {
+    let m = v.amax();
+    (m > 0.0).then(|| {
+        let s = v / m;
+        s / s.norm()
+    })
+}
+
 /// d and ∇d from the closest boundary point c; on the boundary the feature's outward normal.
 #[inline]
 fn signed_from_closest(p: Vec2, c: Vec2, inside: bool, feature_normal: Vec2) -> (f64, Vec2) {
     let d = (p - c).norm();
-    let away = if d > 0.0 { (p - c) / d } else { feature_normal };
+    let away = unit2(&(p - c)).unwrap_or(feature_normal);
     if inside {
         (-d, -away)
     } else {
@@ -550,22 +567,18 @@ impl Shape {
                 value: -(x - point).dot(normal),
                 gradient: -normal,
             },
-            Shape::Sphere { radius } => {
-                let rho = x.norm();
-                Evaluation {
-                    value: radius - rho,
-                    gradient: if rho > 0.0 { -x / rho } else { -Vec3::z() },
-                }
-            }
+            Shape::Sphere { radius } => Evaluation {
+                value: radius - x.norm(),
+                gradient: -unit3(x).unwrap_or_else(Vec3::z),
+            },
             Shape::Box { half_extents } => {
                 let sign = x.map(|c| if c < 0.0 { -1.0 } else { 1.0 });
                 let q = x.abs() - half_extents;
                 let outer = q.sup(&Vec3::zeros());
-                let outer_len = outer.norm();
-                if outer_len > 0.0 {
+                if let Some(direction) = unit3(&outer) {
                     Evaluation {
-                        value: -outer_len,
-                        gradient: -sign.component_mul(&outer) / outer_len,
+                        value: -outer.norm(),
+                        gradient: -sign.component_mul(&direction),
                     }
                 } else {
                     let a = q.imax();
@@ -582,8 +595,9 @@ impl Shape {
                 let sz = if x.z < 0.0 { -1.0 } else { 1.0 };
                 let dz = x.z.abs() - half_length;
                 let (d, g) = if d2 > 0.0 && dz > 0.0 {
-                    let d = d2.hypot(dz);
-                    (d, Vec3::new(d2 * g2.x, d2 * g2.y, dz * sz) / d)
+                    let (c2, cz) = (d2 / d2.max(dz), dz / d2.max(dz));
+                    let len = c2.hypot(cz);
+                    (d2.hypot(dz), Vec3::new(c2 * g2.x, c2 * g2.y, cz * sz) / len)
                 } else if d2 >= dz {
                     (d2, Vec3::new(g2.x, g2.y, 0.0))
                 } else {
@@ -780,6 +794,26 @@ mod tests {
         assert!((c.evaluate(&Vec3::new(4.0, 0.0, 6.0)).value + 5.0).abs() < 1e-15);
         let inf = Shape::cylinder(1.0, f64::INFINITY);
         assert_eq!(inf.evaluate(&Vec3::new(0.0, 0.5, 1e9)).value, 0.5);
+    }
+
+    /// Points within 1e-150 m of a centre or an edge still give a unit gradient (no underflow
+    /// of |x|² in the normalisation).
+    #[test]
+    fn gradients_stay_unit_near_underflow() {
+        let tiny = Vec3::new(0.0, 0.0, 3e-158);
+        for s in [
+            Shape::Sphere { radius: 1.0 },
+            Shape::cylinder(1.0, 2.0),
+            Shape::half_cylinder(1.0, 2.0),
+        ] {
+            let g = s.evaluate(&tiny).gradient;
+            assert!((g.norm() - 1.0).abs() < 1e-15, "{s:?}: {g:?}");
+        }
+        let corner = Shape::Box {
+            half_extents: Vec3::repeat(1.0),
+        };
+        let g = corner.evaluate(&Vec3::new(1.0 + 1e-160, 1.0 + 1e-160, 0.0)).gradient;
+        assert!((g.norm() - 1.0).abs() < 1e-15, "{g:?}");
     }
 
     #[test]

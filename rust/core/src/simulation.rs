@@ -549,6 +549,7 @@ impl Simulation {
             ..Default::default()
         };
         let mut elastic = 0.0;
+        let mut inside_walls = 0;
         let walls = self.placed_walls();
         for i in 0..n {
             for k in nl.pair_start[i] as usize..nl.pair_start[i + 1] as usize {
@@ -563,9 +564,11 @@ impl Simulation {
                     d.max_relative_overlap = d.max_relative_overlap.max(overlap / p.radius[i].min(p.radius[j]));
                 }
             }
+            let mut inside = false;
             for k in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
                 let wall = &walls[nl.wall_index[k] as usize];
                 let e = wall.evaluate(&p.position[i]);
+                inside |= e.value > 0.0;
                 let overlap = p.radius[i] + e.value;
                 if overlap > 0.0 {
                     let law = self.laws.get(p.material[i] as usize, wall.wall.material as usize);
@@ -577,8 +580,10 @@ impl Simulation {
                     d.max_relative_overlap = d.max_relative_overlap.max(overlap / p.radius[i]);
                 }
             }
+            inside_walls += inside as usize;
         }
         d.elastic_energy = elastic;
+        d.particles_inside_walls = inside_walls;
         d
     }
 

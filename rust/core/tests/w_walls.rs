@@ -318,6 +318,7 @@ fn shaken_closed_container_loses_no_particle() {
         for x in &sim.particles().position {
             worst = worst.max(placed.evaluate(x).value);
         }
+        assert_eq!(sim.diagnostics().particles_inside_walls, 0);
     }
     println!(
         "{} steps, {} particles: largest φ(x_p) = {worst:.3e} m (r = {R:e}), max overlap {:.3e} m",

@@ -316,6 +316,7 @@ impl PyDemSystem {
         out.set_item("max_relative_overlap", d.max_relative_overlap)?;
         out.set_item("pair_contacts", d.pair_contacts)?;
         out.set_item("wall_contacts", d.wall_contacts)?;
+        out.set_item("particles_inside_walls", d.particles_inside_walls)?;
         Ok(out)
     }
 
