@@ -296,6 +296,21 @@ pub fn wall_forces(
     }
 }
 
+/// How many near-wall particles ahead [`wall_chunk`] prefetches.
+const PREFETCH_AHEAD: usize = 6;
+
+/// Hints the CPU to load the cache line holding `value` (no effect on results).
+#[inline(always)]
+fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch hint never faults and reads nothing into the program's state.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch(value as *const T as *const i8, std::arch::x86_64::_MM_HINT_T0);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
+}
+
 /// [`wall_forces`] for the near-wall particles `slots`, whose entries start at `offset`.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
@@ -314,7 +329,17 @@ fn wall_chunk(
         *load = WallLoad::default();
     }
     let window = w.time_step * w.max_speed;
-    for &slot in slots {
+    for (n, &slot) in slots.iter().enumerate() {
+        // Near-wall particles lie strided through the cell-ordered arrays: each one is a few
+        // cache misses, so ask for the particle a few places ahead while this one computes.
+        if let Some(&ahead) = slots.get(n + PREFETCH_AHEAD) {
+            let a = ahead as usize;
+            prefetch(&p.position[a]);
+            prefetch(&w.predicted_velocity[a]);
+            prefetch(&w.predicted_angular_velocity[a]);
+            prefetch(&p.radius[a]);
+            prefetch(&p.mass[a]);
+        }
         let i = slot as usize;
         let (xi, ri) = (p.position[i], p.radius[i]);
         for e in wall_start[i] as usize..wall_start[i + 1] as usize {
