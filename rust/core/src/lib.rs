@@ -12,6 +12,7 @@ pub mod contact;
 pub mod diagnostics;
 pub mod error;
 pub mod forces;
+pub mod gas;
 pub mod integrate;
 pub mod lanes;
 pub mod material;

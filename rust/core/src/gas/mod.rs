@@ -1,0 +1,13 @@
+//! The gas phase (SPEC §2, §3): the locally volume-averaged Navier–Stokes equations on a
+//! staggered grid, advanced by a projection scheme with the drag implicit in the momentum and
+//! in the pressure equation, and the coupling to the particles (void fraction, drag, pressure
+//! gradient force).
+
+pub mod coupling;
+pub mod grid;
+pub mod poisson;
+pub mod solver;
+
+pub use coupling::DragLaw;
+pub use grid::{Boundary, Grid};
+pub use solver::{GasConfig, GasSolver, ParticleView};

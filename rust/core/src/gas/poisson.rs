@@ -1,0 +1,608 @@
+//! The variable-coefficient Poisson equation of the projection,
+//!
+//!   −∇·(c ∇φ) = b   on the cells,  c > 0 on the faces,
+//!
+//! discretised with the 7-point finite-volume stencil: (Aφ)_c = Σ_f k_f (φ_c − φ_nb), with
+//! k_f = c_f / h_a² on interior and periodic faces, k_f = 0 on faces with a prescribed velocity
+//! (Neumann) and k_f = 2 c_f / h_a² towards a prescribed pressure half a cell away (Dirichlet,
+//! φ = 0 there). A is symmetric positive (semi-)definite.
+//!
+//! Solved by conjugate gradients preconditioned with one geometric-multigrid V-cycle
+//! (cell-centred: coefficients re-discretised by averaging the fine faces that make a coarse
+//! face, residuals restricted by averaging, corrections prolonged piecewise constant; symmetric
+//! red–black Gauss–Seidel smoothing, or damped Jacobi where an odd periodic axis breaks the
+//! colouring). Every reduction runs over fixed planes in order, so the result is the same bits
+//! for any thread count. Warm-started from the previous solution by the caller.
+//!
+//! References: Trottenberg, Oosterlee & Schüller, Multigrid (2001), §2.8 (cell-centred
+//! coarsening); Tatebe, Copper Mountain Conf. (1993) (MG-preconditioned CG).
+
+use crate::error::{DemError, Result};
+use rayon::prelude::*;
+
+/// One level of the hierarchy: the operator on a grid of `dims` cells.
+#[derive(Debug, Clone)]
+pub struct Level {
+    /// Cells per axis.
+    pub dims: [usize; 3],
+    /// Whether each axis is periodic.
+    pub periodic: [bool; 3],
+    /// k_f of the faces normal to each axis (face grids with one more node along the axis;
+    /// for a periodic axis the last face repeats the first).
+    pub k: [Vec<f64>; 3],
+    /// Σ_f k_f of each cell (the diagonal of A).
+    pub diag: Vec<f64>,
+}
+
+impl Level {
+    /// A level from its face coefficients k_f (face grids as in [`Level::k`]): c_f / h_a² on
+    /// interior and periodic faces, 2 c_f / h_a² on Dirichlet box faces (which then enter the
+    /// diagonal only), 0 on Neumann box faces.
+    pub fn new(dims: [usize; 3], periodic: [bool; 3], k: [Vec<f64>; 3]) -> Self {
+        let mut level = Level {
+            dims,
+            periodic,
+            k,
+            diag: vec![0.0; dims.iter().product()],
+        };
+        level.compute_diagonal();
+        level
+    }
+
+    fn compute_diagonal(&mut self) {
+        let [nx, ny, nz] = self.dims;
+        for kk in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let c = i + nx * (j + ny * kk);
+                    let mut d = 0.0;
+                    for a in 0..3 {
+                        let (lo, hi) = self.face_pair(a, i, j, kk);
+                        d += self.k[a][lo] + self.k[a][hi];
+                    }
+                    self.diag[c] = d;
+                }
+            }
+        }
+    }
+
+    /// Indices of the low and high faces normal to `a` of cell (i, j, k).
+    #[inline(always)]
+    fn face_pair(&self, a: usize, i: usize, j: usize, k: usize) -> (usize, usize) {
+        let [nx, ny, _] = self.dims;
+        match a {
+            0 => {
+                let f = i + (nx + 1) * (j + ny * k);
+                (f, f + 1)
+            }
+            1 => {
+                let f = i + nx * (j + (ny + 1) * k);
+                (f, f + nx)
+            }
+            _ => {
+                let f = i + nx * (j + ny * k);
+                (f, f + nx * ny)
+            }
+        }
+    }
+
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.diag.len()
+    }
+
+    /// Whether the level has no cells.
+    pub fn is_empty(&self) -> bool {
+        self.diag.is_empty()
+    }
+
+    /// Σ_f k_f φ_nb over the neighbours of cell (i, j, k) that exist (interior or periodic).
+    #[inline(always)]
+    fn neighbour_sum(&self, phi: &[f64], i: usize, j: usize, kk: usize) -> f64 {
+        self.neighbour_sum_with(|c| phi[c], i, j, kk)
+    }
+
+    /// [`Level::neighbour_sum`] reading φ through `phi`.
+    #[inline(always)]
+    fn neighbour_sum_with(&self, phi: impl Fn(usize) -> f64, i: usize, j: usize, kk: usize) -> f64 {
+        let [nx, ny, nz] = self.dims;
+        let c = i + nx * (j + ny * kk);
+        let mut s = 0.0;
+        // x
+        let (lo, hi) = self.face_pair(0, i, j, kk);
+        if i > 0 {
+            s += self.k[0][lo] * phi(c - 1);
+        } else if self.periodic[0] && nx > 1 {
+            s += self.k[0][lo] * phi(c + nx - 1);
+        }
+        if i + 1 < nx {
+            s += self.k[0][hi] * phi(c + 1);
+        } else if self.periodic[0] && nx > 1 {
+            s += self.k[0][hi] * phi(c + 1 - nx);
+        }
+        // y
+        let (lo, hi) = self.face_pair(1, i, j, kk);
+        if j > 0 {
+            s += self.k[1][lo] * phi(c - nx);
+        } else if self.periodic[1] && ny > 1 {
+            s += self.k[1][lo] * phi(c + nx * (ny - 1));
+        }
+        if j + 1 < ny {
+            s += self.k[1][hi] * phi(c + nx);
+        } else if self.periodic[1] && ny > 1 {
+            s += self.k[1][hi] * phi(c - nx * (ny - 1));
+        }
+        // z
+        let plane = nx * ny;
+        let (lo, hi) = self.face_pair(2, i, j, kk);
+        if kk > 0 {
+            s += self.k[2][lo] * phi(c - plane);
+        } else if self.periodic[2] && nz > 1 {
+            s += self.k[2][lo] * phi(c + plane * (nz - 1));
+        }
+        if kk + 1 < nz {
+            s += self.k[2][hi] * phi(c + plane);
+        } else if self.periodic[2] && nz > 1 {
+            s += self.k[2][hi] * phi(c - plane * (nz - 1));
+        }
+        s
+    }
+
+    /// A periodic axis of one cell couples a cell to itself: its k cancels in A.
+    #[inline(always)]
+    fn self_coupling(&self, i: usize, j: usize, kk: usize) -> f64 {
+        let mut s = 0.0;
+        for a in 0..3 {
+            if self.periodic[a] && self.dims[a] == 1 {
+                let (lo, hi) = self.face_pair(a, i, j, kk);
+                s += self.k[a][lo] + self.k[a][hi];
+            }
+        }
+        s
+    }
+
+    /// out = A φ.
+    pub fn apply(&self, phi: &[f64], out: &mut [f64]) {
+        let [nx, ny, _] = self.dims;
+        out.par_chunks_mut(nx * ny).enumerate().for_each(|(kk, plane)| {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let c = i + nx * (j + ny * kk);
+                    let d = self.diag[c] - self.self_coupling(i, j, kk);
+                    plane[i + nx * j] = d * phi[c] - self.neighbour_sum(phi, i, j, kk);
+                }
+            }
+        });
+    }
+
+    /// Whether red–black colouring is consistent (no odd periodic axis longer than 1).
+    fn colourable(&self) -> bool {
+        (0..3).all(|a| !self.periodic[a] || self.dims[a] == 1 || self.dims[a].is_multiple_of(2))
+    }
+
+    /// One smoothing sweep on A φ = b: red then black (`reverse`: black then red), or damped
+    /// Jacobi where the colouring does not hold.
+    fn smooth(&self, phi: &mut [f64], b: &[f64], reverse: bool, scratch: &mut [f64]) {
+        let [nx, ny, _] = self.dims;
+        if !self.colourable() {
+            scratch.copy_from_slice(phi);
+            let old = &*scratch;
+            phi.par_chunks_mut(nx * ny).enumerate().for_each(|(kk, plane)| {
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let c = i + nx * (j + ny * kk);
+                        let d = self.diag[c] - self.self_coupling(i, j, kk);
+                        if d > 0.0 {
+                            let jacobi = (b[c] + self.neighbour_sum(old, i, j, kk)) / d;
+                            plane[i + nx * j] = old[c] + 0.8 * (jacobi - old[c]);
+                        }
+                    }
+                }
+            });
+            return;
+        }
+        for pass in 0..2 {
+            let colour = if reverse { 1 - pass } else { pass };
+            // Cells of one colour depend only on the other colour: update them in place, in
+            // parallel over planes, through a raw view that never aliases a cell being read.
+            let view = SharedSlice::new(phi);
+            (0..self.dims[2]).into_par_iter().for_each(|kk| {
+                for j in 0..ny {
+                    let start = (colour + j + kk) % 2;
+                    for i in (start..nx).step_by(2) {
+                        let c = i + nx * (j + ny * kk);
+                        let d = self.diag[c] - self.self_coupling(i, j, kk);
+                        if d > 0.0 {
+                            // SAFETY: cell c has this sweep's colour; every neighbour read has the
+                            // other colour, which no thread writes during this pass.
+                            let sum = self.neighbour_sum_with(|n| unsafe { view.read(n) }, i, j, kk);
+                            unsafe { view.write(c, (b[c] + sum) / d) };
+                        }
+                    }
+                }
+            });
+        }
+    }
+}
+
+/// A slice written at disjoint indices from several threads (red–black sweeps).
+#[derive(Clone, Copy)]
+struct SharedSlice {
+    ptr: *mut f64,
+    len: usize,
+}
+
+unsafe impl Send for SharedSlice {}
+unsafe impl Sync for SharedSlice {}
+
+impl SharedSlice {
+    fn new(data: &mut [f64]) -> Self {
+        SharedSlice {
+            ptr: data.as_mut_ptr(),
+            len: data.len(),
+        }
+    }
+
+    /// SAFETY: no other thread may write `index` during the pass.
+    unsafe fn read(&self, index: usize) -> f64 {
+        debug_assert!(index < self.len);
+        unsafe { *self.ptr.add(index) }
+    }
+
+    /// SAFETY: `index` is written by this thread only during the pass.
+    unsafe fn write(&self, index: usize, value: f64) {
+        debug_assert!(index < self.len);
+        unsafe { *self.ptr.add(index) = value };
+    }
+}
+
+/// Σ a_i b_i over fixed planes of `plane` entries, in order (thread-count independent).
+fn dot(a: &[f64], b: &[f64], plane: usize) -> f64 {
+    let partial: Vec<f64> = a
+        .par_chunks(plane)
+        .zip(b.par_chunks(plane))
+        .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>())
+        .collect();
+    partial.iter().sum()
+}
+
+fn mean(a: &[f64], plane: usize) -> f64 {
+    let ones = vec![1.0; a.len()];
+    dot(a, &ones, plane) / a.len() as f64
+}
+
+/// The multigrid hierarchy of a fine operator.
+#[derive(Debug, Clone)]
+pub struct Multigrid {
+    /// Levels, finest first.
+    pub levels: Vec<Level>,
+    /// Which axes each level halved relative to the previous one.
+    halved: Vec<[bool; 3]>,
+    /// Whether A is singular (no Dirichlet face): solutions and residuals are kept at zero mean.
+    pub singular: bool,
+}
+
+/// Pre- and post-smoothing sweeps per level.
+const SWEEPS: usize = 2;
+/// Sweeps on the coarsest level.
+const COARSE_SWEEPS: usize = 40;
+
+impl Multigrid {
+    /// Builds the hierarchy: halve every even axis of length ≥ 4 until no axis can be halved
+    /// or the level has at most 512 cells. `spacing` is the fine h per axis.
+    pub fn new(fine: Level, singular: bool) -> Self {
+        let mut levels = vec![fine];
+        let mut halved = vec![[false; 3]];
+        loop {
+            let last = levels.last().expect("one level");
+            let cut = [0, 1, 2].map(|a| last.dims[a] % 2 == 0 && last.dims[a] >= 4);
+            if !cut.iter().any(|&c| c) || last.len() <= 512 {
+                break;
+            }
+            let coarse = coarsen(last, cut);
+            levels.push(coarse);
+            halved.push(cut);
+        }
+        Multigrid {
+            levels,
+            halved,
+            singular,
+        }
+    }
+
+    /// z = M⁻¹ r: one V-cycle from zero.
+    fn precondition(&self, r: &[f64], z: &mut [f64], work: &mut Workspace) {
+        work.rhs[0].copy_from_slice(r);
+        self.cycle(0, work);
+        z.copy_from_slice(&work.x[0]);
+    }
+
+    fn cycle(&self, l: usize, w: &mut Workspace) {
+        let level = &self.levels[l];
+        w.x[l].iter_mut().for_each(|v| *v = 0.0);
+        if l + 1 == self.levels.len() {
+            for s in 0..COARSE_SWEEPS {
+                let (x, rhs, scratch) = (&mut w.x[l], &w.rhs[l], &mut w.scratch[l]);
+                level.smooth(x, rhs, s % 2 == 1, scratch);
+            }
+            return;
+        }
+        for _ in 0..SWEEPS {
+            level.smooth(&mut w.x[l], &w.rhs[l], false, &mut w.scratch[l]);
+        }
+        level.apply(&w.x[l], &mut w.scratch[l]);
+        for (s, b) in w.scratch[l].iter_mut().zip(&w.rhs[l]) {
+            *s = b - *s;
+        }
+        let (fine_part, coarse_part) = w.rhs.split_at_mut(l + 1);
+        restrict(&w.scratch[l], level.dims, self.halved[l + 1], &mut coarse_part[0]);
+        let _ = fine_part;
+        self.cycle(l + 1, w);
+        let (xf, xc) = w.x.split_at_mut(l + 1);
+        prolong_add(&xc[0], self.levels[l + 1].dims, self.halved[l + 1], &mut xf[l]);
+        for _ in 0..SWEEPS {
+            level.smooth(&mut w.x[l], &w.rhs[l], true, &mut w.scratch[l]);
+        }
+    }
+
+    /// Solves A φ = b to ‖b − Aφ‖ ≤ `tolerance` ‖b‖, starting from `phi` (warm start).
+    /// Returns the iterations taken; refuses to return an unconverged answer.
+    pub fn solve(&self, b: &[f64], phi: &mut [f64], tolerance: f64, max_iterations: usize) -> Result<SolveReport> {
+        let fine = &self.levels[0];
+        let plane = fine.dims[0] * fine.dims[1];
+        let n = fine.len();
+        let mut rhs = b.to_vec();
+        if self.singular {
+            let m = mean(&rhs, plane);
+            rhs.iter_mut().for_each(|v| *v -= m);
+        }
+        let norm_b = dot(&rhs, &rhs, plane).sqrt();
+        if norm_b == 0.0 {
+            phi.iter_mut().for_each(|v| *v = 0.0);
+            return Ok(SolveReport {
+                iterations: 0,
+                relative_residual: 0.0,
+            });
+        }
+        let mut work = Workspace::new(self);
+        let mut r = vec![0.0; n];
+        fine.apply(phi, &mut r);
+        for (ri, bi) in r.iter_mut().zip(&rhs) {
+            *ri = bi - *ri;
+        }
+        let mut z = vec![0.0; n];
+        let mut p = vec![0.0; n];
+        let mut q = vec![0.0; n];
+        let mut rz = 0.0;
+        for it in 0..=max_iterations {
+            let res = dot(&r, &r, plane).sqrt() / norm_b;
+            if !res.is_finite() {
+                break;
+            }
+            if res <= tolerance {
+                if self.singular {
+                    let m = mean(phi, plane);
+                    phi.iter_mut().for_each(|v| *v -= m);
+                }
+                return Ok(SolveReport {
+                    iterations: it,
+                    relative_residual: res,
+                });
+            }
+            if it == max_iterations {
+                return Err(DemError::Unstable {
+                    step: 0,
+                    stage: "pressure solve",
+                    detail: format!(
+                        "no convergence: relative residual {res:.3e} after {it} iterations (tolerance {tolerance:.1e})"
+                    ),
+                });
+            }
+            self.precondition(&r, &mut z, &mut work);
+            if self.singular {
+                let m = mean(&z, plane);
+                z.iter_mut().for_each(|v| *v -= m);
+            }
+            let rz_new = dot(&r, &z, plane);
+            if it == 0 {
+                p.copy_from_slice(&z);
+            } else {
+                let beta = rz_new / rz;
+                p.par_iter_mut().zip(&z).for_each(|(pi, zi)| *pi = zi + beta * *pi);
+            }
+            rz = rz_new;
+            fine.apply(&p, &mut q);
+            let alpha = rz / dot(&p, &q, plane);
+            phi.par_iter_mut().zip(&p).for_each(|(x, pi)| *x += alpha * pi);
+            r.par_iter_mut().zip(&q).for_each(|(ri, qi)| *ri -= alpha * qi);
+        }
+        Err(DemError::Unstable {
+            step: 0,
+            stage: "pressure solve",
+            detail: "the residual is not finite (NaN or infinite pressure coefficients or sources)".into(),
+        })
+    }
+}
+
+/// Iterations and final relative residual of a solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolveReport {
+    /// CG iterations.
+    pub iterations: usize,
+    /// ‖b − Aφ‖ / ‖b‖ at the end.
+    pub relative_residual: f64,
+}
+
+/// Per-level vectors of a V-cycle.
+struct Workspace {
+    x: Vec<Vec<f64>>,
+    rhs: Vec<Vec<f64>>,
+    scratch: Vec<Vec<f64>>,
+}
+
+impl Workspace {
+    fn new(mg: &Multigrid) -> Self {
+        let sizes: Vec<usize> = mg.levels.iter().map(Level::len).collect();
+        Workspace {
+            x: sizes.iter().map(|&n| vec![0.0; n]).collect(),
+            rhs: sizes.iter().map(|&n| vec![0.0; n]).collect(),
+            scratch: sizes.iter().map(|&n| vec![0.0; n]).collect(),
+        }
+    }
+}
+
+/// The coarse dims and the factor per axis.
+fn coarse_dims(dims: [usize; 3], cut: [bool; 3]) -> [usize; 3] {
+    [0, 1, 2].map(|a| if cut[a] { dims[a] / 2 } else { dims[a] })
+}
+
+/// Re-discretises on the grid with the `cut` axes halved: a coarse face's c is the mean of
+/// the fine faces it covers; k = c / H² picks up the factor 4 of a halved axis normal to it.
+fn coarsen(fine: &Level, cut: [bool; 3]) -> Level {
+    let cd = coarse_dims(fine.dims, cut);
+    let f = [0, 1, 2].map(|a| if cut[a] { 2 } else { 1 });
+    let k = [0, 1, 2].map(|a| {
+        let mut fd = fine.dims;
+        fd[a] += 1;
+        let mut dd = cd;
+        dd[a] += 1;
+        let mut out = vec![0.0; dd.iter().product()];
+        for kk in 0..dd[2] {
+            for j in 0..dd[1] {
+                for i in 0..dd[0] {
+                    let idx = [i, j, kk];
+                    // Fine faces on this coarse face: along a the same plane (index × factor),
+                    // across it the f × f children.
+                    let mut sum = 0.0;
+                    let mut count = 0.0;
+                    let ranges = [0, 1, 2].map(|b| {
+                        if b == a {
+                            (idx[b] * f[b], idx[b] * f[b] + 1)
+                        } else {
+                            (idx[b] * f[b], idx[b] * f[b] + f[b])
+                        }
+                    });
+                    for fk in ranges[2].0..ranges[2].1 {
+                        for fj in ranges[1].0..ranges[1].1 {
+                            for fi in ranges[0].0..ranges[0].1 {
+                                sum += fine.k[a][fi + fd[0] * (fj + fd[1] * fk)];
+                                count += 1.0;
+                            }
+                        }
+                    }
+                    // k = c/H²: the mean of k_fine = c/h², divided by f_a² for a halved normal.
+                    out[i + dd[0] * (j + dd[1] * kk)] = sum / count / (f[a] * f[a]) as f64;
+                }
+            }
+        }
+        out
+    });
+    Level::new(cd, fine.periodic, k)
+}
+
+/// Coarse residual = mean of the fine children.
+fn restrict(fine: &[f64], fd: [usize; 3], cut: [bool; 3], coarse: &mut [f64]) {
+    let cd = coarse_dims(fd, cut);
+    let f = [0, 1, 2].map(|a| if cut[a] { 2 } else { 1 });
+    let children = (f[0] * f[1] * f[2]) as f64;
+    coarse
+        .par_chunks_mut(cd[0] * cd[1])
+        .enumerate()
+        .for_each(|(kk, plane)| {
+            for j in 0..cd[1] {
+                for i in 0..cd[0] {
+                    let mut s = 0.0;
+                    for dk in 0..f[2] {
+                        for dj in 0..f[1] {
+                            for di in 0..f[0] {
+                                s += fine[(i * f[0] + di) + fd[0] * ((j * f[1] + dj) + fd[1] * (kk * f[2] + dk))];
+                            }
+                        }
+                    }
+                    plane[i + cd[0] * j] = s / children;
+                }
+            }
+        });
+}
+
+/// fine += coarse value of the parent (piecewise constant).
+fn prolong_add(coarse: &[f64], cd: [usize; 3], cut: [bool; 3], fine: &mut [f64]) {
+    let f = [0, 1, 2].map(|a| if cut[a] { 2 } else { 1 });
+    let fd = [cd[0] * f[0], cd[1] * f[1], cd[2] * f[2]];
+    fine.par_chunks_mut(fd[0] * fd[1]).enumerate().for_each(|(kk, plane)| {
+        for j in 0..fd[1] {
+            for i in 0..fd[0] {
+                plane[i + fd[0] * j] += coarse[i / f[0] + cd[0] * (j / f[1] + cd[1] * (kk / f[2]))];
+            }
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Constant-coefficient Laplacian on an n³ box: Dirichlet on x−, Neumann elsewhere, or
+    /// fully periodic.
+    fn laplacian(dims: [usize; 3], h: f64, periodic: bool) -> Level {
+        let k = [0, 1, 2].map(|a| {
+            let mut d = dims;
+            d[a] += 1;
+            let mut v = vec![1.0 / (h * h); d.iter().product()];
+            if !periodic {
+                for kk in 0..d[2] {
+                    for j in 0..d[1] {
+                        for i in 0..d[0] {
+                            let idx = [i, j, kk];
+                            if idx[a] == 0 || idx[a] == d[a] - 1 {
+                                // x− Dirichlet (doubled), every other box face Neumann.
+                                v[i + d[0] * (j + d[1] * kk)] = if a == 0 && idx[a] == 0 { 2.0 / (h * h) } else { 0.0 };
+                            }
+                        }
+                    }
+                }
+            }
+            v
+        });
+        Level::new(dims, [periodic; 3], k)
+    }
+
+    #[test]
+    fn solves_to_tolerance_with_few_iterations_and_matches_the_operator() {
+        for (dims, periodic) in [([32, 32, 32], false), ([16, 8, 32], true), ([24, 12, 10], false)] {
+            let h = 1.0 / dims[0] as f64;
+            let level = laplacian(dims, h, periodic);
+            let n = level.len();
+            let b: Vec<f64> = (0..n).map(|c| ((c * 7919) % 113) as f64 / 113.0 - 0.5).collect();
+            let mg = Multigrid::new(level.clone(), periodic);
+            let mut phi = vec![0.0; n];
+            let report = mg.solve(&b, &mut phi, 1e-10, 100).unwrap();
+            let mut r = vec![0.0; n];
+            level.apply(&phi, &mut r);
+            let mut rhs = b.clone();
+            if periodic {
+                let m = rhs.iter().sum::<f64>() / n as f64;
+                rhs.iter_mut().for_each(|v| *v -= m);
+            }
+            let res = r.iter().zip(&rhs).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt()
+                / rhs.iter().map(|v| v * v).sum::<f64>().sqrt();
+            println!(
+                "{dims:?} periodic={periodic}: {} iterations, residual {res:.2e}, {} levels",
+                report.iterations,
+                mg.levels.len()
+            );
+            assert!(res < 1e-9, "{res}");
+            assert!(report.iterations < 40, "{}", report.iterations);
+        }
+    }
+
+    #[test]
+    fn non_convergence_is_an_error_with_the_residual() {
+        let level = laplacian([16, 16, 16], 1.0 / 16.0, false);
+        let b = vec![1.0; level.len()];
+        let mg = Multigrid::new(level, false);
+        let mut phi = vec![0.0; b.len()];
+        let e = mg.solve(&b, &mut phi, 1e-14, 1).unwrap_err().to_string();
+        assert!(e.contains("pressure solve") && e.contains("after 1 iterations"), "{e}");
+    }
+}

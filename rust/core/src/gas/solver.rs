@@ -1,0 +1,916 @@
+//! One gas step: the locally volume-averaged equations (SPEC §3, "model A", −ε∇p)
+//!
+//!   ∂(ε ρ u)/∂t + ∇·(ε ρ u u) = −ε ∇p + f_d + ∇·(ε μ ∇u) + ε ρ g,     ∂ε/∂t + ∇·(ε u) = 0,
+//!
+//! advanced by an incremental projection on the MAC grid, with the drag
+//! f_d = Σ_p β_p/(1 − ε_p) V_p (v_p − u)/V_cell linear in u and taken implicitly:
+//!
+//! 1. predictor  (ε¹ρ/Δt + K) u* = ε⁰ρ u⁰/Δt − ρ A(u⁰) + D(u⁰) + ε¹ρ g − ε¹ ∇p⁰ + K v̄,
+//! 2. pressure   −∇·(c ∇φ) = −(∇·(ε¹ u*) + (ε¹ − ε⁰)/Δt),   c = ε¹ a,  a = ε¹/(ε¹ρ/Δt + K),
+//! 3. correction u = u* − a ∇φ,  p = p⁰ + φ,
+//!
+//! so the drag is implicit in the momentum and in the pressure equation: a dense bed, where
+//! K ≫ ερ/Δt, gives Darcy's law ε u = −(ε²/K) ∇p whatever the gas step (SPEC §2, C5).
+//! A: ∇·(ε u u) in flux form with van Leer–limited upwind reconstruction (second order,
+//! bounded); D: the viscous term, central. Both explicit (the step is limited by CFL and the
+//! viscous number, [`GasSolver::stable_time_step`]).
+//!
+//! References: Kim & Moin, J. Comput. Phys. 59 (1985) (projection on a MAC grid);
+//! Kawaguchi, Tanaka & Tsuji, Powder Technol. 96 (1998) (DEM-CFD, volume-averaged equations);
+//! van Leer, J. Comput. Phys. 14 (1974).
+
+use crate::error::{require_positive, DemError, Result};
+use crate::gas::coupling::{stencil, DragLaw, Stencil};
+use crate::gas::grid::{Boundary, Grid};
+use crate::gas::poisson::{Level, Multigrid, SolveReport};
+use crate::Vec3;
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// Gas properties and numerical settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GasConfig {
+    /// The grid and its boundaries.
+    pub grid: Grid,
+    /// ρ_f \[kg/m³\].
+    pub density: f64,
+    /// μ_f \[Pa s\].
+    pub viscosity: f64,
+    /// g \[m/s²\].
+    pub gravity: Vec3,
+    /// The drag closure.
+    pub drag: DragLaw,
+    /// Floor ε_min of the void fraction \[-\].
+    pub min_void_fraction: f64,
+    /// Relative residual of the pressure solve.
+    pub pressure_tolerance: f64,
+    /// Iteration limit of the pressure solve.
+    pub max_pressure_iterations: usize,
+    /// Whether the particles' drag acts back on the gas (false: one-way coupling).
+    pub two_way: bool,
+}
+
+impl GasConfig {
+    /// Air of the seed case (ρ = 1 kg/m³, μ = 1.8e-5 Pa s) on `grid`, Gidaspow drag, ε_min 0.2,
+    /// pressure tolerance 1e-8, gravity −9.81 z.
+    pub fn air(grid: Grid) -> Self {
+        GasConfig {
+            grid,
+            density: 1.0,
+            viscosity: 1.8e-5,
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            drag: DragLaw::Gidaspow,
+            min_void_fraction: 0.2,
+            pressure_tolerance: 1e-8,
+            max_pressure_iterations: 500,
+            two_way: true,
+        }
+    }
+
+    /// Checks the physical and numerical parameters.
+    pub fn validate(&self) -> Result<()> {
+        require_positive("gas.density", self.density)?;
+        require_positive("gas.viscosity", self.viscosity)?;
+        crate::error::require_finite3("gas.gravity", self.gravity.into())?;
+        let e = self.min_void_fraction;
+        if !(e > 0.0 && e < 1.0) {
+            return Err(DemError::invalid(
+                "gas.min_void_fraction",
+                format!("got {e}"),
+                "0 < ε_min < 1",
+            ));
+        }
+        let t = self.pressure_tolerance;
+        if !(t > 0.0 && t < 1.0) {
+            return Err(DemError::invalid(
+                "gas.pressure_tolerance",
+                format!("got {t}"),
+                "0 < tolerance < 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The particles as the gas sees them (slot order of the DEM; SI units).
+#[derive(Debug, Clone, Copy)]
+pub struct ParticleView<'a> {
+    /// Centres \[m\].
+    pub positions: &'a [Vec3],
+    /// Velocities \[m/s\].
+    pub velocities: &'a [Vec3],
+    /// Radii \[m\].
+    pub radii: &'a [f64],
+}
+
+/// Wall time of the parts of a gas step.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GasTimers {
+    /// Void fraction and stencils.
+    pub void_fraction: Duration,
+    /// Drag coefficients spread to the grid, forces gathered to the particles.
+    pub coupling: Duration,
+    /// Momentum predictor.
+    pub momentum: Duration,
+    /// Pressure equation (assembly and solve) and correction.
+    pub pressure: Duration,
+}
+
+/// The gas state and the solver.
+#[derive(Debug, Clone)]
+pub struct GasSolver {
+    /// Configuration.
+    pub config: GasConfig,
+    /// Face-normal interstitial velocities per axis \[m/s\].
+    pub velocity: [Vec<f64>; 3],
+    /// Cell pressure \[Pa\].
+    pub pressure: Vec<f64>,
+    /// Cell void fraction ε of the last step.
+    pub void_fraction: Vec<f64>,
+    /// Simulated time of the gas \[s\].
+    pub time: f64,
+    /// Gas steps taken.
+    pub steps: u64,
+    /// The last pressure solve.
+    pub last_solve: SolveReport,
+    /// Accumulated time per part.
+    pub timers: GasTimers,
+    /// Last pressure correction, the warm start of the next solve.
+    correction: Vec<f64>,
+    stencils: Vec<Stencil>,
+    void_at_particle: Vec<f64>,
+    drag_coefficient: Vec<f64>,
+    /// Cell drag coefficient K = Σ w K_p / V \[kg m⁻³ s⁻¹\] and K v̄ of the last step.
+    k_cell: Vec<f64>,
+    kv_cell: Vec<Vec3>,
+}
+
+impl GasSolver {
+    /// A gas at rest at the outlet pressure (hydrostatic from a pressure outlet when gravity
+    /// acts), with no particles yet (ε = 1).
+    pub fn new(config: GasConfig) -> Result<Self> {
+        config.validate()?;
+        let g = &config.grid;
+        let n = g.cell_count();
+        let mut pressure = vec![0.0; n];
+        if let Some((f, p_out)) = g.boundaries.iter().enumerate().find_map(|(f, b)| match b {
+            Boundary::PressureOutlet { pressure } => Some((f, *pressure)),
+            _ => None,
+        }) {
+            // p = p_out + ρ g·(x − x_face), hydrostatic from the outlet face.
+            let a = f / 2;
+            let face = if f % 2 == 0 { g.origin[a] } else { g.upper()[a] };
+            for k in 0..g.cells[2] {
+                for j in 0..g.cells[1] {
+                    for i in 0..g.cells[0] {
+                        let x = g.cell_centre(i, j, k);
+                        pressure[g.cell(i, j, k)] = p_out + config.density * config.gravity[a] * (x[a] - face);
+                    }
+                }
+            }
+        }
+        let velocity = [0, 1, 2].map(|a| {
+            let mut u = vec![0.0; g.face_count(a)];
+            set_boundary_velocities(g, a, &mut u);
+            u
+        });
+        Ok(GasSolver {
+            velocity,
+            pressure,
+            void_fraction: vec![1.0; n],
+            time: 0.0,
+            steps: 0,
+            last_solve: SolveReport::default(),
+            timers: GasTimers::default(),
+            correction: vec![0.0; n],
+            stencils: Vec::new(),
+            void_at_particle: Vec::new(),
+            drag_coefficient: Vec::new(),
+            k_cell: vec![0.0; n],
+            kv_cell: vec![Vec3::zeros(); n],
+            config,
+        })
+    }
+
+    /// The largest stable explicit step \[s\]: CFL |u| Δt/h ≤ 0.5 on every axis and the viscous
+    /// number ν Δt/h² ≤ 1/8 (the implicit drag sets no limit).
+    pub fn stable_time_step(&self) -> f64 {
+        let h = self.config.grid.spacing;
+        let umax = self
+            .velocity
+            .iter()
+            .flat_map(|u| u.iter())
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let nu = self.config.viscosity / self.config.density;
+        let viscous = h * h / (8.0 * nu);
+        let cfl = if umax > 0.0 { 0.5 * h / umax } else { f64::INFINITY };
+        viscous.min(cfl)
+    }
+
+    /// Void fraction of every cell from the particles (cloud-in-cell), floored at ε_min.
+    fn compute_void_fraction(&mut self, particles: &ParticleView<'_>) -> Vec<f64> {
+        let g = &self.config.grid;
+        self.stencils = particles.positions.par_iter().map(|x| stencil(g, x)).collect();
+        let mut solid = vec![0.0; g.cell_count()];
+        for (s, r) in self.stencils.iter().zip(particles.radii) {
+            let v = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+            for (c, w) in s.cells.iter().zip(&s.weights) {
+                solid[*c as usize] += w * v;
+            }
+        }
+        let cell_volume = g.cell_volume();
+        let floor = self.config.min_void_fraction;
+        solid.iter().map(|s| (1.0 - s / cell_volume).max(floor)).collect()
+    }
+
+    /// Takes the void fraction of the particles as the starting state (no ∂ε/∂t source from
+    /// the particles appearing in the first step). Call once before the first step.
+    pub fn start(&mut self, particles: &ParticleView<'_>) {
+        self.void_fraction = self.compute_void_fraction(particles);
+    }
+
+    /// Advances the gas by `dt` \[s\] with the particles at their current state, and writes the
+    /// gas force on each particle (drag + pressure gradient, \[N\]) into `forces`.
+    pub fn step(&mut self, particles: &ParticleView<'_>, dt: f64, forces: &mut [Vec3]) -> Result<()> {
+        require_positive("gas time step", dt)?;
+        let t0 = Instant::now();
+        let g = self.config.grid.clone();
+        let n = g.cell_count();
+        let eps_new = self.compute_void_fraction(particles);
+        let eps_old = std::mem::replace(&mut self.void_fraction, eps_new);
+        self.timers.void_fraction += t0.elapsed();
+
+        // Drag coefficient of each particle, K_p = β V_p/(1 − ε_p) [kg/s], from the slip at the
+        // start of the step; spread to cells as K [kg m⁻³ s⁻¹] and K v̄.
+        let t1 = Instant::now();
+        let rho = self.config.density;
+        let mu = self.config.viscosity;
+        let eps = &self.void_fraction;
+        let cell_u = cell_velocities(&g, &self.velocity);
+        let drag = self.config.drag;
+        let kp: Vec<(f64, f64)> = self
+            .stencils
+            .par_iter()
+            .zip(particles.velocities.par_iter().zip(particles.radii.par_iter()))
+            .map(|(s, (v, r))| {
+                let e = gather_scalar(s, eps).clamp(self.config.min_void_fraction, 1.0 - 1e-12);
+                let u = gather_vector(s, &cell_u);
+                let d = 2.0 * r;
+                let vol = std::f64::consts::PI / 6.0 * d * d * d;
+                let beta = drag.beta(e, (u - v).norm(), d, rho, mu);
+                (beta * vol / (1.0 - e), e)
+            })
+            .collect();
+        self.drag_coefficient = kp.iter().map(|p| p.0).collect();
+        self.void_at_particle = kp.iter().map(|p| p.1).collect();
+        let mut k_cell = vec![0.0; n];
+        let mut kv_cell = vec![Vec3::zeros(); n];
+        if self.config.two_way {
+            let inv_v = 1.0 / g.cell_volume();
+            for ((s, &kpi), v) in self
+                .stencils
+                .iter()
+                .zip(&self.drag_coefficient)
+                .zip(particles.velocities)
+            {
+                for (c, w) in s.cells.iter().zip(&s.weights) {
+                    k_cell[*c as usize] += w * kpi * inv_v;
+                    kv_cell[*c as usize] += v * (w * kpi * inv_v);
+                }
+            }
+        }
+        self.timers.coupling += t1.elapsed();
+
+        // 1. Predictor.
+        let t2 = Instant::now();
+        let h = g.spacing;
+        let mut a_coef: [Vec<f64>; 3] = [vec![], vec![], vec![]];
+        let mut u_star: [Vec<f64>; 3] = [vec![], vec![], vec![]];
+        for a in 0..3 {
+            let dims = g.face_dims(a);
+            let mut us = self.velocity[a].clone();
+            let mut aa = vec![0.0; us.len()];
+            let field = Fields {
+                grid: &g,
+                u: &self.velocity,
+                eps_old: &eps_old,
+                eps: &self.void_fraction,
+            };
+            let rows: Vec<(Vec<f64>, Vec<f64>)> = (0..dims[2])
+                .into_par_iter()
+                .map(|k| {
+                    let mut row_u = vec![0.0; dims[0] * dims[1]];
+                    let mut row_a = vec![0.0; dims[0] * dims[1]];
+                    for j in 0..dims[1] {
+                        for i in 0..dims[0] {
+                            let idx = [i, j, k];
+                            let (lo, hi) = field.face_cells(a, idx);
+                            let ef1 = field.face_eps(field.eps, a, lo, hi);
+                            let kf = 0.5 * (lo.map_or(0.0, |c| k_cell[c]) + hi.map_or(0.0, |c| k_cell[c]));
+                            let diag = ef1 * rho / dt + kf;
+                            row_a[i + dims[0] * j] = ef1 / diag;
+                            if !field.solved(a, idx) {
+                                continue;
+                            }
+                            let ef0 = field.face_eps(field.eps_old, a, lo, hi);
+                            let kv = 0.5 * (lo.map_or(0.0, |c| kv_cell[c][a]) + hi.map_or(0.0, |c| kv_cell[c][a]));
+                            let dpdx =
+                                (self.pressure[hi.expect("solved face")] - self.pressure[lo.expect("solved face")]) / h;
+                            let u0 = field.u[a][g.face(a, i, j, k)];
+                            let rhs = ef0 * rho * u0 / dt - rho * field.advection(a, idx)
+                                + mu * field.diffusion(a, idx)
+                                + ef1 * rho * self.config.gravity[a]
+                                - ef1 * dpdx
+                                + kv;
+                            row_u[i + dims[0] * j] = rhs / diag;
+                        }
+                    }
+                    (row_u, row_a)
+                })
+                .collect();
+            for (k, (ru, ra)) in rows.into_iter().enumerate() {
+                for j in 0..dims[1] {
+                    for i in 0..dims[0] {
+                        let f = g.face(a, i, j, k);
+                        aa[f] = ra[i + dims[0] * j];
+                        if field.solved(a, [i, j, k]) {
+                            us[f] = ru[i + dims[0] * j];
+                        }
+                    }
+                }
+            }
+            outlet_and_periodic_faces(&g, a, &mut us, &mut aa);
+            u_star[a] = us;
+            a_coef[a] = aa;
+        }
+        self.timers.momentum += t2.elapsed();
+
+        // 2. Pressure equation.
+        let t3 = Instant::now();
+        let eps = &self.void_fraction;
+        let mut k_faces: [Vec<f64>; 3] = [vec![], vec![], vec![]];
+        let mut dirichlet = false;
+        for a in 0..3 {
+            let dims = g.face_dims(a);
+            let mut kf = vec![0.0; g.face_count(a)];
+            for k in 0..dims[2] {
+                for j in 0..dims[1] {
+                    for i in 0..dims[0] {
+                        let f = g.face(a, i, j, k);
+                        let idx = [i, j, k][a];
+                        let boundary = if idx == 0 {
+                            Some(g.boundaries[2 * a])
+                        } else if idx == g.cells[a] {
+                            Some(g.boundaries[2 * a + 1])
+                        } else {
+                            None
+                        };
+                        let (lo, hi) = face_cells(&g, a, [i, j, k]);
+                        let ef = face_eps_of(eps, lo, hi);
+                        let c = ef * a_coef[a][f] / (h * h);
+                        kf[f] = match boundary {
+                            None | Some(Boundary::Periodic) => c,
+                            Some(Boundary::PressureOutlet { .. }) => {
+                                dirichlet = true;
+                                2.0 * c
+                            }
+                            Some(_) => 0.0,
+                        };
+                    }
+                }
+            }
+            k_faces[a] = kf;
+        }
+        let mut rhs = vec![0.0; n];
+        for k in 0..g.cells[2] {
+            for j in 0..g.cells[1] {
+                for i in 0..g.cells[0] {
+                    let c = g.cell(i, j, k);
+                    let mut div = 0.0;
+                    for a in 0..3 {
+                        let lo = [i, j, k];
+                        let mut hi = [i, j, k];
+                        hi[a] += 1;
+                        let (flo, fhi) = (g.face(a, lo[0], lo[1], lo[2]), g.face(a, hi[0], hi[1], hi[2]));
+                        let (clo, chi) = (face_cells(&g, a, lo), face_cells(&g, a, hi));
+                        let elo = face_eps_of(eps, clo.0, clo.1);
+                        let ehi = face_eps_of(eps, chi.0, chi.1);
+                        div += (ehi * u_star[a][fhi] - elo * u_star[a][flo]) / h;
+                    }
+                    rhs[c] = -(div + (eps[c] - eps_old[c]) / dt);
+                }
+            }
+        }
+        let level = Level::new(g.cells, [g.periodic(0), g.periodic(1), g.periodic(2)], k_faces);
+        let mg = Multigrid::new(level, !dirichlet);
+        let mut phi = std::mem::take(&mut self.correction);
+        let report = mg
+            .solve(
+                &rhs,
+                &mut phi,
+                self.config.pressure_tolerance,
+                self.config.max_pressure_iterations,
+            )
+            .map_err(|e| match e {
+                DemError::Unstable { stage, detail, .. } => DemError::Unstable {
+                    step: self.steps + 1,
+                    stage,
+                    detail: format!("gas step {}: {detail}", self.steps + 1),
+                },
+                other => other,
+            })?;
+        self.last_solve = report;
+        // 3. Correction.
+        for a in 0..3 {
+            let dims = g.face_dims(a);
+            for k in 0..dims[2] {
+                for j in 0..dims[1] {
+                    for i in 0..dims[0] {
+                        let f = g.face(a, i, j, k);
+                        let idx = [i, j, k][a];
+                        let b = if idx == 0 {
+                            Some(g.boundaries[2 * a])
+                        } else if idx == g.cells[a] {
+                            Some(g.boundaries[2 * a + 1])
+                        } else {
+                            None
+                        };
+                        let (lo, hi) = face_cells(&g, a, [i, j, k]);
+                        let grad = match b {
+                            None | Some(Boundary::Periodic) => (phi[hi.expect("cell")] - phi[lo.expect("cell")]) / h,
+                            Some(Boundary::PressureOutlet { .. }) => match (lo, hi) {
+                                (Some(c), None) => (0.0 - phi[c]) / (0.5 * h),
+                                (None, Some(c)) => (phi[c] - 0.0) / (0.5 * h),
+                                _ => 0.0,
+                            },
+                            Some(_) => continue,
+                        };
+                        u_star[a][f] -= a_coef[a][f] * grad;
+                    }
+                }
+            }
+        }
+        for (p, d) in self.pressure.iter_mut().zip(&phi) {
+            *p += d;
+        }
+        self.correction = phi;
+        self.velocity = u_star;
+        self.k_cell = k_cell;
+        self.kv_cell = kv_cell;
+        self.timers.pressure += t3.elapsed();
+
+        // Forces on the particles: drag with the new gas velocity, and −V ∇p.
+        let t4 = Instant::now();
+        let cell_u = cell_velocities(&g, &self.velocity);
+        let grad_p = pressure_gradient(&g, &self.pressure);
+        forces
+            .par_iter_mut()
+            .zip(self.stencils.par_iter())
+            .zip(
+                self.drag_coefficient
+                    .par_iter()
+                    .zip(particles.velocities.par_iter().zip(particles.radii.par_iter())),
+            )
+            .for_each(|((f, s), (kp, (v, r)))| {
+                let u = gather_vector(s, &cell_u);
+                let gp = gather_vector(s, &grad_p);
+                let vol = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+                *f = (u - v) * *kp - gp * vol;
+            });
+        self.timers.coupling += t4.elapsed();
+        self.time += dt;
+        self.steps += 1;
+        if let Some(a) = (0..3).find(|&a| self.velocity[a].iter().any(|v| !v.is_finite())) {
+            let f = self.velocity[a].iter().position(|v| !v.is_finite()).unwrap_or(0);
+            return Err(DemError::Unstable {
+                step: self.steps,
+                stage: "gas momentum",
+                detail: format!("non-finite velocity on face {f} normal to axis {a}"),
+            });
+        }
+        Ok(())
+    }
+
+    /// Divergence residual of the last step, max_c |∇·(ε u) + ∂ε/∂t| \[1/s\] is not kept; this
+    /// returns max_c |∇·(ε u)| for a steady ε (tests).
+    pub fn max_divergence(&self) -> f64 {
+        let g = &self.config.grid;
+        let h = g.spacing;
+        let eps = &self.void_fraction;
+        let mut worst: f64 = 0.0;
+        for k in 0..g.cells[2] {
+            for j in 0..g.cells[1] {
+                for i in 0..g.cells[0] {
+                    let mut div = 0.0;
+                    for a in 0..3 {
+                        let lo = [i, j, k];
+                        let mut hi = lo;
+                        hi[a] += 1;
+                        let (clo, chi) = (face_cells(g, a, lo), face_cells(g, a, hi));
+                        div += (face_eps_of(eps, chi.0, chi.1) * self.velocity[a][g.face(a, hi[0], hi[1], hi[2])]
+                            - face_eps_of(eps, clo.0, clo.1) * self.velocity[a][g.face(a, lo[0], lo[1], lo[2])])
+                            / h;
+                    }
+                    worst = worst.max(div.abs());
+                }
+            }
+        }
+        worst
+    }
+
+    /// The drag of the last step as the gas receives it, Σ_f V K_f (v̄_f − u_f) over the solved
+    /// faces, and as the particles receive it, Σ_p K_p (u_p − v_p) \[N\]; they cancel where no
+    /// box face holds a share (periodic boxes).
+    pub fn drag_exchange(&self, particles: &ParticleView<'_>) -> (Vec3, Vec3) {
+        let g = &self.config.grid;
+        let vol = g.cell_volume();
+        let mut gas = Vec3::zeros();
+        for a in 0..3 {
+            let dims = g.face_dims(a);
+            for k in 0..dims[2] {
+                for j in 0..dims[1] {
+                    for i in 0..dims[0] {
+                        let idx = [i, j, k];
+                        let solved = (idx[a] > 0 && idx[a] < g.cells[a]) || (g.periodic(a) && idx[a] == 0);
+                        if !solved {
+                            continue;
+                        }
+                        let (lo, hi) = face_cells(g, a, idx);
+                        let (lo, hi) = (lo.expect("cell"), hi.expect("cell"));
+                        let kf = 0.5 * (self.k_cell[lo] + self.k_cell[hi]);
+                        let kv = 0.5 * (self.kv_cell[lo][a] + self.kv_cell[hi][a]);
+                        gas[a] += vol * (kv - kf * self.velocity[a][g.face(a, i, j, k)]);
+                    }
+                }
+            }
+        }
+        let cell_u = cell_velocities(g, &self.velocity);
+        let on_particles = self
+            .stencils
+            .iter()
+            .zip(&self.drag_coefficient)
+            .zip(particles.velocities)
+            .fold(Vec3::zeros(), |acc, ((s, kp), v)| {
+                acc + (gather_vector(s, &cell_u) - v) * *kp
+            });
+        (gas, on_particles)
+    }
+
+    /// Cell drag coefficient K = Σ_p w β_p V_p/(1 − ε_p) / V_cell of the last step
+    /// \[kg m⁻³ s⁻¹\].
+    pub fn drag_coefficients(&self) -> &[f64] {
+        &self.k_cell
+    }
+
+    /// Cell-centred gas velocity (mean of the two faces per axis) \[m/s\].
+    pub fn cell_velocities(&self) -> Vec<Vec3> {
+        cell_velocities(&self.config.grid, &self.velocity)
+    }
+}
+
+/// The cells on either side of face `idx` normal to `a` (None outside the box; a periodic
+/// box face sees the cell across the box).
+pub fn face_cells(g: &Grid, a: usize, idx: [usize; 3]) -> (Option<usize>, Option<usize>) {
+    let n = g.cells[a];
+    let at = |m: usize| {
+        let mut c = idx;
+        c[a] = m;
+        g.cell(c[0], c[1], c[2])
+    };
+    let i = idx[a];
+    let lo = if i > 0 {
+        Some(at(i - 1))
+    } else if g.periodic(a) {
+        Some(at(n - 1))
+    } else {
+        None
+    };
+    let hi = if i < n {
+        Some(at(i))
+    } else if g.periodic(a) {
+        Some(at(0))
+    } else {
+        None
+    };
+    (lo, hi)
+}
+
+fn face_eps_of(eps: &[f64], lo: Option<usize>, hi: Option<usize>) -> f64 {
+    match (lo, hi) {
+        (Some(a), Some(b)) => 0.5 * (eps[a] + eps[b]),
+        (Some(a), None) | (None, Some(a)) => eps[a],
+        (None, None) => 1.0,
+    }
+}
+
+/// Prescribed velocities on box faces that fix them (walls, free slip: 0; inlets: U·n̂).
+fn set_boundary_velocities(g: &Grid, a: usize, u: &mut [f64]) {
+    let dims = g.face_dims(a);
+    for side in 0..2 {
+        let b = g.boundaries[2 * a + side];
+        let value = match b {
+            Boundary::VelocityInlet { velocity } => velocity[a],
+            Boundary::Wall { .. } | Boundary::FreeSlip => 0.0,
+            _ => continue,
+        };
+        let plane = if side == 0 { 0 } else { g.cells[a] };
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    if [i, j, k][a] == plane {
+                        u[g.face(a, i, j, k)] = value;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Outlet faces take the predictor value of their inner neighbour (zero normal gradient) and
+/// the Dirichlet correction coefficient; periodic box faces repeat face 0.
+fn outlet_and_periodic_faces(g: &Grid, a: usize, us: &mut [f64], aa: &mut [f64]) {
+    let dims = g.face_dims(a);
+    let n = g.cells[a];
+    for k in 0..dims[2] {
+        for j in 0..dims[1] {
+            for i in 0..dims[0] {
+                let idx = [i, j, k];
+                let at = |m: usize| {
+                    let mut c = idx;
+                    c[a] = m;
+                    g.face(a, c[0], c[1], c[2])
+                };
+                if g.periodic(a) {
+                    if idx[a] == n {
+                        us[at(n)] = us[at(0)];
+                        aa[at(n)] = aa[at(0)];
+                    }
+                    continue;
+                }
+                for (side, plane, inner) in [(0, 0, 1.min(n)), (1, n, n.saturating_sub(1))] {
+                    if idx[a] == plane {
+                        if let Boundary::PressureOutlet { .. } = g.boundaries[2 * a + side] {
+                            us[at(plane)] = us[at(inner)];
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn cell_velocities(g: &Grid, u: &[Vec<f64>; 3]) -> Vec<Vec3> {
+    let mut out = vec![Vec3::zeros(); g.cell_count()];
+    for k in 0..g.cells[2] {
+        for j in 0..g.cells[1] {
+            for i in 0..g.cells[0] {
+                let c = g.cell(i, j, k);
+                for a in 0..3 {
+                    let mut hi = [i, j, k];
+                    hi[a] += 1;
+                    out[c][a] = 0.5 * (u[a][g.face(a, i, j, k)] + u[a][g.face(a, hi[0], hi[1], hi[2])]);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Cell-centred ∇p by central differences (one-sided at box faces, using the outlet pressure
+/// half a cell away where there is one, and zero normal gradient at walls).
+fn pressure_gradient(g: &Grid, p: &[f64]) -> Vec<Vec3> {
+    let h = g.spacing;
+    let mut out = vec![Vec3::zeros(); g.cell_count()];
+    for k in 0..g.cells[2] {
+        for j in 0..g.cells[1] {
+            for i in 0..g.cells[0] {
+                let c = g.cell(i, j, k);
+                for a in 0..3 {
+                    let idx = [i, j, k];
+                    let mut hi = idx;
+                    hi[a] += 1;
+                    let (l0, h0) = face_cells(g, a, idx);
+                    let (l1, h1) = face_cells(g, a, hi);
+                    let side = |b: Boundary, inner: f64, sign: f64| match b {
+                        Boundary::PressureOutlet { pressure } => sign * (inner - pressure) / (0.5 * h),
+                        _ => 0.0,
+                    };
+                    let g_lo = match (l0, h0) {
+                        (Some(x), Some(y)) => (p[y] - p[x]) / h,
+                        _ => side(g.boundaries[2 * a], p[c], 1.0),
+                    };
+                    let g_hi = match (l1, h1) {
+                        (Some(x), Some(y)) => (p[y] - p[x]) / h,
+                        _ => side(g.boundaries[2 * a + 1], p[c], -1.0),
+                    };
+                    out[c][a] = 0.5 * (g_lo + g_hi);
+                }
+            }
+        }
+    }
+    out
+}
+
+fn gather_scalar(s: &Stencil, field: &[f64]) -> f64 {
+    s.cells
+        .iter()
+        .zip(&s.weights)
+        .map(|(&c, &w)| w * field[c as usize])
+        .sum()
+}
+
+fn gather_vector(s: &Stencil, field: &[Vec3]) -> Vec3 {
+    s.cells
+        .iter()
+        .zip(&s.weights)
+        .fold(Vec3::zeros(), |acc, (&c, &w)| acc + field[c as usize] * w)
+}
+
+/// Read access to the fields of a predictor, with the ghost values of the boundaries.
+struct Fields<'a> {
+    grid: &'a Grid,
+    u: &'a [Vec<f64>; 3],
+    eps_old: &'a [f64],
+    eps: &'a [f64],
+}
+
+impl Fields<'_> {
+    fn face_cells(&self, a: usize, idx: [usize; 3]) -> (Option<usize>, Option<usize>) {
+        face_cells(self.grid, a, idx)
+    }
+
+    fn face_eps(&self, eps: &[f64], _a: usize, lo: Option<usize>, hi: Option<usize>) -> f64 {
+        face_eps_of(eps, lo, hi)
+    }
+
+    /// Whether face `idx` normal to `a` is solved by the predictor (interior faces, and the
+    /// first face of a periodic axis).
+    fn solved(&self, a: usize, idx: [usize; 3]) -> bool {
+        let i = idx[a];
+        let n = self.grid.cells[a];
+        if i > 0 && i < n {
+            return true;
+        }
+        self.grid.periodic(a) && i == 0
+    }
+
+    /// u_a at face index `idx` (may lie outside along any axis): ghosts by the boundaries.
+    fn u_at(&self, a: usize, idx: [isize; 3]) -> f64 {
+        let g = self.grid;
+        let mut id = idx;
+        let mut scale = 1.0;
+        let mut offset = 0.0;
+        for b in 0..3 {
+            let n = g.cells[b] as isize;
+            if b == a {
+                // Normal direction: faces 0..=n.
+                if id[b] < 0 || id[b] > n {
+                    if g.periodic(b) {
+                        id[b] = id[b].rem_euclid(n);
+                    } else {
+                        let (boundary, wall_face) = if id[b] < 0 {
+                            (g.boundaries[2 * b], 0)
+                        } else {
+                            (g.boundaries[2 * b + 1], n)
+                        };
+                        let mirror = 2 * wall_face - id[b];
+                        match boundary {
+                            Boundary::PressureOutlet { .. } => id[b] = wall_face,
+                            _ => {
+                                // Antisymmetric about the boundary value u(wall_face).
+                                let mut at_wall = id;
+                                at_wall[b] = wall_face;
+                                let mut m = id;
+                                m[b] = mirror.clamp(0, n);
+                                return offset + scale * (2.0 * self.u_at(a, at_wall) - self.u_at(a, m));
+                            }
+                        }
+                    }
+                }
+            } else if id[b] < 0 || id[b] >= n {
+                if g.periodic(b) {
+                    id[b] = id[b].rem_euclid(n);
+                } else {
+                    let (boundary, below) = if id[b] < 0 {
+                        (g.boundaries[2 * b], true)
+                    } else {
+                        (g.boundaries[2 * b + 1], false)
+                    };
+                    let mirror = if below { -1 - id[b] } else { 2 * n - 1 - id[b] };
+                    id[b] = mirror.clamp(0, n - 1);
+                    match boundary {
+                        Boundary::Wall { velocity } | Boundary::VelocityInlet { velocity } => {
+                            offset = 2.0 * velocity[a] - offset;
+                            scale = -scale;
+                        }
+                        Boundary::FreeSlip => {}
+                        Boundary::PressureOutlet { .. } => {}
+                        Boundary::Periodic => unreachable!(),
+                    }
+                }
+            }
+        }
+        offset + scale * self.u[a][g.face(a, id[0] as usize, id[1] as usize, id[2] as usize)]
+    }
+
+    /// ε of cell `idx` (clamped into the box; periodic axes wrap).
+    fn eps_cell(&self, idx: [isize; 3]) -> f64 {
+        let g = self.grid;
+        let mut id = [0usize; 3];
+        for b in 0..3 {
+            let n = g.cells[b] as isize;
+            id[b] = if g.periodic(b) {
+                idx[b].rem_euclid(n)
+            } else {
+                idx[b].clamp(0, n - 1)
+            } as usize;
+        }
+        self.eps[g.cell(id[0], id[1], id[2])]
+    }
+
+    /// ρ⁻¹-free advection term ∇·(ε u u_a) at face `idx` normal to `a` (flux form, van Leer).
+    fn advection(&self, a: usize, idx: [usize; 3]) -> f64 {
+        let h = self.grid.spacing;
+        let f = idx.map(|v| v as isize);
+        let mut total = 0.0;
+        for b in 0..3 {
+            let e = |d: isize| {
+                let mut x = f;
+                x[b] += d;
+                x
+            };
+            // Mass fluxes ε u_b through the two control-volume faces normal to b.
+            let flux = |side: isize| -> f64 {
+                if b == a {
+                    // CV face at the centre of the cell between faces (f, f+1) for side = 1 and
+                    // (f−1, f) for side = 0: that cell has the lower face's index.
+                    let (p, q) = if side == 1 { (e(0), e(1)) } else { (e(-1), e(0)) };
+                    let eps = self.eps_cell(p);
+                    eps * 0.5 * (self.u_at(a, p) + self.u_at(a, q))
+                } else {
+                    // CV edge between cells a−1 and a, at b-face index f_b + side.
+                    let mut lo = f;
+                    lo[a] -= 1;
+                    lo[b] += side;
+                    let mut hi = f;
+                    hi[b] += side;
+                    let mut cl = lo;
+                    cl[b] -= 1;
+                    let mut ch = hi;
+                    ch[b] -= 1;
+                    let el = 0.5 * (self.eps_cell(lo) + self.eps_cell(cl));
+                    let eh = 0.5 * (self.eps_cell(hi) + self.eps_cell(ch));
+                    0.5 * (el * self.u_at(b, lo) + eh * self.u_at(b, hi))
+                }
+            };
+            let value = |side: isize, mass: f64| -> f64 {
+                // Reconstruct u_a at the CV face between e(side − 1) and e(side).
+                let (w, p, q) = if mass >= 0.0 {
+                    (e(side - 2), e(side - 1), e(side))
+                } else {
+                    (e(side + 1), e(side), e(side - 1))
+                };
+                let (uw, up, uq) = (self.u_at(a, w), self.u_at(a, p), self.u_at(a, q));
+                let denom = uq - up;
+                let ratio = if denom.abs() > 1e-300 { (up - uw) / denom } else { 0.0 };
+                let limiter = (ratio + ratio.abs()) / (1.0 + ratio.abs());
+                up + 0.5 * limiter * (uq - up)
+            };
+            let (m_hi, m_lo) = (flux(1), flux(0));
+            total += (m_hi * value(1, m_hi) - m_lo * value(0, m_lo)) / h;
+        }
+        total
+    }
+
+    /// ∇·(ε ∇u_a) at face `idx` normal to `a` (times μ by the caller).
+    fn diffusion(&self, a: usize, idx: [usize; 3]) -> f64 {
+        let h = self.grid.spacing;
+        let f = idx.map(|v| v as isize);
+        let u0 = self.u_at(a, f);
+        let mut total = 0.0;
+        for b in 0..3 {
+            for side in [-1isize, 1] {
+                let mut nb = f;
+                nb[b] += side;
+                let eps = if b == a {
+                    let mut cell = f;
+                    if side < 0 {
+                        cell[a] -= 1;
+                    }
+                    self.eps_cell(cell)
+                } else {
+                    let mut c1 = f;
+                    c1[a] -= 1;
+                    let c2 = f;
+                    let mut c3 = c1;
+                    let mut c4 = c2;
+                    c3[b] += side;
+                    c4[b] += side;
+                    0.25 * (self.eps_cell(c1) + self.eps_cell(c2) + self.eps_cell(c3) + self.eps_cell(c4))
+                };
+                total += eps * (self.u_at(a, nb) - u0) / (h * h);
+            }
+        }
+        total
+    }
+}
