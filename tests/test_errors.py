@@ -128,3 +128,10 @@ def test_core_checks_again_without_the_python_layer() -> None:
 def test_nan_during_a_run_raises_stability_error(small_bed: demcfd.Simulation) -> None:
     with pytest.raises(demcfd.InputError, match=r"velocities\[0, 0\]"):
         small_bed.velocities = np.full((small_bed.particle_count, 3), np.nan)
+
+
+def test_a_lone_particle_without_walls_needs_a_fixed_time_step() -> None:
+    """No contact is possible, so there is no contact time to take Δt from."""
+    with pytest.raises(demcfd.InputError, match="time_step.*no contact"):
+        demcfd.Simulation([[0, 0, 0]], [R])
+    demcfd.Simulation([[0, 0, 0]], [R], time_step=1e-6).step(3)

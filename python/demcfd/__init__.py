@@ -10,7 +10,7 @@ and the immersed boundary to follow. SI units throughout; numpy arrays in and ou
     >>> sim.run_until(0.1)
 """
 
-from . import motion, shapes
+from . import gas, motion, shapes
 from ._core import __version__
 from .errors import DemcfdError, InputError, StabilityError, TimeStepError
 from .materials import ContactLaw, Material
@@ -29,6 +29,7 @@ __all__ = [
     "TimeStepError",
     "Wall",
     "__version__",
+    "gas",
     "motion",
     "shapes",
 ]

@@ -32,6 +32,8 @@ class DemSystem:
         skin: float | None = None,
         max_initial_overlap: float = 0.05,
         threads: int | None = None,
+        gas: tuple[Any, ...] | None = None,
+        max_gas_step: float = 1e-4,
     ) -> DemSystem: ...
     def step(self, steps: int) -> None:
         """Advance ``steps`` time steps with the GIL released (Ctrl-C checked ~every 0.1 s)."""
@@ -53,6 +55,14 @@ class DemSystem:
     def radii(self) -> npt.NDArray[np.float64]: ...
     @property
     def masses(self) -> npt.NDArray[np.float64]: ...
+    def gas_fields(
+        self,
+    ) -> (
+        tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | None
+    ): ...
+    def gas_stats(self) -> dict[str, Any] | None: ...
+    @property
+    def gas_forces(self) -> npt.NDArray[np.float64]: ...
     @property
     def wall_forces(self) -> npt.NDArray[np.float64]: ...
     @property

@@ -12,6 +12,7 @@ import numpy as np
 from . import _core
 from ._validate import FloatArray, as_float_array, as_vector, in_range, positive
 from .errors import InputError
+from .gas import Gas
 from .materials import ContactLaw, Material
 from .walls import Wall
 
@@ -71,6 +72,7 @@ class Simulation:
         max_initial_overlap: the largest overlap allowed at start, as a fraction of the
             smaller radius of the contact, in [0, 1].
         threads: worker threads (default: one per core).
+        gas: a :class:`demcfd.gas.Gas` (default none: DEM only, no grid work).
 
     Particles keep the order they were given in: every array read back is in that order.
     """
@@ -93,6 +95,7 @@ class Simulation:
         skin: float | None = None,
         max_initial_overlap: float = 0.05,
         threads: int | None = None,
+        gas: Gas | None = None,
     ) -> None:
         pos = as_float_array("positions", positions, (None, 3))
         n = pos.shape[0]
@@ -169,6 +172,9 @@ class Simulation:
         ):
             raise InputError(f"invalid threads: {threads!r} (allowed: an integer >= 1)")
 
+        if gas is not None and not isinstance(gas, Gas):
+            raise InputError(f"invalid gas: {type(gas).__name__} is not a demcfd.gas.Gas")
+        self._gas = gas
         self._materials = all_mats
         self._walls = wall_list
         self._core = _core.DemSystem(
@@ -186,6 +192,8 @@ class Simulation:
             skin=sk,
             max_initial_overlap=overlap,
             threads=threads,
+            gas=None if gas is None else gas._spec(),
+            max_gas_step=1e-4 if gas is None else gas.max_step,
         )
 
     # --- stepping -----------------------------------------------------------------------
@@ -292,6 +300,42 @@ class Simulation:
         return list(self._walls)
 
     @property
+    def gas(self) -> Gas | None:
+        """The scene's gas, if any."""
+        return self._gas
+
+    def gas_fields(self) -> dict[str, FloatArray] | None:
+        """The gas now, cell-centred, indexed [i, j, k]: ``void_fraction`` and ``pressure``
+        [Pa] of shape (nx, ny, nz), ``velocity`` [m/s] of shape (nx, ny, nz, 3), and the centre
+        coordinates ``x``, ``y``, ``z`` [m]. None without gas."""
+        if self._gas is None:
+            return None
+        fields = self._core.gas_fields()
+        assert fields is not None
+        eps, p, u = fields
+        dims = tuple(self._gas.cells)
+        x, y, z = self._gas.centres()
+        return {
+            "void_fraction": np.asarray(eps).reshape(dims, order="F"),
+            "pressure": np.asarray(p).reshape(dims, order="F"),
+            "velocity": np.asarray(u).reshape((*dims, 3), order="F"),
+            "x": x,
+            "y": y,
+            "z": z,
+        }
+
+    def gas_stats(self) -> dict[str, float] | None:
+        """Gas steps, gas time [s], DEM steps per gas step, the last pressure solve's
+        iterations and residual, and seconds spent per part; None without gas."""
+        stats = self._core.gas_stats()
+        return None if stats is None else dict(stats)
+
+    @property
+    def gas_forces(self) -> FloatArray:
+        """Gas force on each particle (drag and −V∇p), shape (N, 3) [N]."""
+        return np.asarray(self._core.gas_forces)
+
+    @property
     def wall_forces(self) -> FloatArray:
         """Force of the particles on each wall at the current time, shape (W, 3) [N]
         (the punch force of the die-filling case)."""
@@ -348,7 +392,7 @@ class Simulation:
                 if self._walls
                 else ", no walls"
             )
-            + "; gas: off",
+            + ("; " + self._gas.describe() if self._gas is not None else "; gas: off"),
             f"  particles: {self.particle_count}, contacts: {d.pair_contacts} pair + "
             f"{d.wall_contacts} wall, max overlap {d.max_relative_overlap:.3%} of radius"
             + (f", {d.particles_inside_walls} INSIDE WALLS" if d.particles_inside_walls else ""),

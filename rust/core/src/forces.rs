@@ -398,6 +398,8 @@ pub struct GatherInputs<'a> {
     pub buffers: &'a PairBuffers,
     /// Wall-entry results of this step (in wall-list order).
     pub wall_results: &'a [WallResult],
+    /// A further force on each particle, by slot (the gas's drag and −V∇p) \[N\].
+    pub external: Option<&'a [Vec3]>,
     /// Gravity g \[m/s²\].
     pub gravity: Vec3,
     /// Δt \[s\].
@@ -458,6 +460,9 @@ pub fn gather_and_kick(particles: &mut Particles, neighbors: &NeighborList, g: G
                 for res in &g.wall_results[wall_start[i] as usize..wall_start[i + 1] as usize] {
                     fi += res.force;
                     ti += res.torque;
+                }
+                if let Some(ext) = g.external {
+                    fi += ext[i];
                 }
                 f[k] = fi;
                 t[k] = ti;

@@ -7,6 +7,7 @@ use crate::error::{require_finite3, require_positive, DemError, Result};
 use crate::forces::{
     gather_and_kick, pair_damping, pair_forces, wall_forces, GatherInputs, PairBuffers, WallInputs, WallResult,
 };
+use crate::gas::{GasConfig, GasSolver, ParticleView};
 use crate::integrate::{kick_and_drift, DriftBounds, KickDrift};
 use crate::material::{ContactParameters, Material, PairTable};
 use crate::motion::Pose;
@@ -44,6 +45,11 @@ pub struct SimulationConfig {
     pub max_initial_overlap: f64,
     /// Worker threads (`None`: rayon's default, one per core).
     pub threads: Option<usize>,
+    /// The gas, if the scene has one (SPEC §6: no gas, no grid work).
+    pub gas: Option<GasConfig>,
+    /// Largest gas step \[s\]; the gas steps every whole number of DEM steps, as many as the
+    /// gas's CFL and viscous limits allow up to this.
+    pub max_gas_step: f64,
 }
 
 impl Default for SimulationConfig {
@@ -57,6 +63,8 @@ impl Default for SimulationConfig {
             skin: None,
             max_initial_overlap: 0.05,
             threads: None,
+            gas: None,
+            max_gas_step: 1e-4,
         }
     }
 }
@@ -74,16 +82,19 @@ pub enum Stage {
     WallContacts = 3,
     /// Gather of pair and wall forces with gravity, and the second half kick.
     GatherKick = 4,
+    /// A gas step (every `gas_interval` DEM steps; scenes with gas only).
+    Gas = 5,
 }
 
 impl Stage {
     /// All stages in step order.
-    pub const ALL: [Stage; 5] = [
+    pub const ALL: [Stage; 6] = [
         Stage::KickDrift,
         Stage::Neighbors,
         Stage::PairForces,
         Stage::WallContacts,
         Stage::GatherKick,
+        Stage::Gas,
     ];
 
     /// A short name.
@@ -94,6 +105,7 @@ impl Stage {
             Stage::PairForces => "pair_forces",
             Stage::WallContacts => "wall_contacts",
             Stage::GatherKick => "gather_kick",
+            Stage::Gas => "gas",
         }
     }
 }
@@ -102,7 +114,7 @@ impl Stage {
 #[derive(Debug, Clone, Default)]
 pub struct StageTimers {
     /// Accumulated time per [`Stage`] (indexed by `stage as usize`).
-    pub elapsed: [Duration; 5],
+    pub elapsed: [Duration; 6],
 }
 
 /// Scratch arrays of the step (never saved; reused, so the step loop does not allocate
@@ -112,6 +124,8 @@ struct Workspace {
     predicted_velocity: Vec<Vec3>,
     predicted_angular_velocity: Vec<Vec3>,
     pairs: PairBuffers,
+    /// Gas force (drag and −V∇p) on each particle, held between gas steps \[N\].
+    gas_force: Vec<Vec3>,
     /// This step's result of each particle–wall entry.
     wall_results: Vec<WallResult>,
     /// Per-chunk wall loads of the wall stage, `chunks × walls` (summed in chunk order).
@@ -130,6 +144,18 @@ struct WallPlacement {
     extent_at_build: Vec<f64>,
     /// Whether any wall ever moves.
     any_moving: bool,
+}
+
+/// The gas of a scene and when it steps.
+#[derive(Debug)]
+struct GasCoupling {
+    solver: GasSolver,
+    /// DEM steps per gas step now.
+    interval: u64,
+    /// DEM steps since the last gas step.
+    since: u64,
+    /// Largest gas step \[s\].
+    max_step: f64,
 }
 
 /// A DEM simulation.
@@ -151,6 +177,8 @@ pub struct Simulation {
     /// Bound on |v*| of this step's force evaluation \[m/s\] (scratch).
     max_speed: f64,
     workspace: Workspace,
+    /// The gas and its coupling state.
+    gas: Option<GasCoupling>,
     timers: StageTimers,
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
@@ -252,6 +280,13 @@ impl Simulation {
                 require_positive("time_step", dt)?;
                 dt
             }
+            TimeStep::FractionOfContactTime(_) if !contact_time.is_finite() => {
+                return Err(DemError::invalid(
+                    "time_step",
+                    "the scene has no contact to take t_c from (a single particle of its material and no walls)",
+                    "a fixed time_step for such a scene",
+                ));
+            }
             TimeStep::FractionOfContactTime(f) => {
                 if !(f.is_finite() && f > 0.0 && f <= 0.2) {
                     return Err(DemError::invalid(
@@ -274,6 +309,29 @@ impl Simulation {
         }
 
         let n = particles.len();
+        let gas = match config.gas {
+            None => None,
+            Some(g) => {
+                require_positive("max_gas_step", config.max_gas_step)?;
+                let r_max = particles.max_radius();
+                if g.grid.spacing < r_max {
+                    return Err(DemError::invalid(
+                        "gas.cell_size",
+                        format!(
+                            "{:.3e} m is smaller than the largest particle radius {r_max:.3e} m",
+                            g.grid.spacing
+                        ),
+                        "cell size >= the particle radius (the cloud-in-cell void fraction needs cells at least a radius wide; 2 diameters or more recommended)",
+                    ));
+                }
+                Some(GasCoupling {
+                    solver: GasSolver::new(g)?,
+                    interval: 1,
+                    since: 0,
+                    max_step: config.max_gas_step,
+                })
+            }
+        };
         let placement = WallPlacement {
             now: config.walls.iter().map(|w| w.motion.pose(0.0)).collect(),
             any_moving: config.walls.iter().any(|w| !w.motion.is_static()),
@@ -294,12 +352,14 @@ impl Simulation {
             steps: 0,
             max_initial_overlap: config.max_initial_overlap,
             max_speed: 0.0,
+            gas,
             workspace: Workspace {
                 predicted_velocity: vec![Vec3::zeros(); n],
                 predicted_angular_velocity: vec![Vec3::zeros(); n],
                 pairs: PairBuffers::default(),
                 wall_results: Vec::new(),
                 wall_loads: Vec::new(),
+                gas_force: Vec::new(),
             },
             timers: StageTimers::default(),
             pool,
@@ -329,9 +389,46 @@ impl Simulation {
         self.workspace
             .predicted_angular_velocity
             .copy_from_slice(&self.particles.angular_velocity);
+        if let Some(gas) = &mut self.gas {
+            gas.solver.start(&ParticleView {
+                positions: &self.particles.position,
+                velocities: &self.particles.velocity,
+                radii: &self.particles.radius,
+            });
+            self.step_gas()?;
+        }
         self.compute_pair_forces();
         self.compute_wall_forces();
         self.gather_forces(false)
+    }
+
+    /// One gas step over the next `interval` DEM steps, with the particles as they are now
+    /// (explicit on the particle side), and the choice of the interval after it.
+    fn step_gas(&mut self) -> Result<()> {
+        let dt = self.time_step;
+        let Some(gas) = &mut self.gas else { return Ok(()) };
+        let stable = gas.solver.stable_time_step().min(gas.max_step);
+        gas.interval = ((stable / dt).floor() as u64).max(1);
+        let view = ParticleView {
+            positions: &self.particles.position,
+            velocities: &self.particles.velocity,
+            radii: &self.particles.radius,
+        };
+        let forces = &mut self.workspace.gas_force;
+        forces.resize(view.positions.len(), Vec3::zeros());
+        let steps = self.steps;
+        gas.solver
+            .step(&view, gas.interval as f64 * dt, forces)
+            .map_err(|e| match e {
+                DemError::Unstable { stage, detail, .. } => DemError::Unstable {
+                    step: steps + 1,
+                    stage,
+                    detail,
+                },
+                other => other,
+            })?;
+        gas.since = 0;
+        Ok(())
     }
 
     /// Advances one time step Δt. The stages, in order:
@@ -363,6 +460,12 @@ impl Simulation {
         self.timed(Stage::GatherKick, |s| s.gather_forces(true))?;
         self.steps += 1;
         self.time = self.steps as f64 * self.time_step;
+        if let Some(gas) = &mut self.gas {
+            gas.since += 1;
+            if gas.since >= gas.interval {
+                self.timed(Stage::Gas, Self::step_gas)?;
+            }
+        }
         Ok(())
     }
 
@@ -443,6 +546,9 @@ impl Simulation {
         self.particles.permute(&order);
         permute(&mut self.workspace.predicted_velocity, &order);
         permute(&mut self.workspace.predicted_angular_velocity, &order);
+        if self.workspace.gas_force.len() == order.len() {
+            permute(&mut self.workspace.gas_force, &order);
+        }
         let placed = place(&self.walls, &self.placement.now);
         self.neighbors.build(&self.particles, &placed, &order);
         if self.placement.any_moving {
@@ -505,6 +611,7 @@ impl Simulation {
             GatherInputs {
                 buffers: &self.workspace.pairs,
                 wall_results: &self.workspace.wall_results,
+                external: (!self.workspace.gas_force.is_empty()).then_some(&self.workspace.gas_force[..]),
                 gravity: self.gravity,
                 time_step: self.time_step,
                 kick,
@@ -631,6 +738,21 @@ impl Simulation {
     /// wall's reference point d(t)).
     pub fn wall_loads(&self) -> &[WallLoad] {
         &self.wall_loads
+    }
+
+    /// The gas, if the scene has one.
+    pub fn gas(&self) -> Option<&GasSolver> {
+        self.gas.as_ref().map(|g| &g.solver)
+    }
+
+    /// DEM steps per gas step now (0 without gas).
+    pub fn gas_interval(&self) -> u64 {
+        self.gas.as_ref().map_or(0, |g| g.interval)
+    }
+
+    /// Gas force (drag and −V∇p) on each particle, by slot \[N\] (empty without gas).
+    pub fn gas_forces(&self) -> &[Vec3] {
+        &self.workspace.gas_force
     }
 
     /// Pose of each wall at the current time.

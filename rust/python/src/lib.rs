@@ -15,6 +15,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::time::Instant;
 
+mod gas;
 mod shapes;
 
 /// Raises the `demcfd.errors` exception that matches a core error.
@@ -114,7 +115,8 @@ impl PyDemSystem {
     #[pyo3(signature = (
         positions, radii, materials, *, velocities=None, angular_velocities=None, material_index=None,
         pair_laws=Vec::new(), walls=Vec::new(), gravity=[0.0, 0.0, -9.81], time_step=None,
-        time_step_fraction=0.05, skin=None, max_initial_overlap=0.05, threads=None
+        time_step_fraction=0.05, skin=None, max_initial_overlap=0.05, threads=None, gas=None,
+        max_gas_step=1e-4
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -132,6 +134,8 @@ impl PyDemSystem {
         skin: Option<f64>,
         max_initial_overlap: f64,
         threads: Option<usize>,
+        gas: Option<&Bound<'_, PyAny>>,
+        max_gas_step: f64,
     ) -> PyResult<Self> {
         let positions = vectors("positions", positions, None)?;
         let n = positions.len();
@@ -175,6 +179,8 @@ impl PyDemSystem {
             skin,
             max_initial_overlap,
             threads,
+            gas: gas.map(gas::gas_from_py).transpose()?,
+            max_gas_step,
         };
         let sim = Simulation::new(&input, config).map_err(to_py_err)?;
         Ok(PyDemSystem { sim })
@@ -349,6 +355,53 @@ impl PyDemSystem {
     fn wall_translations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let poses = self.sim.wall_poses();
         Array2::from_shape_fn((poses.len(), 3), |(w, a)| poses[w].translation[a]).into_pyarray(py)
+    }
+
+    /// Gas fields, cell-centred and flat with x fastest: void fraction, pressure \[Pa\],
+    /// velocity (cells, 3) \[m/s\]; None without gas.
+    #[allow(clippy::type_complexity)]
+    fn gas_fields<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> Option<(
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray2<f64>>,
+    )> {
+        let g = self.sim.gas()?;
+        let u = g.cell_velocities();
+        let vel = Array2::from_shape_fn((u.len(), 3), |(c, a)| u[c][a]);
+        Some((
+            g.void_fraction.clone().into_pyarray(py),
+            g.pressure.clone().into_pyarray(py),
+            vel.into_pyarray(py),
+        ))
+    }
+
+    /// Gas statistics: steps, time \[s\], DEM steps per gas step, last solve.
+    fn gas_stats<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(g) = self.sim.gas() else { return Ok(None) };
+        let out = PyDict::new(py);
+        out.set_item("steps", g.steps)?;
+        out.set_item("time", g.time)?;
+        out.set_item("interval", self.sim.gas_interval())?;
+        out.set_item("pressure_iterations", g.last_solve.iterations)?;
+        out.set_item("pressure_residual", g.last_solve.relative_residual)?;
+        out.set_item("void_fraction_s", g.timers.void_fraction.as_secs_f64())?;
+        out.set_item("coupling_s", g.timers.coupling.as_secs_f64())?;
+        out.set_item("momentum_s", g.timers.momentum.as_secs_f64())?;
+        out.set_item("pressure_s", g.timers.pressure.as_secs_f64())?;
+        Ok(Some(out))
+    }
+
+    /// Gas force (drag and −V∇p) on each particle by id, shape (N, 3) \[N\] (zeros without gas).
+    #[getter]
+    fn gas_forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let f = self.sim.gas_forces();
+        if f.is_empty() {
+            return Array2::<f64>::zeros((self.sim.particles().len(), 3)).into_pyarray(py);
+        }
+        vectors_by_id(py, &self.sim, f)
     }
 
     /// Neighbour-list statistics: builds, pairs in the list, skin \[m\].

@@ -175,7 +175,8 @@ mod tests {
         let jump = (g(below) / g(above) - 1.0).abs();
         assert!(jump > 0.05, "Gidaspow should jump at 0.8: {jump}");
         // VERIFICATION C6: Ergun/Wen–Yu = 1.15 at ε = 0.8 as Re → 0.
-        let creeping = DragLaw::Gidaspow.beta(below, 1e-12, d, rho, mu) / DragLaw::Gidaspow.beta(above, 1e-12, d, rho, mu);
+        let creeping =
+            DragLaw::Gidaspow.beta(below, 1e-12, d, rho, mu) / DragLaw::Gidaspow.beta(above, 1e-12, d, rho, mu);
         assert!((creeping - 1.15).abs() < 0.01, "{creeping}");
         assert!((b(below) / b(above) - 1.0).abs() < 1e-6);
         // Continuity over a fine sweep: no step larger than the local slope allows.

@@ -30,8 +30,11 @@ pub struct Level {
     /// k_f of the faces normal to each axis (face grids with one more node along the axis;
     /// for a periodic axis the last face repeats the first).
     pub k: [Vec<f64>; 3],
-    /// Σ_f k_f of each cell (the diagonal of A).
+    /// Σ_f k_f of each cell.
     pub diag: Vec<f64>,
+    /// The diagonal of A: `diag` less the faces by which a one-cell periodic axis couples a
+    /// cell to itself.
+    diag_eff: Vec<f64>,
 }
 
 impl Level {
@@ -44,6 +47,7 @@ impl Level {
             periodic,
             k,
             diag: vec![0.0; dims.iter().product()],
+            diag_eff: vec![0.0; dims.iter().product()],
         };
         level.compute_diagonal();
         level
@@ -61,6 +65,7 @@ impl Level {
                         d += self.k[a][lo] + self.k[a][hi];
                     }
                     self.diag[c] = d;
+                    self.diag_eff[c] = d - self.self_coupling(i, j, kk);
                 }
             }
         }
@@ -168,8 +173,7 @@ impl Level {
             for j in 0..ny {
                 for i in 0..nx {
                     let c = i + nx * (j + ny * kk);
-                    let d = self.diag[c] - self.self_coupling(i, j, kk);
-                    plane[i + nx * j] = d * phi[c] - self.neighbour_sum(phi, i, j, kk);
+                    plane[i + nx * j] = self.diag_eff[c] * phi[c] - self.neighbour_sum(phi, i, j, kk);
                 }
             }
         });
@@ -191,7 +195,7 @@ impl Level {
                 for j in 0..ny {
                     for i in 0..nx {
                         let c = i + nx * (j + ny * kk);
-                        let d = self.diag[c] - self.self_coupling(i, j, kk);
+                        let d = self.diag_eff[c];
                         if d > 0.0 {
                             let jacobi = (b[c] + self.neighbour_sum(old, i, j, kk)) / d;
                             plane[i + nx * j] = old[c] + 0.8 * (jacobi - old[c]);
@@ -211,7 +215,7 @@ impl Level {
                     let start = (colour + j + kk) % 2;
                     for i in (start..nx).step_by(2) {
                         let c = i + nx * (j + ny * kk);
-                        let d = self.diag[c] - self.self_coupling(i, j, kk);
+                        let d = self.diag_eff[c];
                         if d > 0.0 {
                             // SAFETY: cell c has this sweep's colour; every neighbour read has the
                             // other colour, which no thread writes during this pass.
@@ -348,6 +352,7 @@ impl Multigrid {
     /// Solves A φ = b to ‖b − Aφ‖ ≤ `tolerance` ‖b‖, starting from `phi` (warm start).
     /// Returns the iterations taken; refuses to return an unconverged answer.
     pub fn solve(&self, b: &[f64], phi: &mut [f64], tolerance: f64, max_iterations: usize) -> Result<SolveReport> {
+        let started = std::time::Instant::now();
         let fine = &self.levels[0];
         let plane = fine.dims[0] * fine.dims[1];
         let n = fine.len();
@@ -362,6 +367,7 @@ impl Multigrid {
             return Ok(SolveReport {
                 iterations: 0,
                 relative_residual: 0.0,
+                seconds: started.elapsed().as_secs_f64(),
             });
         }
         let mut work = Workspace::new(self);
@@ -387,6 +393,7 @@ impl Multigrid {
                 return Ok(SolveReport {
                     iterations: it,
                     relative_residual: res,
+                    seconds: started.elapsed().as_secs_f64(),
                 });
             }
             if it == max_iterations {
@@ -431,6 +438,8 @@ pub struct SolveReport {
     pub iterations: usize,
     /// ‖b − Aφ‖ / ‖b‖ at the end.
     pub relative_residual: f64,
+    /// Wall time of the solve \[s\].
+    pub seconds: f64,
 }
 
 /// Per-level vectors of a V-cycle.

@@ -1,0 +1,202 @@
+"""The gas phase of a scene (SPEC §2, §3): the locally volume-averaged Navier–Stokes equations
+on a staggered grid of cubic cells, coupled to the particles by drag and the pressure-gradient
+force, with the drag implicit in the gas momentum and in the pressure equation.
+
+A gas is optional: a scene without one does no grid work at all.
+
+    >>> from demcfd import gas
+    >>> air = gas.Gas(cells=(8, 8, 40), cell_size=0.5e-3,
+    ...               boundaries={"x-": "periodic", "x+": "periodic", "y-": "periodic",
+    ...                           "y+": "periodic", "z-": gas.Inlet((0, 0, 0.05)),
+    ...                           "z+": gas.Outlet(pressure=0.0)})
+    >>> sim = demcfd.Simulation(positions, radii, gas=air)
+    >>> fields = sim.gas_fields()   # x, y, z centres; void_fraction, pressure, velocity
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ._validate import as_vector, positive, real
+from .errors import InputError
+
+FACES = ("x-", "x+", "y-", "y+", "z-", "z+")
+
+
+@dataclass(frozen=True)
+class Wall:
+    """A no-slip wall, moving tangentially at ``velocity`` [m/s] (a cavity lid)."""
+
+    velocity: Sequence[float] = (0.0, 0.0, 0.0)
+
+    def _spec(self) -> tuple[Any, ...]:
+        return ("wall", as_vector("gas wall velocity", self.velocity))
+
+
+@dataclass(frozen=True)
+class FreeSlip:
+    """No normal flow and no shear."""
+
+    def _spec(self) -> tuple[Any, ...]:
+        return ("free_slip",)
+
+
+@dataclass(frozen=True)
+class Inlet:
+    """A prescribed gas velocity [m/s] (interstitial: the superficial inflow is ε times it)."""
+
+    velocity: Sequence[float]
+
+    def _spec(self) -> tuple[Any, ...]:
+        return ("inlet", as_vector("gas inlet velocity", self.velocity))
+
+
+@dataclass(frozen=True)
+class Outlet:
+    """A prescribed pressure [Pa]; the gas leaves or enters freely."""
+
+    pressure: float = 0.0
+
+    def _spec(self) -> tuple[Any, ...]:
+        return ("outlet", real("gas outlet pressure", self.pressure))
+
+
+@dataclass(frozen=True)
+class Periodic:
+    """Periodic; the opposite face must be periodic too."""
+
+    def _spec(self) -> tuple[Any, ...]:
+        return ("periodic",)
+
+
+Boundary = Wall | FreeSlip | Inlet | Outlet | Periodic
+_NAMED: dict[str, Boundary] = {"wall": Wall(), "free_slip": FreeSlip(), "periodic": Periodic()}
+
+
+def _boundary(face: str, value: Any) -> Boundary:
+    if isinstance(value, str):
+        if value not in _NAMED:
+            raise InputError(
+                f"invalid gas.boundaries['{face}']: '{value}' (allowed: 'wall', 'free_slip', "
+                "'periodic', gas.Wall(velocity), gas.Inlet(velocity), gas.Outlet(pressure))"
+            )
+        return _NAMED[value]
+    if isinstance(value, (Wall, FreeSlip, Inlet, Outlet, Periodic)):
+        return value
+    raise InputError(f"invalid gas.boundaries['{face}']: {value!r} is not a gas boundary")
+
+
+@dataclass(frozen=True)
+class Gas:
+    """A gas on a box of ``cells`` (nx, ny, nz) cubic cells of side ``cell_size`` [m] whose
+    lower corner is ``origin`` [m].
+
+    Args:
+        boundaries: the condition on each face ``"x-"``, ``"x+"``, …, ``"z+"`` (default: wall).
+        density: ρ_f [kg/m³] (air: 1).
+        viscosity: μ_f [Pa s] (air: 1.8e-5).
+        gravity: g acting on the gas [m/s²] (default −9.81 z, the hydrostatic pressure then
+            gives the particles their buoyancy through −V∇p).
+        drag: ``"gidaspow"`` (Ergun for ε ≤ 0.8, Wen–Yu above; the seed's) or ``"blended"``
+            (a smooth switch, C6).
+        min_void_fraction: ε_min, the floor of the void fraction.
+        pressure_tolerance: relative residual of each pressure solve (default 1e-8).
+        two_way: whether the particles' drag acts back on the gas (False: one-way coupling).
+        max_step: the largest gas step [s]; the gas steps every whole number of DEM steps, as
+            many as its CFL and viscous limits allow up to this.
+    """
+
+    cells: Sequence[int]
+    cell_size: float
+    origin: Sequence[float] = (0.0, 0.0, 0.0)
+    boundaries: Mapping[str, Any] = field(default_factory=dict)
+    density: float = 1.0
+    viscosity: float = 1.8e-5
+    gravity: Sequence[float] = (0.0, 0.0, -9.81)
+    drag: str = "gidaspow"
+    min_void_fraction: float = 0.2
+    pressure_tolerance: float = 1e-8
+    two_way: bool = True
+    max_step: float = 1e-4
+
+    def __post_init__(self) -> None:
+        cells = tuple(self.cells)
+        if len(cells) != 3 or not all(
+            isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in cells
+        ):
+            raise InputError(f"invalid gas.cells: {self.cells!r} (allowed: three integers >= 1)")
+        object.__setattr__(self, "cells", cells)
+        positive("gas.cell_size", self.cell_size)
+        as_vector("gas.origin", self.origin)
+        unknown = set(self.boundaries) - set(FACES)
+        if unknown:
+            raise InputError(
+                f"invalid gas.boundaries: unknown face(s) {sorted(unknown)} (allowed: {', '.join(FACES)})"
+            )
+        faces = {f: _boundary(f, self.boundaries.get(f, "wall")) for f in FACES}
+        for a in range(3):
+            lo, hi = FACES[2 * a], FACES[2 * a + 1]
+            if isinstance(faces[lo], Periodic) != isinstance(faces[hi], Periodic):
+                odd = lo if not isinstance(faces[lo], Periodic) else hi
+                raise InputError(
+                    f"invalid gas.boundaries['{odd}']: the opposite face is periodic "
+                    "(allowed: periodic on both opposite faces or on neither)"
+                )
+        object.__setattr__(self, "boundaries", faces)
+        positive("gas.density", self.density)
+        positive("gas.viscosity", self.viscosity)
+        as_vector("gas.gravity", self.gravity)
+        if self.drag not in ("gidaspow", "blended"):
+            raise InputError(f"invalid gas.drag: {self.drag!r} (allowed: 'gidaspow' or 'blended')")
+        e = real("gas.min_void_fraction", self.min_void_fraction)
+        if not 0.0 < e < 1.0:
+            raise InputError(f"invalid gas.min_void_fraction: got {e} (allowed: 0 < ε_min < 1)")
+        t = real("gas.pressure_tolerance", self.pressure_tolerance)
+        if not 0.0 < t < 1.0:
+            raise InputError(
+                f"invalid gas.pressure_tolerance: got {t} (allowed: 0 < tolerance < 1)"
+            )
+        positive("gas.max_step", self.max_step)
+
+    @property
+    def size(self) -> tuple[float, float, float]:
+        """Edge lengths of the box [m]."""
+        c = tuple(self.cells)
+        return (c[0] * self.cell_size, c[1] * self.cell_size, c[2] * self.cell_size)
+
+    def centres(self) -> tuple[Any, Any, Any]:
+        """Cell-centre coordinates along x, y, z [m] (numpy arrays)."""
+        import numpy as np
+
+        o = as_vector("gas.origin", self.origin)
+        c = tuple(self.cells)
+        return tuple(o[a] + (np.arange(c[a]) + 0.5) * self.cell_size for a in range(3))  # type: ignore[return-value]
+
+    def _spec(self) -> tuple[Any, ...]:
+        faces = self.boundaries
+        return (
+            tuple(self.cells),
+            float(self.cell_size),
+            as_vector("gas.origin", self.origin),
+            [faces[f]._spec() for f in FACES],
+            float(self.density),
+            float(self.viscosity),
+            as_vector("gas.gravity", self.gravity),
+            self.drag,
+            float(self.min_void_fraction),
+            float(self.pressure_tolerance),
+            500,
+            bool(self.two_way),
+        )
+
+    def describe(self) -> str:
+        """One line for run summaries."""
+        c = tuple(self.cells)
+        n = math.prod(c)
+        return (
+            f"gas: {c[0]}×{c[1]}×{c[2]} = {n} cells of {self.cell_size * 1e3:.3g} mm, "
+            f"{'two' if self.two_way else 'one'}-way, {self.drag} drag"
+        )

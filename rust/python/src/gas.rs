@@ -1,0 +1,78 @@
+//! The gas of a scene from its Python description (`demcfd.Gas._spec()`):
+//! `(cells, cell_size, origin, [boundary × 6], density, viscosity, gravity, drag,
+//! min_void_fraction, pressure_tolerance, max_iterations, two_way)`, each boundary
+//! `("wall", velocity)`, `("free_slip",)`, `("inlet", velocity)`, `("outlet", pressure)` or
+//! `("periodic",)`.
+
+use crate::{input_error, to_py_err};
+use demcfd_core::gas::{Boundary, DragLaw, GasConfig, Grid};
+use demcfd_core::Vec3;
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+
+fn boundary(spec: &Bound<'_, PyAny>, face: &str) -> PyResult<Boundary> {
+    let field = format!("gas.boundaries['{face}']");
+    let t = spec
+        .cast::<PyTuple>()
+        .map_err(|_| input_error(&field, "not a boundary description".into(), "a demcfd.gas boundary"))?;
+    let kind: String = t.get_item(0)?.extract()?;
+    let v3 = |k: usize| -> PyResult<Vec3> { Ok(Vec3::from(t.get_item(k)?.extract::<[f64; 3]>()?)) };
+    Ok(match kind.as_str() {
+        "wall" => Boundary::Wall { velocity: v3(1)? },
+        "free_slip" => Boundary::FreeSlip,
+        "inlet" => Boundary::VelocityInlet { velocity: v3(1)? },
+        "outlet" => Boundary::PressureOutlet {
+            pressure: t.get_item(1)?.extract()?,
+        },
+        "periodic" => Boundary::Periodic,
+        other => {
+            return Err(input_error(
+                &field,
+                format!("unknown boundary '{other}'"),
+                "wall, free_slip, inlet, outlet or periodic",
+            ))
+        }
+    })
+}
+
+/// Builds and validates the core [`GasConfig`].
+pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> PyResult<GasConfig> {
+    let t = spec
+        .cast::<PyTuple>()
+        .map_err(|_| input_error("gas", "not a gas description".into(), "a demcfd.Gas"))?;
+    let cells: [usize; 3] = t.get_item(0)?.extract()?;
+    let spacing: f64 = t.get_item(1)?.extract()?;
+    let origin: [f64; 3] = t.get_item(2)?.extract()?;
+    let faces: Vec<Bound<'_, PyAny>> = t.get_item(3)?.extract()?;
+    if faces.len() != 6 {
+        return Err(input_error(
+            "gas.boundaries",
+            format!("{} faces", faces.len()),
+            "6 faces",
+        ));
+    }
+    let names = demcfd_core::gas::grid::FACE_NAMES;
+    let mut b = [Boundary::FreeSlip; 6];
+    for (k, f) in faces.iter().enumerate() {
+        b[k] = boundary(f, names[k])?;
+    }
+    let grid = Grid::new(cells, spacing, origin, b).map_err(to_py_err)?;
+    let drag: String = t.get_item(7)?.extract()?;
+    let config = GasConfig {
+        grid,
+        density: t.get_item(4)?.extract()?,
+        viscosity: t.get_item(5)?.extract()?,
+        gravity: Vec3::from(t.get_item(6)?.extract::<[f64; 3]>()?),
+        drag: match drag.as_str() {
+            "gidaspow" => DragLaw::Gidaspow,
+            "blended" => DragLaw::Blended,
+            other => return Err(input_error("gas.drag", format!("'{other}'"), "'gidaspow' or 'blended'")),
+        },
+        min_void_fraction: t.get_item(8)?.extract()?,
+        pressure_tolerance: t.get_item(9)?.extract()?,
+        max_pressure_iterations: t.get_item(10)?.extract()?,
+        two_way: t.get_item(11)?.extract()?,
+    };
+    config.validate().map_err(to_py_err)?;
+    Ok(config)
+}

@@ -1,0 +1,124 @@
+"""The gas from Python: a fixed bed against Ergun, the fields and their coordinates, the
+summary, refusals (SPEC §2, §3; VERIFICATION.md C1)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import demcfd
+from demcfd import gas
+
+D = 250e-6
+
+
+def _column(u_in: float) -> gas.Gas:
+    return gas.Gas(
+        cells=(4, 4, 32),
+        cell_size=0.5e-3,
+        boundaries={
+            "x-": "periodic",
+            "x+": "periodic",
+            "y-": "periodic",
+            "y+": "periodic",
+            "z-": gas.Inlet((0, 0, u_in)),
+            "z+": gas.Outlet(0.0),
+        },
+        gravity=(0, 0, 0),
+    )
+
+
+def _lattice_bed() -> np.ndarray:
+    """Seed particles on a lattice of spacing d (touching): the same volume in every cell."""
+    idx = np.stack(
+        np.meshgrid(np.arange(8), np.arange(8), np.arange(16, 48), indexing="ij"), -1
+    ).reshape(-1, 3)
+    return (idx + 0.5) * D
+
+
+def test_fixed_bed_pressure_drop_is_ergun_at_the_codes_void_fraction() -> None:
+    """C1 exact consistency through the whole engine. The particles are made 10⁵ times denser
+    than the seed so that the drag cannot move them (a fixed bed): a free seed bed would pick
+    up 4 % of the slip within a millisecond and lower the drop accordingly."""
+    x = _lattice_bed()
+    heavy = demcfd.Material(density=1.5e8, stiffness=50.0, restitution=0.9, friction=0.3)
+    for u_in in (0.001, 0.01):
+        sim = demcfd.Simulation(
+            x, np.full(len(x), D / 2), material=heavy, gravity=(0, 0, 0), gas=_column(u_in)
+        )
+        sim.step(20)  # 20 gas steps (one per DEM step of 5.5e-4 s): past the start-up from rest
+        f = sim.gas_fields()
+        assert f is not None
+        p = f["pressure"].mean(axis=(0, 1))
+        eps = float(f["void_fraction"][:, :, 12:21].mean())
+        grad = -(p[20] - p[12]) / (8 * 0.5e-3)
+        mu = 1.8e-5
+        slip = u_in / eps
+        beta = 150 * (1 - eps) ** 2 * mu / (eps * D**2) + 1.75 * (1 - eps) * slip / D
+        assert grad == pytest.approx(beta * u_in / eps**2, rel=1e-4)
+        stats = sim.gas_stats()
+        assert stats is not None and stats["steps"] >= 20 and stats["interval"] == 1
+        # The bed carries the drag: each particle is pushed up by about β U / ε² V / (1 − ε).
+        up = float(np.median(sim.gas_forces[:, 2]))
+        assert up > 0
+
+
+def test_fields_have_the_grid_shape_and_coordinates() -> None:
+    air = _column(0.01)
+    sim = demcfd.Simulation(_lattice_bed(), np.full(8 * 8 * 32, D / 2), gravity=(0, 0, 0), gas=air)
+    f = sim.gas_fields()
+    assert f is not None
+    assert f["void_fraction"].shape == (4, 4, 32) and f["velocity"].shape == (4, 4, 32, 3)
+    assert f["z"][0] == pytest.approx(0.25e-3) and f["x"][-1] == pytest.approx(1.75e-3)
+    # Free gas below the bed: ε = 1; in the bed: 1 − π/6.
+    assert f["void_fraction"][0, 0, 2] == pytest.approx(1.0)
+    assert f["void_fraction"][0, 0, 16] == pytest.approx(1 - np.pi / 6, rel=1e-9)
+    stats = sim.gas_stats()
+    assert stats is not None and stats["steps"] >= 1 and stats["pressure_residual"] <= 1e-8
+    assert "4×4×32 = 512 cells" in sim.summary()
+
+
+def test_a_scene_without_gas_does_no_grid_work() -> None:
+    sim = demcfd.Simulation([[0, 0, 0]], [D / 2], time_step=1e-6)
+    sim.step(10)
+    assert sim.gas_fields() is None and sim.gas_stats() is None
+    assert "gas: off" in sim.summary()
+    assert sim.timers()["gas"] == 0.0
+    assert np.all(sim.gas_forces == 0)
+
+
+@pytest.mark.parametrize(
+    ("make", "field"),
+    [
+        (lambda: gas.Gas(cells=(4, 4, 0), cell_size=1e-3), "gas.cells"),
+        (lambda: gas.Gas(cells=(4, 4, 4), cell_size=-1e-3), "gas.cell_size"),
+        (lambda: gas.Gas(cells=(4, 4, 4), cell_size=1e-3, viscosity=-1.0), "gas.viscosity"),
+        (lambda: gas.Gas(cells=(4, 4, 4), cell_size=1e-3, density=0.0), "gas.density"),
+        (
+            lambda: gas.Gas(
+                cells=(4, 4, 4),
+                cell_size=1e-3,
+                boundaries={"x-": "periodic", "x+": gas.Inlet((1, 0, 0))},
+            ),
+            r"gas.boundaries\['x\+'\]",
+        ),
+        (
+            lambda: gas.Gas(cells=(4, 4, 4), cell_size=1e-3, boundaries={"top": "wall"}),
+            "unknown face",
+        ),
+        (
+            lambda: gas.Gas(cells=(4, 4, 4), cell_size=1e-3, boundaries={"z+": "open"}),
+            r"gas.boundaries\['z\+'\]",
+        ),
+        (lambda: gas.Gas(cells=(4, 4, 4), cell_size=1e-3, drag="stokes"), "gas.drag"),
+    ],
+)
+def test_bad_gas_input_names_the_field(make: object, field: str) -> None:
+    with pytest.raises(demcfd.InputError, match=field):
+        make()  # type: ignore[operator]
+
+
+def test_cells_smaller_than_the_particles_are_refused() -> None:
+    fine = gas.Gas(cells=(4, 4, 4), cell_size=0.5 * D / 2)
+    with pytest.raises(demcfd.InputError, match="gas.cell_size"):
+        demcfd.Simulation([[2e-4, 2e-4, 2e-4]], [D / 2], time_step=1e-6, gas=fine)
