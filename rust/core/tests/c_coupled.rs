@@ -112,3 +112,93 @@ fn cells_smaller_than_the_radius_are_refused() {
     assert!(e.contains("gas.viscosity"), "{e}");
     let _ = Vec3::zeros();
 }
+
+/// C2: above minimum fluidisation the bed's pressure drop equals its net weight per area,
+/// N V_s (ρ_s − ρ_f) g / A — the model-A consistency check (missing −V∇p on the particles
+/// would make it ~1/ε too high). 2,000 seed particles in a 2 × 2 mm column (walls for both
+/// phases), air at 0.15 m/s ≈ 5 U_mf (U_mf = 0.031 m/s) through the floor; Δp averaged over
+/// 0.05 s after 0.1 s. At 2 U_mf this narrow column (8 diameters) does not fluidise: the
+/// looser packing along its walls (ε 0.48 against 0.37 in the core) lets the air bypass, Δp
+/// stays at half the weight and the walls hold the rest.
+#[test]
+fn c2_fluidised_bed_carries_its_weight() {
+    let (n, nz, h) = (4usize, 48usize, 0.5e-3);
+    let side = n as f64 * h;
+    let u_in = 0.15;
+    let b = [
+        Boundary::wall(),
+        Boundary::wall(),
+        Boundary::wall(),
+        Boundary::wall(),
+        Boundary::VelocityInlet {
+            velocity: Vec3::new(0.0, 0.0, u_in),
+        },
+        Boundary::PressureOutlet { pressure: 0.0 },
+    ];
+    let grid = Grid::new([n, n, nz], h, [0.0; 3], b).unwrap();
+    let count = 2000;
+    let mut positions = Vec::new();
+    let per_row = 6;
+    let spacing = side / per_row as f64;
+    let mut k = 0;
+    while positions.len() < count {
+        for j in 0..per_row {
+            for i in 0..per_row {
+                if positions.len() < count {
+                    let jitter = 0.05 * D * ((positions.len() * 7919 % 13) as f64 / 13.0 - 0.5);
+                    positions.push([
+                        (i as f64 + 0.5) * spacing + jitter,
+                        (j as f64 + 0.5) * spacing - jitter,
+                        (k as f64 + 0.5) * spacing + 0.2e-3,
+                    ]);
+                }
+            }
+        }
+        k += 1;
+    }
+    let input = ParticleInput {
+        radii: vec![D / 2.0; positions.len()],
+        positions,
+        ..Default::default()
+    };
+    let config = SimulationConfig {
+        walls: demcfd_core::walls::open_box(side, side, 0),
+        gas: Some(GasConfig::air(grid)),
+        threads: Some(2),
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(&input, config).unwrap();
+    let g = 9.81;
+    let vol = std::f64::consts::PI / 6.0 * D * D * D;
+    let weight = count as f64 * vol * (1500.0 - 1.0) * g / (side * side);
+    let drop = |sim: &Simulation| {
+        let gas = sim.gas().unwrap();
+        let grid = &gas.config.grid;
+        let layer = |k: usize| {
+            (0..n * n)
+                .map(|c| gas.pressure[grid.cell(c % n, c / n, k)])
+                .sum::<f64>()
+                / (n * n) as f64
+        };
+        // Bottom cell to the top cell, less the gas's own hydrostatic head between them.
+        layer(0) - layer(nz - 1) - 1.0 * g * (nz - 1) as f64 * h
+    };
+    sim.step_n((0.1 / sim.time_step()) as u64).unwrap();
+    let mut sum = 0.0;
+    let mut walls = 0.0;
+    let samples = 50;
+    for _ in 0..samples {
+        sim.step_n((0.001 / sim.time_step()) as u64).unwrap();
+        sum += drop(&sim);
+        walls += -sim.wall_loads().iter().map(|l| l.force.z).sum::<f64>() / (side * side);
+    }
+    let walls = walls / samples as f64;
+    let mean = sum / samples as f64;
+    let top = sim.particles().position.iter().map(|x| x.z).fold(0.0, f64::max);
+    println!(
+        "fluidised at U = {u_in} m/s: Δp = {mean:.3} Pa, net weight/area {weight:.3} Pa ({:+.2} %), walls carry {walls:.3} Pa, bed top {:.2} mm",
+        (mean / weight - 1.0) * 100.0,
+        top * 1e3
+    );
+    assert!((mean / weight - 1.0).abs() < 0.02);
+}
