@@ -3,6 +3,8 @@ summary, refusals (SPEC §2, §3; VERIFICATION.md C1)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -64,7 +66,7 @@ def test_fixed_bed_pressure_drop_is_ergun_at_the_codes_void_fraction() -> None:
 
 
 def test_fields_have_the_grid_shape_and_coordinates() -> None:
-    air = _column(0.01)
+    air = dataclasses.replace(_column(0.01), pressure_solver="cholesky")
     sim = demcfd.Simulation(_lattice_bed(), np.full(8 * 8 * 32, D / 2), gravity=(0, 0, 0), gas=air)
     f = sim.gas_fields()
     assert f is not None
@@ -111,6 +113,10 @@ def test_a_scene_without_gas_does_no_grid_work() -> None:
             r"gas.boundaries\['z\+'\]",
         ),
         (lambda: gas.Gas(cells=(4, 4, 4), cell_size=1e-3, drag="stokes"), "gas.drag"),
+        (
+            lambda: gas.Gas(cells=(4, 4, 4), cell_size=1e-3, pressure_solver="lu"),
+            "gas.pressure_solver",
+        ),
     ],
 )
 def test_bad_gas_input_names_the_field(make: object, field: str) -> None:

@@ -107,6 +107,9 @@ class Gas:
         two_way: whether the particles' drag acts back on the gas (False: one-way coupling).
         max_step: the largest gas step [s]; the gas steps every whole number of DEM steps, as
             many as its CFL and viscous limits allow up to this.
+        pressure_solver: ``"multigrid"`` (conjugate gradients preconditioned by a multigrid
+            V-cycle, warm-started; the default) or ``"cholesky"`` (faer's sparse direct solver,
+            exact but far slower beyond ~10⁴ cells).
     """
 
     cells: Sequence[int]
@@ -121,6 +124,7 @@ class Gas:
     pressure_tolerance: float = 1e-8
     two_way: bool = True
     max_step: float = 1e-4
+    pressure_solver: str = "multigrid"
 
     def __post_init__(self) -> None:
         cells = tuple(self.cells)
@@ -160,6 +164,10 @@ class Gas:
                 f"invalid gas.pressure_tolerance: got {t} (allowed: 0 < tolerance < 1)"
             )
         positive("gas.max_step", self.max_step)
+        if self.pressure_solver not in ("multigrid", "cholesky"):
+            raise InputError(
+                f"invalid gas.pressure_solver: {self.pressure_solver!r} (allowed: 'multigrid' or 'cholesky')"
+            )
 
     @property
     def size(self) -> tuple[float, float, float]:
@@ -190,6 +198,7 @@ class Gas:
             float(self.pressure_tolerance),
             500,
             bool(self.two_way),
+            self.pressure_solver,
         )
 
     def describe(self) -> str:

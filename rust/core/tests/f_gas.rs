@@ -4,7 +4,7 @@
 //! steps, and momentum exchange.
 
 use demcfd_core::gas::coupling::beta_ergun;
-use demcfd_core::gas::{Boundary, DragLaw, GasConfig, GasSolver, Grid, ParticleView};
+use demcfd_core::gas::{Boundary, DragLaw, GasConfig, GasSolver, Grid, ParticleView, PressureSolver};
 use demcfd_core::Vec3;
 
 fn fluid(grid: Grid, density: f64, viscosity: f64, gravity: Vec3) -> GasConfig {
@@ -223,12 +223,18 @@ fn c1_uniform_bed_gives_ergun_exactly() {
         }
     }
     let r = vec![d / 2.0; x.len()];
-    for u_in in [0.001, 0.01, 0.1] {
+    for (u_in, solver) in [
+        (0.001, PressureSolver::MultigridCg),
+        (0.01, PressureSolver::MultigridCg),
+        (0.1, PressureSolver::MultigridCg),
+        (0.01, PressureSolver::Cholesky),
+    ] {
         let mut gas = column(n, nz, u_in);
+        gas.config.pressure_solver = solver;
         run_fixed(&mut gas, &x, &r, 1e-4, 3);
         let (grad, eps) = bed_gradient(&gas, 12, 20);
         let exact = beta_ergun(eps, u_in / eps, d, 1.0, 1.8e-5) * u_in / (eps * eps);
-        println!("U = {u_in}: ε = {eps:.5}, −dp/dz = {grad:.3} Pa/m, β U/ε² = {exact:.3}");
+        println!("U = {u_in} ({solver:?}): ε = {eps:.5}, −dp/dz = {grad:.3} Pa/m, β U/ε² = {exact:.3}");
         assert!((grad / exact - 1.0).abs() < 1e-6, "{grad} vs {exact}");
     }
 }

@@ -5,7 +5,7 @@
 //! `("periodic",)`.
 
 use crate::{input_error, to_py_err};
-use demcfd_core::gas::{Boundary, DragLaw, GasConfig, Grid};
+use demcfd_core::gas::{Boundary, DragLaw, GasConfig, Grid, PressureSolver};
 use demcfd_core::Vec3;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -72,6 +72,17 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> PyResult<GasConfig> {
         pressure_tolerance: t.get_item(9)?.extract()?,
         max_pressure_iterations: t.get_item(10)?.extract()?,
         two_way: t.get_item(11)?.extract()?,
+        pressure_solver: match t.get_item(12)?.extract::<String>()?.as_str() {
+            "multigrid" => PressureSolver::MultigridCg,
+            "cholesky" => PressureSolver::Cholesky,
+            other => {
+                return Err(input_error(
+                    "gas.pressure_solver",
+                    format!("'{other}'"),
+                    "'multigrid' or 'cholesky'",
+                ))
+            }
+        },
     };
     config.validate().map_err(to_py_err)?;
     Ok(config)

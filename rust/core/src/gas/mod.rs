@@ -10,4 +10,4 @@ pub mod solver;
 
 pub use coupling::DragLaw;
 pub use grid::{Boundary, Grid};
-pub use solver::{GasConfig, GasSolver, ParticleView};
+pub use solver::{GasConfig, GasSolver, ParticleView, PressureSolver};

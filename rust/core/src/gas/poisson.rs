@@ -547,6 +547,129 @@ fn prolong_add(coarse: &[f64], cd: [usize; 3], cut: [bool; 3], fine: &mut [f64])
     });
 }
 
+/// The alternative direct solver: a sparse Cholesky factorisation (faer) of A, whose symbolic
+/// analysis (ordering and elimination tree) is computed once per grid and reused for every
+/// numeric factorisation as the coefficients change. A singular A (no Dirichlet face) is made
+/// definite by fixing the mean through one extra diagonal entry on cell 0.
+pub struct CholeskySolver {
+    symbolic: faer::sparse::linalg::solvers::SymbolicLlt<usize>,
+    dims: [usize; 3],
+}
+
+impl std::fmt::Debug for CholeskySolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "CholeskySolver({:?})", self.dims)
+    }
+}
+
+/// The lower triangle of A as triplets (column-major friendly), with `pin` added to cell 0.
+fn lower_triplets(level: &Level, pin: f64) -> Vec<faer::sparse::Triplet<usize, usize, f64>> {
+    use faer::sparse::Triplet;
+    let [nx, ny, nz] = level.dims;
+    let mut t = Vec::with_capacity(level.len() * 4);
+    for kk in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let c = i + nx * (j + ny * kk);
+                t.push(Triplet::new(c, c, level.diag_eff[c] + if c == 0 { pin } else { 0.0 }));
+                let mut push = |nb: usize, k: f64| {
+                    if nb != c {
+                        let (r, col) = if nb > c { (nb, c) } else { (c, nb) };
+                        t.push(Triplet::new(r, col, -k));
+                    }
+                };
+                // Each coupling once, from its lower face.
+                let (lo, _) = level.face_pair(0, i, j, kk);
+                if i > 0 {
+                    push(c - 1, level.k[0][lo]);
+                } else if level.periodic[0] && nx > 1 {
+                    push(c + nx - 1, level.k[0][lo]);
+                }
+                let (lo, _) = level.face_pair(1, i, j, kk);
+                if j > 0 {
+                    push(c - nx, level.k[1][lo]);
+                } else if level.periodic[1] && ny > 1 {
+                    push(c + nx * (ny - 1), level.k[1][lo]);
+                }
+                let (lo, _) = level.face_pair(2, i, j, kk);
+                if kk > 0 {
+                    push(c - nx * ny, level.k[2][lo]);
+                } else if level.periodic[2] && nz > 1 {
+                    push(c + nx * ny * (nz - 1), level.k[2][lo]);
+                }
+            }
+        }
+    }
+    t
+}
+
+impl CholeskySolver {
+    /// The symbolic analysis of the 7-point pattern of `level`.
+    pub fn new(level: &Level) -> Result<Self> {
+        let n = level.len();
+        let a = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &lower_triplets(level, 1.0))
+            .map_err(|e| DemError::invalid("pressure solver", format!("{e:?}"), "a valid sparse pattern"))?;
+        let symbolic = faer::sparse::linalg::solvers::SymbolicLlt::try_new(a.symbolic(), faer::Side::Lower)
+            .map_err(|e| DemError::invalid("pressure solver", format!("{e:?}"), "a factorisable pattern"))?;
+        Ok(CholeskySolver {
+            symbolic,
+            dims: level.dims,
+        })
+    }
+
+    /// Factorises A of `level` (same pattern) and solves A φ = b; `singular` as for
+    /// [`Multigrid`]. Returns the relative residual.
+    pub fn solve(&self, level: &Level, singular: bool, b: &[f64], phi: &mut [f64]) -> Result<SolveReport> {
+        use faer::linalg::solvers::SolveCore;
+        let started = std::time::Instant::now();
+        let n = level.len();
+        let plane = level.dims[0] * level.dims[1];
+        let mut rhs = b.to_vec();
+        if singular {
+            let m = mean(&rhs, plane);
+            rhs.iter_mut().for_each(|v| *v -= m);
+        }
+        let pin = if singular { level.diag_eff[0].max(1e-300) } else { 0.0 };
+        let a = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &lower_triplets(level, pin))
+            .map_err(|e| DemError::invalid("pressure solver", format!("{e:?}"), "a valid sparse pattern"))?;
+        let llt = faer::sparse::linalg::solvers::Llt::try_new_with_symbolic(
+            self.symbolic.clone(),
+            a.as_ref(),
+            faer::Side::Lower,
+        )
+        .map_err(|e| DemError::Unstable {
+            step: 0,
+            stage: "pressure solve",
+            detail: format!("Cholesky factorisation failed: {e:?}"),
+        })?;
+        let mut x = faer::Mat::<f64>::from_fn(n, 1, |i, _| rhs[i]);
+        llt.solve_in_place_with_conj(faer::Conj::No, x.as_mut());
+        for (p, i) in phi.iter_mut().zip(0..n) {
+            *p = x[(i, 0)];
+        }
+        if singular {
+            let m = mean(phi, plane);
+            phi.iter_mut().for_each(|v| *v -= m);
+        }
+        let mut r = vec![0.0; n];
+        level.apply(phi, &mut r);
+        for (ri, bi) in r.iter_mut().zip(&rhs) {
+            *ri = bi - *ri;
+        }
+        let norm_b = dot(&rhs, &rhs, plane).sqrt();
+        let res = if norm_b > 0.0 {
+            dot(&r, &r, plane).sqrt() / norm_b
+        } else {
+            0.0
+        };
+        Ok(SolveReport {
+            iterations: 1,
+            relative_residual: res,
+            seconds: started.elapsed().as_secs_f64(),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -602,6 +725,26 @@ mod tests {
             );
             assert!(res < 1e-9, "{res}");
             assert!(report.iterations < 40, "{}", report.iterations);
+        }
+    }
+
+    #[test]
+    fn cholesky_agrees_with_multigrid() {
+        for (dims, periodic) in [([12, 10, 8], false), ([8, 8, 6], true), ([2, 6, 4], true)] {
+            let level = laplacian(dims, 0.1, periodic);
+            let n = level.len();
+            let b: Vec<f64> = (0..n).map(|c| ((c * 31) % 17) as f64 - 8.0).collect();
+            let mut x_mg = vec![0.0; n];
+            Multigrid::new(level.clone(), periodic)
+                .solve(&b, &mut x_mg, 1e-12, 200)
+                .unwrap();
+            let chol = CholeskySolver::new(&level).unwrap();
+            let mut x_ch = vec![0.0; n];
+            let report = chol.solve(&level, periodic, &b, &mut x_ch).unwrap();
+            assert!(report.relative_residual < 1e-10, "{}", report.relative_residual);
+            let diff = x_mg.iter().zip(&x_ch).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let scale = x_ch.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            assert!(diff < 1e-9 * scale, "{diff} vs {scale}");
         }
     }
 

@@ -22,7 +22,7 @@
 use crate::error::{require_positive, DemError, Result};
 use crate::gas::coupling::{stencil, DragLaw, Stencil};
 use crate::gas::grid::{Boundary, Grid};
-use crate::gas::poisson::{Level, Multigrid, SolveReport};
+use crate::gas::poisson::{CholeskySolver, Level, Multigrid, SolveReport};
 use crate::Vec3;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -48,6 +48,19 @@ pub struct GasConfig {
     pub max_pressure_iterations: usize,
     /// Whether the particles' drag acts back on the gas (false: one-way coupling).
     pub two_way: bool,
+    /// How the pressure equation is solved.
+    pub pressure_solver: PressureSolver,
+}
+
+/// The solver of the pressure equation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PressureSolver {
+    /// Conjugate gradients with a geometric-multigrid V-cycle preconditioner, warm-started
+    /// (the default: about 10 iterations to 1e-8 at any size, cost linear in the cells).
+    MultigridCg,
+    /// faer's sparse Cholesky, symbolic analysis once per grid (exact, but 13× slower at
+    /// 32³ cells and 160× at 64³ on the development machine; see benchmarks/RESULTS.md).
+    Cholesky,
 }
 
 impl GasConfig {
@@ -64,6 +77,7 @@ impl GasConfig {
             pressure_tolerance: 1e-8,
             max_pressure_iterations: 500,
             two_way: true,
+            pressure_solver: PressureSolver::MultigridCg,
         }
     }
 
@@ -143,6 +157,8 @@ pub struct GasSolver {
     /// Cell drag coefficient K = Σ w K_p / V \[kg m⁻³ s⁻¹\] and K v̄ of the last step.
     k_cell: Vec<f64>,
     kv_cell: Vec<Vec3>,
+    /// The Cholesky solver's symbolic analysis, made at its first use.
+    cholesky: Option<std::sync::Arc<CholeskySolver>>,
 }
 
 impl GasSolver {
@@ -188,6 +204,7 @@ impl GasSolver {
             drag_coefficient: Vec::new(),
             k_cell: vec![0.0; n],
             kv_cell: vec![Vec3::zeros(); n],
+            cholesky: None,
             config,
         })
     }
@@ -402,23 +419,30 @@ impl GasSolver {
             }
         }
         let level = Level::new(g.cells, [g.periodic(0), g.periodic(1), g.periodic(2)], k_faces);
-        let mg = Multigrid::new(level, !dirichlet);
         let mut phi = std::mem::take(&mut self.correction);
-        let report = mg
-            .solve(
+        let solved = match self.config.pressure_solver {
+            PressureSolver::MultigridCg => Multigrid::new(level, !dirichlet).solve(
                 &rhs,
                 &mut phi,
                 self.config.pressure_tolerance,
                 self.config.max_pressure_iterations,
-            )
-            .map_err(|e| match e {
-                DemError::Unstable { stage, detail, .. } => DemError::Unstable {
-                    step: self.steps + 1,
-                    stage,
-                    detail: format!("gas step {}: {detail}", self.steps + 1),
-                },
-                other => other,
-            })?;
+            ),
+            PressureSolver::Cholesky => {
+                if self.cholesky.is_none() {
+                    self.cholesky = Some(std::sync::Arc::new(CholeskySolver::new(&level)?));
+                }
+                let chol = self.cholesky.as_ref().expect("made above");
+                chol.solve(&level, !dirichlet, &rhs, &mut phi)
+            }
+        };
+        let report = solved.map_err(|e| match e {
+            DemError::Unstable { stage, detail, .. } => DemError::Unstable {
+                step: self.steps + 1,
+                stage,
+                detail: format!("gas step {}: {detail}", self.steps + 1),
+            },
+            other => other,
+        })?;
         self.last_solve = report;
         // 3. Correction.
         for a in 0..3 {
