@@ -202,3 +202,54 @@ fn c2_fluidised_bed_carries_its_weight() {
     );
     assert!((mean / weight - 1.0).abs() < 0.02);
 }
+
+/// With gas, 1 and 2 threads give the same bits (particles and gas fields).
+#[test]
+fn gas_coupled_run_is_thread_count_independent() {
+    let run = |threads: usize| {
+        let (n, nz, h) = (4usize, 16usize, 0.5e-3);
+        let side = n as f64 * h;
+        let b = [
+            Boundary::wall(),
+            Boundary::wall(),
+            Boundary::wall(),
+            Boundary::wall(),
+            Boundary::VelocityInlet {
+                velocity: Vec3::new(0.0, 0.0, 0.05),
+            },
+            Boundary::PressureOutlet { pressure: 0.0 },
+        ];
+        let grid = Grid::new([n, n, nz], h, [0.0; 3], b).unwrap();
+        let mut positions = Vec::new();
+        for k in 0..6 {
+            for j in 0..6 {
+                for i in 0..6 {
+                    positions.push([
+                        (i as f64 + 0.5) * side / 6.0,
+                        (j as f64 + 0.5) * side / 6.0,
+                        (k as f64 + 0.5) * side / 6.0 + 0.1e-3 * ((i + 2 * j) % 3) as f64,
+                    ]);
+                }
+            }
+        }
+        let input = ParticleInput {
+            radii: vec![D / 2.0; positions.len()],
+            positions,
+            ..Default::default()
+        };
+        let config = SimulationConfig {
+            walls: demcfd_core::walls::open_box(side, side, 0),
+            gas: Some(GasConfig::air(grid)),
+            threads: Some(threads),
+            ..Default::default()
+        };
+        let mut sim = Simulation::new(&input, config).unwrap();
+        sim.step_n(3000).unwrap();
+        let p = sim.particles();
+        (p.by_id(&p.position), sim.gas().unwrap().pressure.clone())
+    };
+    let (x1, p1) = run(1);
+    let (x2, p2) = run(2);
+    assert_eq!(x1, x2);
+    assert_eq!(p1, p2);
+}

@@ -779,6 +779,7 @@ impl Fields<'_> {
     }
 
     /// u_a at face index `idx` (may lie outside along any axis): ghosts by the boundaries.
+    #[inline(always)]
     fn u_at(&self, a: usize, idx: [isize; 3]) -> f64 {
         let g = self.grid;
         let mut id = idx;
@@ -838,6 +839,7 @@ impl Fields<'_> {
     }
 
     /// ε of cell `idx` (clamped into the box; periodic axes wrap).
+    #[inline(always)]
     fn eps_cell(&self, idx: [isize; 3]) -> f64 {
         let g = self.grid;
         let mut id = [0usize; 3];
