@@ -128,3 +128,10 @@ def test_cells_smaller_than_the_particles_are_refused() -> None:
     fine = gas.Gas(cells=(4, 4, 4), cell_size=0.5 * D / 2)
     with pytest.raises(demcfd.InputError, match="gas.cell_size"):
         demcfd.Simulation([[2e-4, 2e-4, 2e-4]], [D / 2], time_step=1e-6, gas=fine)
+
+
+def test_a_box_must_be_divided_by_its_cells() -> None:
+    g = gas.Gas.box((0, 0, 0), (4e-3, 2e-3, 10e-3), 0.5e-3, viscosity=2e-5)
+    assert tuple(g.cells) == (8, 4, 20) and g.viscosity == 2e-5
+    with pytest.raises(demcfd.InputError, match="does not divide the box edge along y"):
+        gas.Gas.box((0, 0, 0), (4e-3, 2.2e-3, 10e-3), 0.5e-3)

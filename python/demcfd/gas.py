@@ -169,6 +169,30 @@ class Gas:
                 f"invalid gas.pressure_solver: {self.pressure_solver!r} (allowed: 'multigrid' or 'cholesky')"
             )
 
+    @classmethod
+    def box(
+        cls, lower: Sequence[float], upper: Sequence[float], cell_size: float, **settings: Any
+    ) -> Gas:
+        """A gas filling the box ``lower``–``upper`` [m] with cubic cells of ``cell_size`` [m],
+        which must divide every edge (to 1e-9 of a cell); other settings as for :class:`Gas`."""
+        h = positive("gas.cell_size", cell_size)
+        lo, hi = as_vector("gas.lower", lower), as_vector("gas.upper", upper)
+        cells = []
+        for a, name in enumerate("xyz"):
+            length = hi[a] - lo[a]
+            if not length > 0:
+                raise InputError(
+                    f"invalid gas.upper: {hi} (allowed: above gas.lower {lo} on every axis)"
+                )
+            n = length / h
+            if abs(n - round(n)) > 1e-9 * max(1.0, n) or round(n) < 1:
+                raise InputError(
+                    f"invalid gas.cell_size: {h} m does not divide the box edge along {name} "
+                    f"({length} m = {n:.6g} cells) (allowed: a cell size that divides every edge)"
+                )
+            cells.append(int(round(n)))
+        return cls(cells=tuple(cells), cell_size=h, origin=lo, **settings)
+
     @property
     def size(self) -> tuple[float, float, float]:
         """Edge lengths of the box [m]."""

@@ -104,7 +104,34 @@ impl Level {
     /// Σ_f k_f φ_nb over the neighbours of cell (i, j, k) that exist (interior or periodic).
     #[inline(always)]
     fn neighbour_sum(&self, phi: &[f64], i: usize, j: usize, kk: usize) -> f64 {
+        if self.is_interior(i, j, kk) {
+            return self.interior_sum(|c| phi[c], i, j, kk);
+        }
         self.neighbour_sum_with(|c| phi[c], i, j, kk)
+    }
+
+    /// Whether cell (i, j, k) has all six neighbours inside the box.
+    #[inline(always)]
+    fn is_interior(&self, i: usize, j: usize, kk: usize) -> bool {
+        let [nx, ny, nz] = self.dims;
+        i > 0 && i + 1 < nx && j > 0 && j + 1 < ny && kk > 0 && kk + 1 < nz
+    }
+
+    /// [`Level::neighbour_sum`] of a cell with all six neighbours inside: no boundary tests.
+    #[inline(always)]
+    fn interior_sum(&self, phi: impl Fn(usize) -> f64, i: usize, j: usize, kk: usize) -> f64 {
+        let [nx, ny, _] = self.dims;
+        let plane = nx * ny;
+        let c = i + nx * (j + ny * kk);
+        let fx = i + (nx + 1) * (j + ny * kk);
+        let fy = i + nx * (j + (ny + 1) * kk);
+        let (kx, ky, kz) = (&self.k[0], &self.k[1], &self.k[2]);
+        kx[fx] * phi(c - 1)
+            + kx[fx + 1] * phi(c + 1)
+            + ky[fy] * phi(c - nx)
+            + ky[fy + nx] * phi(c + nx)
+            + kz[c] * phi(c - plane)
+            + kz[c + plane] * phi(c + plane)
     }
 
     /// [`Level::neighbour_sum`] reading φ through `phi`.
@@ -219,7 +246,12 @@ impl Level {
                         if d > 0.0 {
                             // SAFETY: cell c has this sweep's colour; every neighbour read has the
                             // other colour, which no thread writes during this pass.
-                            let sum = self.neighbour_sum_with(|n| unsafe { view.read(n) }, i, j, kk);
+                            let read = |n: usize| unsafe { view.read(n) };
+                            let sum = if self.is_interior(i, j, kk) {
+                                self.interior_sum(read, i, j, kk)
+                            } else {
+                                self.neighbour_sum_with(read, i, j, kk)
+                            };
                             unsafe { view.write(c, (b[c] + sum) / d) };
                         }
                     }
