@@ -854,8 +854,53 @@ impl Fields<'_> {
         self.eps[g.cell(id[0], id[1], id[2])]
     }
 
-    /// ρ⁻¹-free advection term ∇·(ε u u_a) at face `idx` normal to `a` (flux form, van Leer).
+    /// Whether the whole stencil of face `idx` normal to `a` (two faces or cells either way)
+    /// lies inside the box, so that no ghost value is needed.
+    #[inline(always)]
+    fn deep_inside(&self, a: usize, idx: [usize; 3]) -> bool {
+        (0..3).all(|b| {
+            let n = self.grid.cells[b];
+            if b == a {
+                idx[b] >= 2 && idx[b] + 2 <= n
+            } else {
+                idx[b] >= 2 && idx[b] + 3 <= n
+            }
+        })
+    }
+
+    /// ∇·(ε u u_a) at face `idx` normal to `a`.
     fn advection(&self, a: usize, idx: [usize; 3]) -> f64 {
+        if self.deep_inside(a, idx) {
+            let g = self.grid;
+            let u = |c: usize, x: [isize; 3]| self.u[c][g.face(c, x[0] as usize, x[1] as usize, x[2] as usize)];
+            let e = |x: [isize; 3]| self.eps[g.cell(x[0] as usize, x[1] as usize, x[2] as usize)];
+            return self.advection_with(a, idx, u, e);
+        }
+        self.advection_with(a, idx, |c, x| self.u_at(c, x), |x| self.eps_cell(x))
+    }
+
+    /// ∇·(ε ∇u_a) at face `idx` normal to `a` (times μ by the caller).
+    fn diffusion(&self, a: usize, idx: [usize; 3]) -> f64 {
+        if self.deep_inside(a, idx) {
+            let g = self.grid;
+            let u = |c: usize, x: [isize; 3]| self.u[c][g.face(c, x[0] as usize, x[1] as usize, x[2] as usize)];
+            let e = |x: [isize; 3]| self.eps[g.cell(x[0] as usize, x[1] as usize, x[2] as usize)];
+            return self.diffusion_with(a, idx, u, e);
+        }
+        self.diffusion_with(a, idx, |c, x| self.u_at(c, x), |x| self.eps_cell(x))
+    }
+
+    /// The advection term, reading u and ε through the given accessors (ghost-aware, or
+    /// direct for faces whose whole stencil lies inside).
+    ///
+    /// ρ⁻¹-free advection term ∇·(ε u u_a) at face `idx` normal to `a` (flux form, van Leer).
+    fn advection_with(
+        &self,
+        a: usize,
+        idx: [usize; 3],
+        u_at: impl Fn(usize, [isize; 3]) -> f64,
+        eps_cell: impl Fn([isize; 3]) -> f64,
+    ) -> f64 {
         let h = self.grid.spacing;
         let f = idx.map(|v| v as isize);
         let mut total = 0.0;
@@ -871,8 +916,8 @@ impl Fields<'_> {
                     // CV face at the centre of the cell between faces (f, f+1) for side = 1 and
                     // (f−1, f) for side = 0: that cell has the lower face's index.
                     let (p, q) = if side == 1 { (e(0), e(1)) } else { (e(-1), e(0)) };
-                    let eps = self.eps_cell(p);
-                    eps * 0.5 * (self.u_at(a, p) + self.u_at(a, q))
+                    let eps = eps_cell(p);
+                    eps * 0.5 * (u_at(a, p) + u_at(a, q))
                 } else {
                     // CV edge between cells a−1 and a, at b-face index f_b + side.
                     let mut lo = f;
@@ -884,9 +929,9 @@ impl Fields<'_> {
                     cl[b] -= 1;
                     let mut ch = hi;
                     ch[b] -= 1;
-                    let el = 0.5 * (self.eps_cell(lo) + self.eps_cell(cl));
-                    let eh = 0.5 * (self.eps_cell(hi) + self.eps_cell(ch));
-                    0.5 * (el * self.u_at(b, lo) + eh * self.u_at(b, hi))
+                    let el = 0.5 * (eps_cell(lo) + eps_cell(cl));
+                    let eh = 0.5 * (eps_cell(hi) + eps_cell(ch));
+                    0.5 * (el * u_at(b, lo) + eh * u_at(b, hi))
                 }
             };
             let value = |side: isize, mass: f64| -> f64 {
@@ -896,7 +941,7 @@ impl Fields<'_> {
                 } else {
                     (e(side + 1), e(side), e(side - 1))
                 };
-                let (uw, up, uq) = (self.u_at(a, w), self.u_at(a, p), self.u_at(a, q));
+                let (uw, up, uq) = (u_at(a, w), u_at(a, p), u_at(a, q));
                 let denom = uq - up;
                 let ratio = if denom.abs() > 1e-300 { (up - uw) / denom } else { 0.0 };
                 let limiter = (ratio + ratio.abs()) / (1.0 + ratio.abs());
@@ -909,10 +954,16 @@ impl Fields<'_> {
     }
 
     /// ∇·(ε ∇u_a) at face `idx` normal to `a` (times μ by the caller).
-    fn diffusion(&self, a: usize, idx: [usize; 3]) -> f64 {
+    fn diffusion_with(
+        &self,
+        a: usize,
+        idx: [usize; 3],
+        u_at: impl Fn(usize, [isize; 3]) -> f64,
+        eps_cell: impl Fn([isize; 3]) -> f64,
+    ) -> f64 {
         let h = self.grid.spacing;
         let f = idx.map(|v| v as isize);
-        let u0 = self.u_at(a, f);
+        let u0 = u_at(a, f);
         let mut total = 0.0;
         for b in 0..3 {
             for side in [-1isize, 1] {
@@ -923,7 +974,7 @@ impl Fields<'_> {
                     if side < 0 {
                         cell[a] -= 1;
                     }
-                    self.eps_cell(cell)
+                    eps_cell(cell)
                 } else {
                     let mut c1 = f;
                     c1[a] -= 1;
@@ -932,11 +983,59 @@ impl Fields<'_> {
                     let mut c4 = c2;
                     c3[b] += side;
                     c4[b] += side;
-                    0.25 * (self.eps_cell(c1) + self.eps_cell(c2) + self.eps_cell(c3) + self.eps_cell(c4))
+                    0.25 * (eps_cell(c1) + eps_cell(c2) + eps_cell(c3) + eps_cell(c4))
                 };
-                total += eps * (self.u_at(a, nb) - u0) / (h * h);
+                total += eps * (u_at(a, nb) - u0) / (h * h);
             }
         }
         total
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The direct accessors of deep faces give the same bits as the ghost-aware ones.
+    #[test]
+    fn fast_and_ghost_aware_stencils_agree_bitwise() {
+        let mut b = [Boundary::wall(); 6];
+        b[0] = Boundary::Periodic;
+        b[1] = Boundary::Periodic;
+        b[5] = Boundary::PressureOutlet { pressure: 0.0 };
+        let g = Grid::new([7, 6, 8], 1e-3, [0.0; 3], b).unwrap();
+        let mut s = 7u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let u = [0, 1, 2].map(|a| (0..g.face_count(a)).map(|_| rnd()).collect::<Vec<f64>>());
+        let eps: Vec<f64> = (0..g.cell_count()).map(|_| 0.6 + 0.3 * rnd()).collect();
+        let f = Fields {
+            grid: &g,
+            u: &u,
+            eps_old: &eps,
+            eps: &eps,
+        };
+        let mut deep = 0;
+        for a in 0..3 {
+            let d = g.face_dims(a);
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let idx = [i, j, k];
+                        if !f.deep_inside(a, idx) {
+                            continue;
+                        }
+                        deep += 1;
+                        let slow_adv = f.advection_with(a, idx, |c, x| f.u_at(c, x), |x| f.eps_cell(x));
+                        let slow_dif = f.diffusion_with(a, idx, |c, x| f.u_at(c, x), |x| f.eps_cell(x));
+                        assert_eq!(f.advection(a, idx).to_bits(), slow_adv.to_bits());
+                        assert_eq!(f.diffusion(a, idx).to_bits(), slow_dif.to_bits());
+                    }
+                }
+            }
+        }
+        assert!(deep > 20);
     }
 }
