@@ -74,16 +74,22 @@ def tiled_bed(count: int) -> tuple[np.ndarray, float, float]:
     while tiles % nx:
         nx -= 1
     ny = tiles // nx
-    parts = []
-    for ix in range(nx):
-        for iy in range(ny):
-            copy = tile.copy()
-            if ix % 2:
-                copy[:, 0] = side - copy[:, 0]
-            if iy % 2:
-                copy[:, 1] = side - copy[:, 1]
-            parts.append(copy + np.array([ix * side, iy * side, 0.0]))
+    parts = [
+        mirrored_tile(tile, side, ix, iy) + np.array([ix * side, iy * side, 0.0])
+        for ix in range(nx)
+        for iy in range(ny)
+    ]
     return np.concatenate(parts), nx * side, ny * side
+
+
+def mirrored_tile(tile: np.ndarray, side: float, ix: int, iy: int) -> np.ndarray:
+    """The tile as placed at grid position (ix, iy): mirrored in x on odd ix, in y on odd iy."""
+    copy = tile.copy()
+    if ix % 2:
+        copy[:, 0] = side - copy[:, 0]
+    if iy % 2:
+        copy[:, 1] = side - copy[:, 1]
+    return copy
 
 
 def memory_kb(field: str) -> int:

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from dem_packed_bed import DIAMETER, OUT, memory_kb, settled_tile  # noqa: E402
+from dem_packed_bed import DIAMETER, OUT, memory_kb, mirrored_tile, settled_tile  # noqa: E402
 
 import demcfd  # noqa: E402
 from demcfd import shapes  # noqa: E402
@@ -46,11 +46,7 @@ def bed_in_half_cylinder(count: int) -> np.ndarray:
     for layer in range(4):
         for ix in range(nx):
             for iy in range(ny):
-                copy = tile.copy()
-                if ix % 2:
-                    copy[:, 0] = side - copy[:, 0]
-                if iy % 2:
-                    copy[:, 1] = side - copy[:, 1]
+                copy = mirrored_tile(tile, side, ix, iy)
                 layers.append(copy + np.array([ix * side - RADIUS, iy * side, layer * height]))
         bed = np.concatenate(layers)
         # Cut by the side walls only: the floor layer already rests on z = 0.

@@ -203,13 +203,9 @@ fn run_fixed(gas: &mut GasSolver, x: &[Vec3], r: &[f64], dt: f64, steps: usize) 
     forces
 }
 
-/// C1, exact consistency: seed particles on a lattice of spacing h/2 = d deposit the same
-/// volume in every bed cell, so ε is uniform and −dp/dz must be β U/ε² (β of Ergun at the slip
-/// U/ε) to the solver tolerance — anything else is a void-fraction or interpolation bug.
-#[test]
-fn c1_uniform_bed_gives_ergun_exactly() {
-    let d = 250e-6;
-    let (n, nz) = (4usize, 32usize);
+/// Seed particles (diameter `d`) on a lattice of spacing d filling a 2n × 2n × 32 block of
+/// that lattice from z = 16 d: the same volume in every cell of h = 2d.
+fn lattice_bed(n: usize, d: f64) -> (Vec<Vec3>, Vec<f64>) {
     let mut x = Vec::new();
     for k in 16..48 {
         for j in 0..2 * n {
@@ -223,6 +219,17 @@ fn c1_uniform_bed_gives_ergun_exactly() {
         }
     }
     let r = vec![d / 2.0; x.len()];
+    (x, r)
+}
+
+/// C1, exact consistency: seed particles on a lattice of spacing h/2 = d deposit the same
+/// volume in every bed cell, so ε is uniform and −dp/dz must be β U/ε² (β of Ergun at the slip
+/// U/ε) to the solver tolerance — anything else is a void-fraction or interpolation bug.
+#[test]
+fn c1_uniform_bed_gives_ergun_exactly() {
+    let d = 250e-6;
+    let (n, nz) = (4usize, 32usize);
+    let (x, r) = lattice_bed(n, d);
     for (u_in, solver) in [
         (0.001, PressureSolver::MultigridCg),
         (0.01, PressureSolver::MultigridCg),
@@ -285,19 +292,7 @@ fn c1_random_packing_within_two_percent_of_ergun() {
 fn c5_large_gas_steps_are_stable_and_agree() {
     let d = 250e-6;
     let (n, nz) = (4usize, 32usize);
-    let mut x = Vec::new();
-    for k in 16..48 {
-        for j in 0..2 * n {
-            for i in 0..2 * n {
-                x.push(Vec3::new(
-                    (i as f64 + 0.5) * d,
-                    (j as f64 + 0.5) * d,
-                    (k as f64 + 0.5) * d,
-                ));
-            }
-        }
-    }
-    let r = vec![d / 2.0; x.len()];
+    let (x, r) = lattice_bed(n, d);
     let mut drops = Vec::new();
     for dt in [1e-5, 1e-4, 1e-3] {
         let mut gas = column(n, nz, 0.01);

@@ -155,6 +155,18 @@ impl Grid {
         self.boundaries[2 * a] == Boundary::Periodic
     }
 
+    /// The boundary a face normal to `a` at face index `idx` lies on, if it is a box face.
+    #[inline]
+    pub fn box_face(&self, a: usize, idx: [usize; 3]) -> Option<Boundary> {
+        if idx[a] == 0 {
+            Some(self.boundaries[2 * a])
+        } else if idx[a] == self.cells[a] {
+            Some(self.boundaries[2 * a + 1])
+        } else {
+            None
+        }
+    }
+
     /// Centre of cell (i, j, k) \[m\].
     pub fn cell_centre(&self, i: usize, j: usize, k: usize) -> Vec3 {
         self.origin + Vec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * self.spacing

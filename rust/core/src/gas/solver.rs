@@ -374,14 +374,7 @@ impl GasSolver {
                 for j in 0..dims[1] {
                     for i in 0..dims[0] {
                         let f = g.face(a, i, j, k);
-                        let idx = [i, j, k][a];
-                        let boundary = if idx == 0 {
-                            Some(g.boundaries[2 * a])
-                        } else if idx == g.cells[a] {
-                            Some(g.boundaries[2 * a + 1])
-                        } else {
-                            None
-                        };
+                        let boundary = g.box_face(a, [i, j, k]);
                         let (lo, hi) = face_cells(&g, a, [i, j, k]);
                         let ef = face_eps_of(eps, lo, hi);
                         let c = ef * a_coef[a][f] / (h * h);
@@ -451,14 +444,7 @@ impl GasSolver {
                 for j in 0..dims[1] {
                     for i in 0..dims[0] {
                         let f = g.face(a, i, j, k);
-                        let idx = [i, j, k][a];
-                        let b = if idx == 0 {
-                            Some(g.boundaries[2 * a])
-                        } else if idx == g.cells[a] {
-                            Some(g.boundaries[2 * a + 1])
-                        } else {
-                            None
-                        };
+                        let b = g.box_face(a, [i, j, k]);
                         let (lo, hi) = face_cells(&g, a, [i, j, k]);
                         let grad = match b {
                             None | Some(Boundary::Periodic) => (phi[hi.expect("cell")] - phi[lo.expect("cell")]) / h,
