@@ -322,14 +322,14 @@ impl GasSolver {
                         for i in 0..dims[0] {
                             let idx = [i, j, k];
                             let (lo, hi) = field.face_cells(a, idx);
-                            let ef1 = field.face_eps(field.eps, a, lo, hi);
+                            let ef1 = field.face_eps(field.eps, lo, hi);
                             let kf = 0.5 * (lo.map_or(0.0, |c| k_cell[c]) + hi.map_or(0.0, |c| k_cell[c]));
                             let diag = ef1 * rho / dt + kf;
                             row_a[i + dims[0] * j] = ef1 / diag;
                             if !field.solved(a, idx) {
                                 continue;
                             }
-                            let ef0 = field.face_eps(field.eps_old, a, lo, hi);
+                            let ef0 = field.face_eps(field.eps_old, lo, hi);
                             let kv = 0.5 * (lo.map_or(0.0, |c| kv_cell[c][a]) + hi.map_or(0.0, |c| kv_cell[c][a]));
                             let dpdx =
                                 (self.pressure[hi.expect("solved face")] - self.pressure[lo.expect("solved face")]) / h;
@@ -501,8 +501,8 @@ impl GasSolver {
         Ok(())
     }
 
-    /// Divergence residual of the last step, max_c |∇·(ε u) + ∂ε/∂t| \[1/s\] is not kept; this
-    /// returns max_c |∇·(ε u)| for a steady ε (tests).
+    /// max over the cells of |∇·(ε u)| \[1/s\] for the current fields: the continuity residual of
+    /// the last projection where ε does not change (tests).
     pub fn max_divergence(&self) -> f64 {
         let g = &self.config.grid;
         let h = g.spacing;
@@ -749,7 +749,7 @@ impl Fields<'_> {
         face_cells(self.grid, a, idx)
     }
 
-    fn face_eps(&self, eps: &[f64], _a: usize, lo: Option<usize>, hi: Option<usize>) -> f64 {
+    fn face_eps(&self, eps: &[f64], lo: Option<usize>, hi: Option<usize>) -> f64 {
         face_eps_of(eps, lo, hi)
     }
 
