@@ -1,0 +1,118 @@
+"""Benchmark C3 at a reduced size: the fluidisation curve of a small bed (VERIFICATION.md).
+
+Particles d = 0.5 mm, ρ_s = 1000 kg/m³ in air (ρ_f = 1 kg/m³, ν = 1e-5 m²/s), as the
+El Geitani et al. (2023) case that Lethe runs, but in a square column of 6 mm (the full case is
+a 20 mm cylinder with 200,000 particles). The superficial velocity is stepped from 0.02 to
+0.3 m/s; at each step the bed pressure drop is averaged over the second half of the step.
+Reported: the plateau against the net weight per area N V (ρ_s − ρ_f) g / A, and U_mf (where
+the rising Ergun branch meets the plateau) against Wen–Yu's Re_mf = sqrt(33.7² + 0.0408 Ar) − 33.7.
+
+    python benchmarks/fluidisation_curve.py                 # 3,000 particles, ~minutes
+    python benchmarks/fluidisation_curve.py --particles 1000 --hold 0.1
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+import demcfd
+from demcfd import gas
+from demcfd.beds import box_walls, loose_lattice
+
+OUT = Path(__file__).parent / "out"
+D, RHO_S, RHO_F, NU, G = 0.5e-3, 1000.0, 1.0, 1e-5, 9.81
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--particles", type=int, default=3000)
+    parser.add_argument("--hold", type=float, default=0.15, help="seconds at each velocity")
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args()
+    cell, side = 1e-3, 6e-3
+    n = args.particles
+    height = 8 * n * math.pi / 6 * D**3 / 0.6 / side**2 + 0.02
+    nz = int(math.ceil(height / cell))
+    material = demcfd.Material(density=RHO_S, stiffness=50.0, restitution=0.9, friction=0.3)
+    positions = loose_lattice(n, D, side, seed=5)
+    velocities = [0.02, 0.05, 0.08, 0.11, 0.14, 0.17, 0.2, 0.25, 0.3]
+    ar = D**3 * RHO_F * (RHO_S - RHO_F) * G / (NU * RHO_F) ** 2
+    re_mf = math.sqrt(33.7**2 + 0.0408 * ar) - 33.7
+    u_mf_wen_yu = re_mf * NU / D
+    weight = n * math.pi / 6 * D**3 * (RHO_S - RHO_F) * G / side**2
+    sim = None
+    rows = []
+    start = time.perf_counter()
+    for u in velocities:
+        air = gas.Gas(
+            cells=(6, 6, nz),
+            cell_size=cell,
+            boundaries={"z-": gas.Inlet((0, 0, u)), "z+": gas.Outlet(0.0)},
+            density=RHO_F,
+            viscosity=NU * RHO_F,
+        )
+        # A new gas for each velocity, the particles carried over from the last one.
+        state = positions if sim is None else sim.positions
+        vel = None if sim is None else sim.velocities
+        sim = demcfd.Simulation(
+            state,
+            np.full(n, D / 2),
+            material=material,
+            velocities=vel,
+            walls=box_walls(side, side),
+            gas=air,
+            threads=args.threads,
+            max_initial_overlap=0.2,
+        )
+        drops = []
+        for k in range(20):
+            sim.run_until((k + 1) * args.hold / 20)
+            if k >= 10:
+                f = sim.gas_fields()
+                assert f is not None
+                p = f["pressure"].mean(axis=(0, 1))
+                drops.append(float(p[0] - p[-1]) - RHO_F * G * (nz - 1) * cell)
+        dp = float(np.mean(drops))
+        top = float(sim.positions[:, 2].max())
+        rows.append({"U": u, "dp": dp, "bed_top_mm": top * 1e3})
+        print(
+            f"U = {u:.3f} m/s: Δp = {dp:7.2f} Pa ({dp / weight:.3f} of the weight), bed top {top * 1e3:.1f} mm",
+            flush=True,
+        )
+    plateau = float(np.mean([r["dp"] for r in rows if r["U"] >= 0.2]))
+    # U_mf: the rising branch (linear through the origin, Ergun's viscous regime) meets the plateau.
+    low = [r for r in rows if r["dp"] < 0.8 * plateau]
+    slope = (
+        float(np.sum([r["U"] * r["dp"] for r in low]) / np.sum([r["U"] ** 2 for r in low]))
+        if low
+        else float("nan")
+    )
+    u_mf = plateau / slope
+    print(
+        f"plateau {plateau:.2f} Pa against {weight:.2f} Pa ({plateau / weight - 1:+.1%}); "
+        f"U_mf {u_mf:.3f} m/s against Wen–Yu {u_mf_wen_yu:.3f} m/s ({u_mf / u_mf_wen_yu - 1:+.0%}); "
+        f"{time.perf_counter() - start:.0f} s"
+    )
+    OUT.mkdir(exist_ok=True)
+    (OUT / "fluidisation_curve.json").write_text(
+        json.dumps(
+            {
+                "rows": rows,
+                "plateau": plateau,
+                "weight": weight,
+                "u_mf": u_mf,
+                "u_mf_wen_yu": u_mf_wen_yu,
+            },
+            indent=2,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
