@@ -47,3 +47,10 @@ def test_loose_lattice_starts_without_overlap() -> None:
                         closest = min(closest, float(np.linalg.norm(pos[i] - pos[j])))
     assert closest > 1.04 * d
     assert pos[:, 2].min() > d / 2
+
+
+def test_fluidised_bed_carries_most_of_its_weight() -> None:
+    """At 1,000 particles and 0.1 s the bed is fluidised but still settling: Δp within 15 % of
+    its net weight per area (the 2,000-particle default reaches +2.5 %, the Rust C2 test 1.4 %)."""
+    result = load("fluidised_bed").main(["--particles", "1000", "--time", "0.1"])
+    assert abs(result["pressure_drop"] / result["weight_per_area"] - 1) < 0.15
