@@ -146,7 +146,7 @@ fn f3_lid_driven_cavity_re100_coarse() {
 }
 
 #[test]
-#[ignore = "minutes: the 128-cell cavity of VERIFICATION.md (RMS < 1 % of U)"]
+#[ignore = "51 min on one core (2026-12-13: RMS 0.23 % of U): the 128-cell cavity of VERIFICATION.md (< 1 %)"]
 fn f3_lid_driven_cavity_re100_128() {
     let (rms, _) = cavity(128);
     println!("cavity 128²: RMS deviation from Ghia {rms:.4} U");
