@@ -854,13 +854,22 @@ impl Fields<'_> {
         })
     }
 
+    /// u_c at face index `x` read directly (the index must lie inside the box).
+    #[inline(always)]
+    fn u_direct(&self, c: usize, x: [isize; 3]) -> f64 {
+        self.u[c][self.grid.face(c, x[0] as usize, x[1] as usize, x[2] as usize)]
+    }
+
+    /// ε of cell `x` read directly (the index must lie inside the box).
+    #[inline(always)]
+    fn eps_direct(&self, x: [isize; 3]) -> f64 {
+        self.eps[self.grid.cell(x[0] as usize, x[1] as usize, x[2] as usize)]
+    }
+
     /// ∇·(ε u u_a) at face `idx` normal to `a`.
     fn advection(&self, a: usize, idx: [usize; 3]) -> f64 {
         if self.deep_inside(a, idx) {
-            let g = self.grid;
-            let u = |c: usize, x: [isize; 3]| self.u[c][g.face(c, x[0] as usize, x[1] as usize, x[2] as usize)];
-            let e = |x: [isize; 3]| self.eps[g.cell(x[0] as usize, x[1] as usize, x[2] as usize)];
-            return self.advection_with(a, idx, u, e);
+            return self.advection_with(a, idx, |c, x| self.u_direct(c, x), |x| self.eps_direct(x));
         }
         self.advection_with(a, idx, |c, x| self.u_at(c, x), |x| self.eps_cell(x))
     }
@@ -868,10 +877,7 @@ impl Fields<'_> {
     /// ∇·(ε ∇u_a) at face `idx` normal to `a` (times μ by the caller).
     fn diffusion(&self, a: usize, idx: [usize; 3]) -> f64 {
         if self.deep_inside(a, idx) {
-            let g = self.grid;
-            let u = |c: usize, x: [isize; 3]| self.u[c][g.face(c, x[0] as usize, x[1] as usize, x[2] as usize)];
-            let e = |x: [isize; 3]| self.eps[g.cell(x[0] as usize, x[1] as usize, x[2] as usize)];
-            return self.diffusion_with(a, idx, u, e);
+            return self.diffusion_with(a, idx, |c, x| self.u_direct(c, x), |x| self.eps_direct(x));
         }
         self.diffusion_with(a, idx, |c, x| self.u_at(c, x), |x| self.eps_cell(x))
     }
