@@ -324,8 +324,13 @@ impl Simulation {
                         "cell size >= the particle radius (the cloud-in-cell void fraction needs cells at least a radius wide; 2 diameters or more recommended)",
                     ));
                 }
+                let immersed = g.immersed_walls;
+                let mut solver = GasSolver::new(g)?;
+                if immersed {
+                    solver.set_walls(config.walls.clone());
+                }
                 Some(GasCoupling {
-                    solver: GasSolver::new(g)?,
+                    solver,
                     interval: 1,
                     since: 0,
                     max_step: config.max_gas_step,

@@ -83,6 +83,8 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> PyResult<GasConfig> {
                 ))
             }
         },
+        immersed_walls: t.get_item(13)?.extract()?,
+        wall_subdivisions: t.get_item(14)?.extract()?,
     };
     config.validate().map_err(to_py_err)?;
     Ok(config)

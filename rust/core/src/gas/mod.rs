@@ -1,13 +1,15 @@
 //! The gas phase (SPEC §2, §3): the locally volume-averaged Navier–Stokes equations on a
 //! staggered grid, advanced by a projection scheme with the drag implicit in the momentum and
 //! in the pressure equation, and the coupling to the particles (void fraction, drag, pressure
-//! gradient force).
+//! gradient force), and the walls as an immersed boundary.
 
 pub mod coupling;
 pub mod grid;
+pub mod ibm;
 pub mod poisson;
 pub mod solver;
 
 pub use coupling::DragLaw;
 pub use grid::{Boundary, Grid};
+pub use ibm::ImmersedBoundary;
 pub use solver::{GasConfig, GasSolver, ParticleView, PressureSolver};

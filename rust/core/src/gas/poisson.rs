@@ -302,9 +302,38 @@ fn dot(a: &[f64], b: &[f64], plane: usize) -> f64 {
     partial.iter().sum()
 }
 
-fn mean(a: &[f64], plane: usize) -> f64 {
-    let ones = vec![1.0; a.len()];
-    dot(a, &ones, plane) / a.len() as f64
+/// The cells of a level that no face couples (zero diagonal: cells inside walls, which the
+/// immersed boundary leaves out of the solve). They keep φ = 0 and take no part in the mean
+/// of a singular problem.
+#[derive(Debug, Clone, Default)]
+struct Inactive {
+    cells: Vec<usize>,
+    active: usize,
+}
+
+impl Inactive {
+    fn of(level: &Level) -> Self {
+        let cells: Vec<usize> = (0..level.len()).filter(|&c| level.diag_eff[c] == 0.0).collect();
+        Inactive {
+            active: level.len() - cells.len(),
+            cells,
+        }
+    }
+
+    fn zero(&self, v: &mut [f64]) {
+        for &c in &self.cells {
+            v[c] = 0.0;
+        }
+    }
+
+    /// Zeroes the inactive cells and removes the mean over the active ones.
+    fn remove_mean(&self, v: &mut [f64], plane: usize) {
+        self.zero(v);
+        let ones = vec![1.0; v.len()];
+        let m = dot(v, &ones, plane) / self.active.max(1) as f64;
+        v.iter_mut().for_each(|x| *x -= m);
+        self.zero(v);
+    }
 }
 
 /// The multigrid hierarchy of a fine operator.
@@ -388,11 +417,14 @@ impl Multigrid {
         let fine = &self.levels[0];
         let plane = fine.dims[0] * fine.dims[1];
         let n = fine.len();
+        let inactive = Inactive::of(fine);
         let mut rhs = b.to_vec();
         if self.singular {
-            let m = mean(&rhs, plane);
-            rhs.iter_mut().for_each(|v| *v -= m);
+            inactive.remove_mean(&mut rhs, plane);
+        } else {
+            inactive.zero(&mut rhs);
         }
+        inactive.zero(phi);
         let norm_b = dot(&rhs, &rhs, plane).sqrt();
         if norm_b == 0.0 {
             phi.iter_mut().for_each(|v| *v = 0.0);
@@ -419,8 +451,9 @@ impl Multigrid {
             }
             if res <= tolerance {
                 if self.singular {
-                    let m = mean(phi, plane);
-                    phi.iter_mut().for_each(|v| *v -= m);
+                    inactive.remove_mean(phi, plane);
+                } else {
+                    inactive.zero(phi);
                 }
                 return Ok(SolveReport {
                     iterations: it,
@@ -439,8 +472,9 @@ impl Multigrid {
             }
             self.precondition(&r, &mut z, &mut work);
             if self.singular {
-                let m = mean(&z, plane);
-                z.iter_mut().for_each(|v| *v -= m);
+                inactive.remove_mean(&mut z, plane);
+            } else {
+                inactive.zero(&mut z);
             }
             let rz_new = dot(&r, &z, plane);
             if it == 0 {
@@ -594,8 +628,9 @@ impl std::fmt::Debug for CholeskySolver {
     }
 }
 
-/// The lower triangle of A as triplets (column-major friendly), with `pin` added to cell 0.
-fn lower_triplets(level: &Level, pin: f64) -> Vec<faer::sparse::Triplet<usize, usize, f64>> {
+/// The lower triangle of A as triplets (column-major friendly), with `pin` added to the
+/// diagonal of cell `pinned`, and 1 on the diagonal of uncoupled cells (φ = 0 there).
+fn lower_triplets(level: &Level, pin: f64, pinned: usize) -> Vec<faer::sparse::Triplet<usize, usize, f64>> {
     use faer::sparse::Triplet;
     let [nx, ny, nz] = level.dims;
     let mut t = Vec::with_capacity(level.len() * 4);
@@ -603,7 +638,8 @@ fn lower_triplets(level: &Level, pin: f64) -> Vec<faer::sparse::Triplet<usize, u
         for j in 0..ny {
             for i in 0..nx {
                 let c = i + nx * (j + ny * kk);
-                t.push(Triplet::new(c, c, level.diag_eff[c] + if c == 0 { pin } else { 0.0 }));
+                let d = if level.diag_eff[c] == 0.0 { 1.0 } else { level.diag_eff[c] };
+                t.push(Triplet::new(c, c, d + if c == pinned { pin } else { 0.0 }));
                 let mut push = |nb: usize, k: f64| {
                     if nb != c {
                         let (r, col) = if nb > c { (nb, c) } else { (c, nb) };
@@ -639,7 +675,7 @@ impl CholeskySolver {
     /// The symbolic analysis of the 7-point pattern of `level`.
     pub fn new(level: &Level) -> Result<Self> {
         let n = level.len();
-        let a = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &lower_triplets(level, 1.0))
+        let a = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &lower_triplets(level, 1.0, 0))
             .map_err(|e| DemError::invalid("pressure solver", format!("{e:?}"), "a valid sparse pattern"))?;
         let symbolic = faer::sparse::linalg::solvers::SymbolicLlt::try_new(a.symbolic(), faer::Side::Lower)
             .map_err(|e| DemError::invalid("pressure solver", format!("{e:?}"), "a factorisable pattern"))?;
@@ -656,13 +692,16 @@ impl CholeskySolver {
         let started = std::time::Instant::now();
         let n = level.len();
         let plane = level.dims[0] * level.dims[1];
+        let inactive = Inactive::of(level);
         let mut rhs = b.to_vec();
         if singular {
-            let m = mean(&rhs, plane);
-            rhs.iter_mut().for_each(|v| *v -= m);
+            inactive.remove_mean(&mut rhs, plane);
+        } else {
+            inactive.zero(&mut rhs);
         }
-        let pin = if singular { level.diag_eff[0].max(1e-300) } else { 0.0 };
-        let a = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &lower_triplets(level, pin))
+        let pinned = (0..n).find(|&c| level.diag_eff[c] != 0.0).unwrap_or(0);
+        let pin = if singular { level.diag_eff[pinned].max(1e-300) } else { 0.0 };
+        let a = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &lower_triplets(level, pin, pinned))
             .map_err(|e| DemError::invalid("pressure solver", format!("{e:?}"), "a valid sparse pattern"))?;
         let llt = faer::sparse::linalg::solvers::Llt::try_new_with_symbolic(
             self.symbolic.clone(),
@@ -680,8 +719,9 @@ impl CholeskySolver {
             *p = x[(i, 0)];
         }
         if singular {
-            let m = mean(phi, plane);
-            phi.iter_mut().for_each(|v| *v -= m);
+            inactive.remove_mean(phi, plane);
+        } else {
+            inactive.zero(phi);
         }
         let mut r = vec![0.0; n];
         level.apply(phi, &mut r);
@@ -777,6 +817,57 @@ mod tests {
             let diff = x_mg.iter().zip(&x_ch).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             let scale = x_ch.iter().map(|v| v.abs()).fold(0.0, f64::max);
             assert!(diff < 1e-9 * scale, "{diff} vs {scale}");
+        }
+    }
+
+    /// Cells cut off from every neighbour (inside a wall) keep φ = 0 and do not disturb the
+    /// rest, singular or not; both solvers agree.
+    #[test]
+    fn uncoupled_cells_are_left_out() {
+        for periodic in [false, true] {
+            let dims = [8, 8, 8];
+            let mut level = laplacian(dims, 0.1, periodic);
+            // Decouple the block i, j, k < 3 (every face touching it).
+            for a in 0..3 {
+                let mut d = dims;
+                d[a] += 1;
+                for kk in 0..d[2] {
+                    for j in 0..d[1] {
+                        for i in 0..d[0] {
+                            let idx = [i, j, kk];
+                            // (On a periodic axis the last face repeats the first.)
+                            let touches = (0..3).all(|b| {
+                                if b == a {
+                                    idx[b] <= 3 || (periodic && idx[b] == dims[b])
+                                } else {
+                                    idx[b] < 3
+                                }
+                            });
+                            if touches {
+                                level.k[a][i + d[0] * (j + d[1] * kk)] = 0.0;
+                            }
+                        }
+                    }
+                }
+            }
+            let level = Level::new(level.dims, level.periodic, level.k);
+            let n = level.len();
+            let blocked = |c: usize| c % 8 < 3 && (c / 8) % 8 < 3 && c / 64 < 3;
+            assert_eq!((0..n).filter(|&c| level.diag_eff[c] == 0.0).count(), 27);
+            let b: Vec<f64> = (0..n).map(|c| if blocked(c) { 5.0 } else { ((c * 31) % 17) as f64 - 8.0 }).collect();
+            let mut x_mg = vec![1.0; n];
+            Multigrid::new(level.clone(), periodic)
+                .solve(&b, &mut x_mg, 1e-11, 200)
+                .unwrap();
+            let mut x_ch = vec![0.0; n];
+            CholeskySolver::new(&level)
+                .unwrap()
+                .solve(&level, periodic, &b, &mut x_ch)
+                .unwrap();
+            assert!((0..n).filter(|&c| blocked(c)).all(|c| x_mg[c] == 0.0 && x_ch[c] == 0.0));
+            let diff = x_mg.iter().zip(&x_ch).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let scale = x_ch.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            assert!(diff < 1e-8 * scale, "periodic {periodic}: {diff} vs {scale}");
         }
     }
 

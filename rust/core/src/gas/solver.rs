@@ -22,7 +22,9 @@
 use crate::error::{require_positive, DemError, Result};
 use crate::gas::coupling::{stencil, DragLaw, Stencil};
 use crate::gas::grid::{Boundary, Grid};
+use crate::gas::ibm::ImmersedBoundary;
 use crate::gas::poisson::{CholeskySolver, Level, Multigrid, SolveReport};
+use crate::walls::Wall;
 use crate::Vec3;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -50,6 +52,10 @@ pub struct GasConfig {
     pub two_way: bool,
     /// How the pressure equation is solved.
     pub pressure_solver: PressureSolver,
+    /// Whether the scene's walls act on the gas as an immersed boundary (SPEC §4.2).
+    pub immersed_walls: bool,
+    /// Times a control volume cut by a wall is split into 2³ for its solid fraction.
+    pub wall_subdivisions: u32,
 }
 
 /// The solver of the pressure equation.
@@ -78,6 +84,8 @@ impl GasConfig {
             max_pressure_iterations: 500,
             two_way: true,
             pressure_solver: PressureSolver::MultigridCg,
+            immersed_walls: true,
+            wall_subdivisions: 1,
         }
     }
 
@@ -100,6 +108,13 @@ impl GasConfig {
                 "gas.pressure_tolerance",
                 format!("got {t}"),
                 "0 < tolerance < 1",
+            ));
+        }
+        if self.wall_subdivisions > 4 {
+            return Err(DemError::invalid(
+                "gas.wall_subdivisions",
+                format!("got {}", self.wall_subdivisions),
+                "0 to 4 (each level costs up to 8 times the evaluations of a cut cell)",
             ));
         }
         Ok(())
@@ -128,6 +143,8 @@ pub struct GasTimers {
     pub momentum: Duration,
     /// Pressure equation (assembly and solve) and correction.
     pub pressure: Duration,
+    /// Solid fractions of the moving walls.
+    pub immersed_boundary: Duration,
 }
 
 /// The gas state and the solver.
@@ -139,8 +156,14 @@ pub struct GasSolver {
     pub velocity: [Vec<f64>; 3],
     /// Cell pressure \[Pa\].
     pub pressure: Vec<f64>,
-    /// Cell void fraction ε of the last step.
+    /// Cell void fraction of the last step per cell volume, ε = 1 − V_particles/V_cell: the ε
+    /// of the equations, in which the walls count as gas moving with the wall.
     pub void_fraction: Vec<f64>,
+    /// Void fraction over each cell's open volume, 1 − V_particles/((1 − α) V_cell): the
+    /// physical one, which the drag sees (equal to `void_fraction` away from walls).
+    pub open_void_fraction: Vec<f64>,
+    /// The walls as the gas sees them, if any reach into the box.
+    pub immersed: Option<ImmersedBoundary>,
     /// Simulated time of the gas \[s\].
     pub time: f64,
     /// Gas steps taken.
@@ -194,6 +217,8 @@ impl GasSolver {
             velocity,
             pressure,
             void_fraction: vec![1.0; n],
+            open_void_fraction: vec![1.0; n],
+            immersed: None,
             time: 0.0,
             steps: 0,
             last_solve: SolveReport::default(),
@@ -224,10 +249,26 @@ impl GasSolver {
         viscous.min(cfl)
     }
 
-    /// Void fraction of every cell from the particles (cloud-in-cell), floored at ε_min.
-    fn compute_void_fraction(&mut self, particles: &ParticleView<'_>) -> Vec<f64> {
+    /// Lets `walls` act on the gas as an immersed boundary, placed at the gas's time. A
+    /// scene whose walls stay outside the box and do not move gets none.
+    pub fn set_walls(&mut self, walls: Vec<Wall>) {
+        self.immersed = ImmersedBoundary::new(&self.config.grid, walls, self.config.wall_subdivisions, self.time);
+    }
+
+    /// Void fraction of every cell from the particles (cloud-in-cell), floored at ε_min: per
+    /// cell volume (the equations') and per open volume (the drag's).
+    ///
+    /// Next to walls each particle's weights are scaled by the open fraction 1 − α of their
+    /// cells and renormalised, so its volume lands in open space only (Σ over cells of solid
+    /// volume = Σ of particle volumes still holds); a cut cell's solid volume is clipped at
+    /// (1 − ε_min)(1 − α) V_cell, the same clip for both fractions.
+    fn compute_void_fraction(&mut self, particles: &ParticleView<'_>) -> (Vec<f64>, Vec<f64>) {
         let g = &self.config.grid;
         self.stencils = particles.positions.par_iter().map(|x| stencil(g, x)).collect();
+        if let Some(ibm) = &self.immersed {
+            let alpha = ibm.cell_solid();
+            self.stencils.par_iter_mut().for_each(|s| open_weights(s, alpha));
+        }
         let mut solid = vec![0.0; g.cell_count()];
         for (s, r) in self.stencils.iter().zip(particles.radii) {
             let v = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
@@ -237,13 +278,32 @@ impl GasSolver {
         }
         let cell_volume = g.cell_volume();
         let floor = self.config.min_void_fraction;
-        solid.iter().map(|s| (1.0 - s / cell_volume).max(floor)).collect()
+        let Some(ibm) = &self.immersed else {
+            let eps: Vec<f64> = solid.iter().map(|s| (1.0 - s / cell_volume).max(floor)).collect();
+            return (eps.clone(), eps);
+        };
+        solid
+            .iter()
+            .zip(ibm.cell_solid())
+            .map(|(&s, &alpha)| {
+                if alpha == 0.0 {
+                    let e = (1.0 - s / cell_volume).max(floor);
+                    return (e, e);
+                }
+                let open = (1.0 - alpha) * cell_volume;
+                if open <= 0.0 {
+                    return (1.0, 1.0);
+                }
+                let s = s.min((1.0 - floor) * open);
+                (1.0 - s / cell_volume, 1.0 - s / open)
+            })
+            .unzip()
     }
 
     /// Takes the void fraction of the particles as the starting state (no ∂ε/∂t source from
     /// the particles appearing in the first step). Call once before the first step.
     pub fn start(&mut self, particles: &ParticleView<'_>) {
-        self.void_fraction = self.compute_void_fraction(particles);
+        (self.void_fraction, self.open_void_fraction) = self.compute_void_fraction(particles);
     }
 
     /// Advances the gas by `dt` \[s\] with the particles at their current state, and writes the
@@ -253,8 +313,14 @@ impl GasSolver {
         let t0 = Instant::now();
         let g = self.config.grid.clone();
         let n = g.cell_count();
-        let eps_new = self.compute_void_fraction(particles);
+        if let Some(ibm) = &mut self.immersed {
+            ibm.update(self.time + dt);
+            self.timers.immersed_boundary += t0.elapsed();
+        }
+        let t0 = Instant::now();
+        let (eps_new, open_new) = self.compute_void_fraction(particles);
         let eps_old = std::mem::replace(&mut self.void_fraction, eps_new);
+        self.open_void_fraction = open_new;
         self.timers.void_fraction += t0.elapsed();
 
         // Drag coefficient of each particle, K_p = β V_p/(1 − ε_p) [kg/s], from the slip at the
@@ -262,7 +328,7 @@ impl GasSolver {
         let t1 = Instant::now();
         let rho = self.config.density;
         let mu = self.config.viscosity;
-        let eps = &self.void_fraction;
+        let eps = &self.open_void_fraction;
         let cell_u = cell_velocities(&g, &self.velocity);
         let drag = self.config.drag;
         let kp: Vec<(f64, f64)> = self
@@ -313,6 +379,7 @@ impl GasSolver {
                 eps_old: &eps_old,
                 eps: &self.void_fraction,
             };
+            let walls = self.immersed.as_ref().map(|ibm| (&ibm.solid[a], &ibm.wall_velocity[a]));
             let rows: Vec<(Vec<f64>, Vec<f64>)> = (0..dims[2])
                 .into_par_iter()
                 .map(|k| {
@@ -325,8 +392,17 @@ impl GasSolver {
                             let ef1 = field.face_eps(field.eps, lo, hi);
                             let kf = 0.5 * (lo.map_or(0.0, |c| k_cell[c]) + hi.map_or(0.0, |c| k_cell[c]));
                             let diag = ef1 * rho / dt + kf;
-                            row_a[i + dims[0] * j] = ef1 / diag;
+                            // IBM: α of the face's control volume and the wall's velocity.
+                            let (alpha, u_wall) = walls.map_or((0.0, 0.0), |(s, w)| {
+                                let f = g.face(a, i, j, k);
+                                (s[f], w[f])
+                            });
+                            row_a[i + dims[0] * j] = (1.0 - alpha) * ef1 / diag;
                             if !field.solved(a, idx) {
+                                continue;
+                            }
+                            if alpha >= 1.0 {
+                                row_u[i + dims[0] * j] = u_wall;
                                 continue;
                             }
                             let ef0 = field.face_eps(field.eps_old, lo, hi);
@@ -339,7 +415,12 @@ impl GasSolver {
                                 + ef1 * rho * self.config.gravity[a]
                                 - ef1 * dpdx
                                 + kv;
-                            row_u[i + dims[0] * j] = rhs / diag;
+                            let u_star = rhs / diag;
+                            row_u[i + dims[0] * j] = if alpha > 0.0 {
+                                (1.0 - alpha) * u_star + alpha * u_wall
+                            } else {
+                                u_star
+                            };
                         }
                     }
                     (row_u, row_a)
@@ -411,6 +492,13 @@ impl GasSolver {
                 }
             }
         }
+        if let Some(ibm) = &self.immersed {
+            for (r, &out) in rhs.iter_mut().zip(&ibm.excluded) {
+                if out {
+                    *r = 0.0;
+                }
+            }
+        }
         let level = Level::new(g.cells, [g.periodic(0), g.periodic(1), g.periodic(2)], k_faces);
         let mut phi = std::mem::take(&mut self.correction);
         let solved = match self.config.pressure_solver {
@@ -463,6 +551,9 @@ impl GasSolver {
         for (p, d) in self.pressure.iter_mut().zip(&phi) {
             *p += d;
         }
+        if let Some(ibm) = &self.immersed {
+            extend_pressure_into_walls(&g, &ibm.excluded, &mut self.pressure);
+        }
         self.correction = phi;
         self.velocity = u_star;
         self.k_cell = k_cell;
@@ -472,7 +563,7 @@ impl GasSolver {
         // Forces on the particles: drag with the new gas velocity, and −V ∇p.
         let t4 = Instant::now();
         let cell_u = cell_velocities(&g, &self.velocity);
-        let grad_p = pressure_gradient(&g, &self.pressure);
+        let grad_p = pressure_gradient(&g, &self.pressure, self.immersed.as_ref().map(|i| &i.solid));
         forces
             .par_iter_mut()
             .zip(self.stencils.par_iter())
@@ -511,6 +602,9 @@ impl GasSolver {
         for k in 0..g.cells[2] {
             for j in 0..g.cells[1] {
                 for i in 0..g.cells[0] {
+                    if self.immersed.as_ref().is_some_and(|ibm| ibm.excluded[g.cell(i, j, k)]) {
+                        continue;
+                    }
                     let mut div = 0.0;
                     for a in 0..3 {
                         let lo = [i, j, k];
@@ -687,8 +781,9 @@ fn cell_velocities(g: &Grid, u: &[Vec<f64>; 3]) -> Vec<Vec3> {
 }
 
 /// Cell-centred ∇p by central differences (one-sided at box faces, using the outlet pressure
-/// half a cell away where there is one, and zero normal gradient at walls).
-fn pressure_gradient(g: &Grid, p: &[f64]) -> Vec<Vec3> {
+/// half a cell away where there is one, and zero normal gradient at walls); faces wholly
+/// inside an immersed wall (α = 1 in `solid`) are skipped, the other face's gradient used.
+fn pressure_gradient(g: &Grid, p: &[f64], solid: Option<&[Vec<f64>; 4]>) -> Vec<Vec3> {
     let h = g.spacing;
     let mut out = vec![Vec3::zeros(); g.cell_count()];
     for k in 0..g.cells[2] {
@@ -713,12 +808,74 @@ fn pressure_gradient(g: &Grid, p: &[f64]) -> Vec<Vec3> {
                         (Some(x), Some(y)) => (p[y] - p[x]) / h,
                         _ => side(g.boundaries[2 * a + 1], p[c], -1.0),
                     };
-                    out[c][a] = 0.5 * (g_lo + g_hi);
+                    out[c][a] = match solid {
+                        None => 0.5 * (g_lo + g_hi),
+                        Some(s) => {
+                            let closed = |x: [usize; 3]| s[a][g.face(a, x[0], x[1], x[2])] >= 1.0;
+                            match (closed(idx), closed(hi)) {
+                                (false, false) => 0.5 * (g_lo + g_hi),
+                                (true, false) => g_hi,
+                                (false, true) => g_lo,
+                                (true, true) => 0.0,
+                            }
+                        }
+                    };
                 }
             }
         }
     }
     out
+}
+
+/// Scales the weights of `s` by the open fraction 1 − α of their cells and renormalises
+/// them (unchanged if every cell is solid).
+fn open_weights(s: &mut Stencil, cell_solid: &[f64]) {
+    let mut open = s.weights;
+    for (w, &c) in open.iter_mut().zip(&s.cells) {
+        *w *= 1.0 - cell_solid[c as usize];
+    }
+    let total: f64 = open.iter().sum();
+    if total > 0.0 && total < 1.0 {
+        s.weights = open.map(|w| w / total);
+    }
+}
+
+/// Pressure of the cells left out of the solve (inside walls) next to solved ones: the mean
+/// of their solved neighbours, so that a cell a wall uncovers starts from its surroundings'
+/// pressure (no spike) and the predictor's ∇p at a cut face sees no stale value.
+fn extend_pressure_into_walls(g: &Grid, excluded: &[bool], p: &mut [f64]) {
+    let [nx, ny, nz] = g.cells;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let c = g.cell(i, j, k);
+                if !excluded[c] {
+                    continue;
+                }
+                let (mut sum, mut count) = (0.0, 0);
+                for a in 0..3 {
+                    for side in [-1isize, 1] {
+                        let mut x = [i as isize, j as isize, k as isize];
+                        x[a] += side;
+                        let n = g.cells[a] as isize;
+                        if g.periodic(a) {
+                            x[a] = x[a].rem_euclid(n);
+                        } else if x[a] < 0 || x[a] >= n {
+                            continue;
+                        }
+                        let nb = g.cell(x[0] as usize, x[1] as usize, x[2] as usize);
+                        if !excluded[nb] {
+                            sum += p[nb];
+                            count += 1;
+                        }
+                    }
+                }
+                if count > 0 {
+                    p[c] = sum / count as f64;
+                }
+            }
+        }
+    }
 }
 
 fn gather_scalar(s: &Stencil, field: &[f64]) -> f64 {

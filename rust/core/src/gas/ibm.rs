@@ -1,0 +1,574 @@
+//! The immersed boundary of the gas (SPEC §4.2): the walls that the particles see, seen by
+//! the gas through the same signed distance functions.
+//!
+//! Every gas control volume — a cell, or the cube of side h centred on a face, which is the
+//! control volume of that face's velocity — gets a **solid fraction** α ∈ \[0, 1\], the part of
+//! its volume inside a wall. The momentum predictor's velocity u* is blended with the wall
+//! velocity U_B,
+//!
+//!   u = (1 − α) u* + α U_B,   i.e. the force  f_IB = α ε ρ_f (U_B − u*)/Δt  \[N/m³\],
+//!
+//! and the projection corrects only the gas part, u = u** − (1 − α) a ∇φ, so the velocity in a
+//! wall stays the wall's own and the mixture velocity (gas in the gas, wall velocity in the
+//! walls) is discretely divergence-free: a descending punch draws exactly its swept volume
+//! through every plane above it. Control volumes of cells whose six faces are all solid are
+//! left out of the pressure solve.
+//!
+//! α from the SDF: a control volume whose centre is farther than L·(√3/2)·h from the surface
+//! (L the Lipschitz bound of φ: 1 for exact distance functions, √3 for sampled fields) is
+//! wholly in or out, one evaluation. A cut one is split into 2³ sub-cubes `subdivisions`
+//! times, and each leaf takes the exact volume of the unit cube below the plane
+//! φ_c + ∇φ_c·(x − c) = 0 (Scardovelli & Zaleski 2000), so planes are exact at any offset and
+//! curved or cornered surfaces converge with the leaf size.
+//!
+//! References: Kajishima, Takiguchi, Hamasaki & Miyake, JSME Int. J. B 44 (2001) (volume-
+//! fraction body-force IBM); Scardovelli & Zaleski, J. Comput. Phys. 164 (2000) (plane–cube
+//! volume); Fadlun, Verzicco, Orlandi & Mohd-Yusof, J. Comput. Phys. 161 (2000).
+
+use crate::gas::grid::Grid;
+use crate::sdf::{Aabb, Evaluation};
+use crate::walls::{PlacedWall, Wall};
+use crate::Vec3;
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// Volume of the unit cube below the plane m·x = α, for m sorted ascending, m ≥ 0, Σ m = 1
+/// \[-\] (Scardovelli & Zaleski 2000, eq. 2.6 of the 3-D case), written so that no case
+/// divides by a vanishing m₁ (the differences it divides are smaller than m₁).
+fn volume_below(m: [f64; 3], alpha: f64) -> f64 {
+    if alpha <= 0.0 {
+        return 0.0;
+    }
+    if alpha >= 1.0 {
+        return 1.0;
+    }
+    if alpha > 0.5 {
+        return 1.0 - volume_below(m, 1.0 - alpha);
+    }
+    let [m1, m2, m3] = m;
+    let m12 = m1 + m2;
+    // α³ − (α − m1)³ = m1 · a3.
+    let b = alpha - m1;
+    let a3 = alpha * alpha + alpha * b + b * b;
+    if alpha < m1 {
+        alpha * alpha * alpha / (6.0 * m1 * m2 * m3)
+    } else if alpha < m2 {
+        (alpha * b + m1 * m1 / 3.0) / (2.0 * m2 * m3)
+    } else if alpha < m12.min(m3) {
+        let t = alpha - m2;
+        (a3 - t * t * t / m1) / (6.0 * m2 * m3)
+    } else if m12 <= m3 {
+        (alpha - 0.5 * m12) / m3
+    } else {
+        // m3 ≤ α ≤ 1/2 < m12: the three corners beyond the plane all cut off.
+        let (t2, t3) = (alpha - m2, alpha - m3);
+        (a3 - (t2 * t2 * t2 + t3 * t3 * t3) / m1) / (6.0 * m2 * m3)
+    }
+}
+
+/// Solid fraction \[-\] of the cube of side `h` \[m\] centred where φ = `value` \[m\] with
+/// gradient `gradient` \[-\], φ taken linear over the cube (exact for planes).
+pub fn cube_solid_fraction(value: f64, gradient: Vec3, h: f64) -> f64 {
+    let m = gradient.abs();
+    let s = m.x + m.y + m.z;
+    if !(s > 1e-300) {
+        return if value > 0.0 { 1.0 } else { 0.0 };
+    }
+    let mut sorted = [m.x / s, m.y / s, m.z / s];
+    sorted.sort_by(f64::total_cmp);
+    // Solid where m̂·ξ > 1/2 − φ/(h s) in cube coordinates ξ ∈ [0, 1]³ (axes flipped so that
+    // m̂ ≥ 0); by the cube's symmetry its volume is V(1/2 + φ/(h s)).
+    volume_below(sorted, 0.5 + value / (h * s))
+}
+
+/// The walls at one time, as one solid: φ = max over the walls, and which wall that is.
+struct Solid<'a> {
+    walls: Vec<PlacedWall<'a>>,
+    lipschitz: f64,
+}
+
+impl Solid<'_> {
+    #[inline]
+    fn evaluate(&self, x: &Vec3) -> (Evaluation, usize) {
+        let mut best = (self.walls[0].evaluate(x), 0);
+        for (w, wall) in self.walls.iter().enumerate().skip(1) {
+            let e = wall.evaluate(x);
+            if e.value > best.0.value {
+                best = (e, w);
+            }
+        }
+        best
+    }
+
+    /// Solid fraction of the cube of side `h` centred at `c`, and the wall deepest at `c`.
+    fn fraction(&self, c: &Vec3, h: f64, subdivisions: u32) -> (f64, usize) {
+        let (e, w) = self.evaluate(c);
+        (self.fraction_from(c, h, subdivisions, e), w)
+    }
+
+    fn fraction_from(&self, c: &Vec3, h: f64, subdivisions: u32, e: Evaluation) -> f64 {
+        let reach = 0.5 * 3f64.sqrt() * h * self.lipschitz;
+        if e.value >= reach {
+            return 1.0;
+        }
+        if e.value <= -reach {
+            return 0.0;
+        }
+        if subdivisions == 0 {
+            return cube_solid_fraction(e.value, e.gradient, h);
+        }
+        let q = 0.25 * h;
+        let mut sum = 0.0;
+        for corner in 0..8 {
+            let s = |a: usize| if corner >> a & 1 == 1 { q } else { -q };
+            let x = c + Vec3::new(s(0), s(1), s(2));
+            let (e, _) = self.evaluate(&x);
+            sum += self.fraction_from(&x, 0.5 * h, subdivisions - 1, e);
+        }
+        0.125 * sum
+    }
+}
+
+/// No wall holds this control volume.
+pub const NO_WALL: u16 = u16::MAX;
+
+/// The control volumes of one kind: the faces normal to axis 0, 1, 2, or the cells (3).
+const KINDS: usize = 4;
+const CELLS: usize = 3;
+
+/// Solid fractions and wall velocities of every gas control volume, kept up to date as the
+/// walls move.
+#[derive(Debug, Clone)]
+pub struct ImmersedBoundary {
+    /// The walls (the same as the particles').
+    pub walls: Vec<Wall>,
+    /// Times each cut control volume is split into 2³ (0: one plane per control volume).
+    pub subdivisions: u32,
+    /// α of the faces normal to x, y, z, and of the cells \[-\].
+    pub solid: [Vec<f64>; KINDS],
+    /// Wall velocity along the face normal at the faces normal to x, y, z \[m/s\].
+    pub wall_velocity: [Vec<f64>; 3],
+    /// The wall deepest at each face centre, where α > 0 ([`NO_WALL`] elsewhere).
+    pub owner: [Vec<u16>; 3],
+    /// Whether each cell is left out of the pressure solve (all six faces solid).
+    pub excluded: Vec<bool>,
+    /// Time of the placement \[s\].
+    pub time: f64,
+    /// Wall time spent on updates.
+    pub update_time: Duration,
+    /// Control volumes re-evaluated at the last update (cut ones count once).
+    pub last_update_volumes: usize,
+    static_solid: [Vec<f64>; KINDS],
+    static_owner: [Vec<u16>; 3],
+    /// Index boxes (per kind) re-evaluated at the last update for the moving walls.
+    moving_boxes: Vec<[IndexBox; KINDS]>,
+    grid: Grid,
+    lipschitz: f64,
+}
+
+/// A box of indices, `lo` inclusive, `hi` exclusive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct IndexBox {
+    lo: [usize; 3],
+    hi: [usize; 3],
+}
+
+impl IndexBox {
+    fn count(&self) -> usize {
+        (0..3).map(|a| self.hi[a].saturating_sub(self.lo[a])).product()
+    }
+}
+
+fn dims_of(grid: &Grid, kind: usize) -> [usize; 3] {
+    if kind == CELLS {
+        grid.cells
+    } else {
+        grid.face_dims(kind)
+    }
+}
+
+/// Centre of control volume `idx` of `kind` \[m\].
+fn centre_of(grid: &Grid, kind: usize, idx: [usize; 3]) -> Vec3 {
+    let h = grid.spacing;
+    Vec3::new(
+        grid.origin.x + h * (idx[0] as f64 + if kind == 0 { 0.0 } else { 0.5 }),
+        grid.origin.y + h * (idx[1] as f64 + if kind == 1 { 0.0 } else { 0.5 }),
+        grid.origin.z + h * (idx[2] as f64 + if kind == 2 { 0.0 } else { 0.5 }),
+    )
+}
+
+fn flat(dims: [usize; 3], idx: [usize; 3]) -> usize {
+    idx[0] + dims[0] * (idx[1] + dims[1] * idx[2])
+}
+
+impl ImmersedBoundary {
+    /// The walls on `grid` at time `t` \[s\]. `None` when no wall reaches into the box and none
+    /// moves (the scene needs no immersed boundary).
+    pub fn new(grid: &Grid, walls: Vec<Wall>, subdivisions: u32, t: f64) -> Option<Self> {
+        if walls.is_empty() {
+            return None;
+        }
+        let started = Instant::now();
+        let lipschitz = walls
+            .iter()
+            .map(|w| if w.shape.finest_sample_spacing().is_some() { 3f64.sqrt() } else { 1.0 })
+            .fold(1.0, f64::max);
+        let static_walls: Vec<&Wall> = walls.iter().filter(|w| w.motion.is_static()).collect();
+        let mut static_solid: [Vec<f64>; KINDS] = std::array::from_fn(|k| vec![0.0; dims_of(grid, k).iter().product()]);
+        let mut static_owner: [Vec<u16>; 3] = std::array::from_fn(|k| vec![NO_WALL; grid.face_count(k)]);
+        if !static_walls.is_empty() {
+            let index: Vec<usize> = (0..walls.len()).filter(|&w| walls[w].motion.is_static()).collect();
+            let solid = Solid {
+                walls: static_walls.iter().map(|w| PlacedWall::at(w, t)).collect(),
+                lipschitz,
+            };
+            for kind in 0..KINDS {
+                let dims = dims_of(grid, kind);
+                let whole = IndexBox { lo: [0; 3], hi: dims };
+                let values = evaluate_box(grid, &solid, kind, whole, subdivisions);
+                for (i, (alpha, w, _)) in values.into_iter().enumerate() {
+                    static_solid[kind][i] = alpha;
+                    if kind < 3 && alpha > 0.0 {
+                        static_owner[kind][i] = index[w] as u16;
+                    }
+                }
+            }
+        }
+        let any_moving = walls.iter().any(|w| !w.motion.is_static());
+        if !any_moving && !reaches_into_box(grid, &static_solid) {
+            return None;
+        }
+        let mut ibm = ImmersedBoundary {
+            solid: static_solid.clone(),
+            wall_velocity: std::array::from_fn(|k| vec![0.0; grid.face_count(k)]),
+            owner: static_owner.clone(),
+            excluded: Vec::new(),
+            time: t,
+            update_time: Duration::ZERO,
+            last_update_volumes: 0,
+            static_solid,
+            static_owner,
+            moving_boxes: Vec::new(),
+            grid: grid.clone(),
+            lipschitz,
+            walls,
+            subdivisions,
+        };
+        ibm.place_moving(t);
+        ibm.update_time = started.elapsed();
+        Some(ibm)
+    }
+
+    /// Places the walls at time `t` \[s\]: restores the static values where moving walls were,
+    /// re-evaluates the control volumes near the moving walls' surfaces with all walls.
+    pub fn update(&mut self, t: f64) {
+        let started = Instant::now();
+        self.place_moving(t);
+        self.update_time += started.elapsed();
+    }
+
+    fn place_moving(&mut self, t: f64) {
+        self.time = t;
+        let grid = self.grid.clone();
+        for boxes in std::mem::take(&mut self.moving_boxes) {
+            for (kind, b) in boxes.iter().enumerate() {
+                self.restore_static(kind, *b);
+            }
+        }
+        self.last_update_volumes = 0;
+        let solid = Solid {
+            walls: self.walls.iter().map(|w| PlacedWall::at(w, t)).collect(),
+            lipschitz: self.lipschitz,
+        };
+        let moving: Vec<usize> = (0..self.walls.len())
+            .filter(|&w| !self.walls[w].motion.is_static())
+            .collect();
+        for &w in &moving {
+            let bounds = solid.walls[w].surface_bounds();
+            let margin = self.lipschitz * grid.spacing;
+            let boxes: [IndexBox; KINDS] = std::array::from_fn(|kind| index_box(&grid, kind, &bounds, margin));
+            for (kind, b) in boxes.iter().enumerate() {
+                let values = evaluate_box(&grid, &solid, kind, *b, self.subdivisions);
+                self.last_update_volumes += values.len();
+                let dims = dims_of(&grid, kind);
+                let mut n = 0;
+                for k in b.lo[2]..b.hi[2] {
+                    for j in b.lo[1]..b.hi[1] {
+                        for i in b.lo[0]..b.hi[0] {
+                            let f = flat(dims, [i, j, k]);
+                            let (alpha, owner, velocity) = values[n];
+                            n += 1;
+                            self.solid[kind][f] = alpha;
+                            if kind < 3 {
+                                self.owner[kind][f] = if alpha > 0.0 { owner as u16 } else { NO_WALL };
+                                self.wall_velocity[kind][f] = if alpha > 0.0 { velocity[kind] } else { 0.0 };
+                            }
+                        }
+                    }
+                }
+            }
+            self.moving_boxes.push(boxes);
+        }
+        self.excluded = excluded_cells(&grid, &self.solid);
+    }
+
+    fn restore_static(&mut self, kind: usize, b: IndexBox) {
+        let dims = dims_of(&self.grid, kind);
+        for k in b.lo[2]..b.hi[2] {
+            for j in b.lo[1]..b.hi[1] {
+                for i in b.lo[0]..b.hi[0] {
+                    let f = flat(dims, [i, j, k]);
+                    self.solid[kind][f] = self.static_solid[kind][f];
+                    if kind < 3 {
+                        self.owner[kind][f] = self.static_owner[kind][f];
+                        self.wall_velocity[kind][f] = 0.0;
+                    }
+                }
+            }
+        }
+    }
+
+    /// α of the cells \[-\].
+    pub fn cell_solid(&self) -> &[f64] {
+        &self.solid[CELLS]
+    }
+
+    /// Number of cells left out of the pressure solve.
+    pub fn excluded_count(&self) -> usize {
+        self.excluded.iter().filter(|&&e| e).count()
+    }
+}
+
+/// Whether any cell, or any face off the box's own faces (whose velocities the box's
+/// boundary conditions fix), is partly solid.
+fn reaches_into_box(grid: &Grid, solid: &[Vec<f64>; KINDS]) -> bool {
+    if solid[CELLS].iter().any(|&a| a > 0.0) {
+        return true;
+    }
+    (0..3).any(|a| {
+        let dims = grid.face_dims(a);
+        solid[a].iter().enumerate().any(|(f, &alpha)| {
+            let along = (f / [1, dims[0], dims[0] * dims[1]][a]) % dims[a];
+            alpha > 0.0 && along > 0 && along < grid.cells[a]
+        })
+    })
+}
+
+/// Cells whose six faces are all wholly solid.
+fn excluded_cells(grid: &Grid, solid: &[Vec<f64>; KINDS]) -> Vec<bool> {
+    let [nx, ny, nz] = grid.cells;
+    let mut out = vec![false; grid.cell_count()];
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                out[grid.cell(i, j, k)] = (0..3).all(|a| {
+                    let mut hi = [i, j, k];
+                    hi[a] += 1;
+                    solid[a][grid.face(a, i, j, k)] >= 1.0 && solid[a][grid.face(a, hi[0], hi[1], hi[2])] >= 1.0
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The control volumes of `kind` whose centres lie within `bounds` grown by `margin` and
+/// by one control volume's half-diagonal.
+fn index_box(grid: &Grid, kind: usize, bounds: &Aabb, margin: f64) -> IndexBox {
+    let dims = dims_of(grid, kind);
+    let h = grid.spacing;
+    let grow = margin + h;
+    let mut lo = [0; 3];
+    let mut hi = [0; 3];
+    for a in 0..3 {
+        let shift = if kind == a { 0.0 } else { 0.5 };
+        // centre = origin + h (i + shift)
+        let to_index = |x: f64| (x - grid.origin[a]) / h - shift;
+        let l = to_index(bounds.min[a] - grow).floor();
+        let u = to_index(bounds.max[a] + grow).ceil();
+        let clip = |v: f64| if v.is_nan() { 0 } else { v.clamp(0.0, dims[a] as f64) as usize };
+        lo[a] = if bounds.min[a].is_finite() { clip(l) } else { 0 };
+        hi[a] = if bounds.max[a].is_finite() { clip(u + 1.0) } else { dims[a] };
+    }
+    IndexBox { lo, hi }
+}
+
+/// (α, deepest wall, its velocity at the centre) of every control volume of `b`, in index
+/// order, evaluated in parallel over planes.
+fn evaluate_box(grid: &Grid, solid: &Solid<'_>, kind: usize, b: IndexBox, subdivisions: u32) -> Vec<(f64, usize, Vec3)> {
+    if b.count() == 0 {
+        return Vec::new();
+    }
+    let h = grid.spacing;
+    let planes: Vec<Vec<(f64, usize, Vec3)>> = (b.lo[2]..b.hi[2])
+        .into_par_iter()
+        .map(|k| {
+            let mut out = Vec::with_capacity((b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]));
+            for j in b.lo[1]..b.hi[1] {
+                for i in b.lo[0]..b.hi[0] {
+                    let c = centre_of(grid, kind, [i, j, k]);
+                    let (alpha, w) = solid.fraction(&c, h, subdivisions);
+                    let alpha = if alpha > 1.0 - 1e-12 { 1.0 } else { alpha };
+                    out.push((alpha, w, solid.walls[w].velocity_at(&c)));
+                }
+            }
+            out
+        })
+        .collect();
+    planes.into_iter().flatten().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gas::grid::Boundary;
+    use crate::motion::Motion;
+    use crate::sdf::Shape;
+    use std::f64::consts::PI;
+
+    /// Brute-force volume of {φ_c + g·(x − c) > 0} over the unit cube by a fine midpoint rule.
+    fn brute(value: f64, g: Vec3, n: usize) -> f64 {
+        let mut inside = 0usize;
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let x = Vec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) / n as f64 - Vec3::repeat(0.5);
+                    if value + g.dot(&x) > 0.0 {
+                        inside += 1;
+                    }
+                }
+            }
+        }
+        inside as f64 / (n * n * n) as f64
+    }
+
+    /// The plane–cube volume agrees with brute force for general, axis-aligned and
+    /// nearly degenerate normals at many offsets (error of the n = 200 midpoint rule ≈ 1e-3).
+    #[test]
+    fn plane_cube_volume_matches_brute_force() {
+        let normals = [
+            Vec3::new(0.3, -0.5, 0.81),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 0.7, 0.7),
+            Vec3::new(1e-9, 0.4, -0.9),
+            Vec3::new(1.0, 1.0, 1.0),
+            Vec3::new(0.2, 0.9, 0.9),
+        ];
+        let mut worst: f64 = 0.0;
+        for g in normals {
+            let g = g.normalize();
+            for s in -10..=10 {
+                let value = s as f64 * 0.09;
+                let exact = cube_solid_fraction(value, g, 1.0);
+                worst = worst.max((exact - brute(value, g, 200)).abs());
+                // Complement symmetry.
+                let other = cube_solid_fraction(-value, -g, 1.0);
+                assert!((exact + other - 1.0).abs() < 1e-12);
+            }
+        }
+        assert!(worst < 4e-3, "{worst}");
+        // Continuity across the case boundaries of a skewed normal.
+        let g = Vec3::new(0.1, 0.3, 0.6);
+        let mut last = 0.0;
+        for s in 0..=2000 {
+            let v = -0.5 + s as f64 * 0.0005;
+            let f = cube_solid_fraction(v, g, 1.0);
+            assert!(f >= last - 1e-15 && f - last < 2e-3, "jump at {v}: {last} -> {f}");
+            last = f;
+        }
+    }
+
+    fn grid(n: usize, h: f64, origin: [f64; 3]) -> Grid {
+        Grid::new([n; 3], h, origin, [Boundary::wall(); 6]).unwrap()
+    }
+
+    /// Σ α V of the cells against the exact volume of a sphere and of a rotated box at
+    /// sub-cell offsets, for 0, 1 and 2 subdivisions.
+    #[test]
+    fn solid_volume_of_sphere_and_box_converges() {
+        let h = 1.0 / 16.0;
+        let g = grid(24, h, [-0.75; 3]);
+        let radius: f64 = 0.37;
+        let sphere_volume = 4.0 / 3.0 * PI * radius.powi(3);
+        let half = Vec3::new(0.31, 0.22, 0.17);
+        let box_volume = 8.0 * half.x * half.y * half.z;
+        let rotation = nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(Vec3::new(1.0, 2.0, 3.0)), 0.6);
+        let mut report = Vec::new();
+        for subdivisions in 0..3 {
+            let mut worst_sphere: f64 = 0.0;
+            let mut worst_box: f64 = 0.0;
+            for offset in [0.0, 0.25, 0.5, 0.13] {
+                let d = Vec3::repeat(offset * h);
+                let sphere = Wall::new(Shape::Sphere { radius }.transformed(Default::default(), d), 0);
+                let cube = Wall::new(Shape::Box { half_extents: half }.transformed(rotation, d), 0);
+                for (wall, exact, worst) in [
+                    (sphere, sphere_volume, &mut worst_sphere),
+                    (cube, box_volume, &mut worst_box),
+                ] {
+                    let ibm = ImmersedBoundary::new(&g, vec![wall], subdivisions, 0.0).unwrap();
+                    let v: f64 = ibm.cell_solid().iter().sum::<f64>() * h * h * h;
+                    *worst = worst.max((v / exact - 1.0).abs());
+                }
+            }
+            report.push((subdivisions, worst_sphere, worst_box));
+        }
+        println!("solid volume relative errors (subdivisions, sphere, rotated box): {report:?}");
+        // Measured: sphere (R = 5.9 h) 0.74 %, 0.18 %, 0.045 %; rotated box 1.9 %, 0.43 %,
+        // 0.11 %: second order in the leaf size (each subdivision divides the error by 4).
+        assert!(report[0].1 < 1e-2 && report[1].1 < 2.5e-3 && report[2].1 < 7e-4, "{report:?}");
+        assert!(report[0].2 < 2.5e-2 && report[1].2 < 6e-3 && report[2].2 < 1.6e-3, "{report:?}");
+        for w in report.windows(2) {
+            assert!(w[0].1 / w[1].1 > 3.5 && w[0].2 / w[1].2 > 3.5, "order below 2: {report:?}");
+        }
+    }
+
+    /// A moving wall's α follows it, and the static values come back where it has left.
+    #[test]
+    fn moving_wall_updates_and_restores() {
+        let h = 0.1;
+        let g = grid(10, h, [0.0; 3]);
+        let floor = Wall::plane([0.0, 0.0, 0.2], [0.0, 0.0, 1.0], 0).unwrap();
+        let ball = Wall::new(Shape::Sphere { radius: 0.15 }.transformed(Default::default(), Vec3::new(0.3, 0.55, 0.65)), 0)
+            .moving(Motion::Linear {
+                velocity: Vec3::new(1.0, 0.0, 0.0),
+                start: 0.0,
+                stop: f64::INFINITY,
+            });
+        let mut ibm = ImmersedBoundary::new(&g, vec![floor.clone(), ball], 2, 0.0).unwrap();
+        let volume = |ibm: &ImmersedBoundary| ibm.cell_solid().iter().sum::<f64>() * h * h * h;
+        let floor_only = ImmersedBoundary::new(&g, vec![floor], 2, 0.0).unwrap();
+        let sphere = 4.0 / 3.0 * PI * 0.15f64.powi(3);
+        for t in [0.0, 0.2, 0.4] {
+            ibm.update(t);
+            let v = volume(&ibm) - volume(&floor_only);
+            // R = 1.5 h: two subdivisions give the volume within 1 %.
+            assert!((v / sphere - 1.0).abs() < 1e-2, "t = {t}: {v} vs {sphere}");
+            // Face velocity of the ball where it is solid, zero in the floor.
+            let c = g.face(0, 3 + (t / h).round() as usize, 5, 6);
+            assert_eq!(ibm.solid[0][c], 1.0);
+            assert_eq!(ibm.wall_velocity[0][c], 1.0);
+            assert_eq!(ibm.owner[0][c], 1);
+        }
+        // Where the ball was at t = 0, only the floor remains; once it has left the box, the
+        // static values are back everywhere.
+        assert_eq!(ibm.cell_solid()[g.cell(3, 5, 6)], 0.0);
+        ibm.update(2.0);
+        assert_eq!(ibm.solid, floor_only.solid);
+        assert!(ibm.wall_velocity.iter().all(|u| u.iter().all(|&v| v == 0.0)));
+    }
+
+    /// Cells wholly inside a wall are excluded; a scene whose walls stay outside the box
+    /// needs no immersed boundary.
+    #[test]
+    fn excluded_cells_and_no_ibm_when_walls_are_outside() {
+        let g = grid(8, 0.1, [0.0; 3]);
+        let floor = Wall::plane([0.0, 0.0, 0.3], [0.0, 0.0, 1.0], 0).unwrap();
+        let ibm = ImmersedBoundary::new(&g, vec![floor], 1, 0.0).unwrap();
+        // Cells k = 0, 1 are solid, their top faces at z = 0.2 and 0.3 too; the face at
+        // z = 0.3 is half solid (its control volume straddles the plane): k = 0, 1 excluded.
+        assert_eq!(ibm.excluded_count(), 2 * 64);
+        assert!((ibm.solid[2][g.face(2, 4, 4, 3)] - 0.5).abs() < 1e-12);
+        let outside = Wall::plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0).unwrap();
+        assert!(ImmersedBoundary::new(&g, vec![outside], 1, 0.0).is_none());
+    }
+}

@@ -1,0 +1,390 @@
+//! F with immersed walls (VERIFICATION.md F1–F4, issue 5): the walls are SDF objects inside
+//! the box, seen by the gas through their solid fractions. Plane Poiseuille at wall offsets
+//! 0, ¼ and ½ of a cell (order and L2 error), Couette and Stokes' first problem with a moving
+//! wall, the lid-driven cavity, and the empty die whose punch descends (flux through the die
+//! mouth = punch area × speed at every gas step, no leak through a thin wall, no pressure
+//! spike as cells are uncovered).
+
+use demcfd_core::gas::{Boundary, GasConfig, GasSolver, Grid, ParticleView};
+use demcfd_core::motion::Motion;
+use demcfd_core::sdf::Shape;
+use demcfd_core::walls::Wall;
+use demcfd_core::Vec3;
+
+fn fluid(grid: Grid, density: f64, viscosity: f64, gravity: Vec3) -> GasConfig {
+    GasConfig {
+        density,
+        viscosity,
+        gravity,
+        ..GasConfig::air(grid)
+    }
+}
+
+const NO_PARTICLES: ParticleView<'static> = ParticleView {
+    positions: &[],
+    velocities: &[],
+    radii: &[],
+};
+
+/// A plane wall filling y < `y` (normal +y) or y > `y` (normal −y).
+fn plane_y(y: f64, below: bool) -> Wall {
+    let n = if below { 1.0 } else { -1.0 };
+    Wall::plane([0.0, y, 0.0], [0.0, n, 0.0], 0).unwrap()
+}
+
+/// A channel of `n` cells across H = 1 between IBM walls, the lower one `offset` cells above a
+/// face plane; `top_velocity` moves the upper wall along x; `g` drives the flow along x.
+/// Returns the solver after `time` and the lower wall's y.
+fn channel(n: usize, offset: f64, top_velocity: f64, g: f64, nu: f64, time: f64) -> (GasSolver, f64) {
+    let h = 1.0 / n as f64;
+    let pad = 2;
+    let b = [
+        Boundary::Periodic,
+        Boundary::Periodic,
+        Boundary::FreeSlip,
+        Boundary::FreeSlip,
+        Boundary::Periodic,
+        Boundary::Periodic,
+    ];
+    let grid = Grid::new([1, n + 2 * pad + 1, 1], h, [0.0; 3], b).unwrap();
+    let mut gas = GasSolver::new(fluid(grid, 1.0, nu, Vec3::new(g, 0.0, 0.0))).unwrap();
+    let y0 = (pad as f64 + offset) * h;
+    let top = plane_y(y0 + 1.0, false).moving(Motion::Linear {
+        velocity: Vec3::new(top_velocity, 0.0, 0.0),
+        start: 0.0,
+        stop: f64::INFINITY,
+    });
+    gas.set_walls(vec![plane_y(y0, true), top]);
+    let dt = 0.9 * gas.stable_time_step();
+    let steps = (time / dt).ceil() as usize;
+    for _ in 0..steps {
+        gas.step(&NO_PARTICLES, dt, &mut []).unwrap();
+    }
+    (gas, y0)
+}
+
+/// Relative L2 error of u_x at the faces whose centres lie between the walls against
+/// `exact(y − y0)`.
+fn channel_error(gas: &GasSolver, y0: f64, exact: impl Fn(f64) -> f64) -> f64 {
+    let g = &gas.config.grid;
+    let (mut sum, mut norm) = (0.0, 0.0);
+    for j in 0..g.cells[1] {
+        let y = (j as f64 + 0.5) * g.spacing - y0;
+        if y <= 0.0 || y >= 1.0 {
+            continue;
+        }
+        let e = exact(y);
+        sum += (gas.velocity[0][g.face(0, 0, j, 0)] - e).powi(2);
+        norm += e * e;
+    }
+    (sum / norm).sqrt()
+}
+
+/// F1 with IBM walls: u = G y (H − y)/(2μ); L2 error below 2 % at 20 cells across for every
+/// offset, and the observed order as the cells halve reported (first order expected where
+/// the wall cuts the control volumes).
+#[test]
+fn f1_poiseuille_between_immersed_walls() {
+    let (nu, g) = (0.1, 1.0);
+    let exact = |y: f64| g * y * (1.0 - y) / (2.0 * nu);
+    let mut table = Vec::new();
+    for offset in [0.0, 0.25, 0.5] {
+        let errors: Vec<f64> = [10usize, 20, 40]
+            .iter()
+            .map(|&n| {
+                let (gas, y0) = channel(n, offset, 0.0, g, nu, 20.0);
+                channel_error(&gas, y0, exact)
+            })
+            .collect();
+        let orders: Vec<f64> = errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+        table.push((offset, errors, orders));
+    }
+    println!("IBM Poiseuille (offset, L2 errors at 10/20/40 cells, orders): {table:?}");
+    for (offset, errors, orders) in &table {
+        assert!(errors[1] < 0.02, "offset {offset}: {errors:?}");
+        assert!(orders.iter().all(|&o| o > 0.9), "offset {offset}: orders {orders:?}");
+    }
+}
+
+/// F2: Couette flow between a fixed and a moving IBM wall (linear profile), and Stokes' first
+/// problem, u/U = erfc(y/(2√(νt))), over a plate set moving at t = 0.
+#[test]
+fn f2_couette_and_stokes_first_problem_with_a_moving_wall() {
+    let n = 20;
+    let (u, nu) = (1.0, 0.1);
+    let (gas, y0) = channel(n, 0.3, u, 0.0, nu, 20.0);
+    let couette = channel_error(&gas, y0, |y| u * y);
+    println!("Couette: relative L2 error {couette:.2e}");
+    assert!(couette < 0.02, "{couette}");
+
+    // Stokes: the plate y < y0 moves at U; the fluid above is deep (free slip far away).
+    let h = 0.02;
+    let cells = 80;
+    let b = [
+        Boundary::Periodic,
+        Boundary::Periodic,
+        Boundary::FreeSlip,
+        Boundary::FreeSlip,
+        Boundary::Periodic,
+        Boundary::Periodic,
+    ];
+    let grid = Grid::new([1, cells, 1], h, [0.0; 3], b).unwrap();
+    let mut gas = GasSolver::new(fluid(grid, 1.0, nu, Vec3::zeros())).unwrap();
+    let y0 = 3.4 * h;
+    gas.set_walls(vec![plane_y(y0, true).moving(Motion::Linear {
+        velocity: Vec3::new(u, 0.0, 0.0),
+        start: 0.0,
+        stop: f64::INFINITY,
+    })]);
+    let t_end = 0.1;
+    let dt = 0.5 * gas.stable_time_step();
+    let steps = (t_end / dt).round() as usize;
+    for _ in 0..steps {
+        gas.step(&NO_PARTICLES, t_end / steps as f64, &mut []).unwrap();
+    }
+    let delta = 2.0 * (nu * t_end).sqrt();
+    let g = &gas.config.grid;
+    let mut worst: f64 = 0.0;
+    for j in 0..cells {
+        let y = (j as f64 + 0.5) * h - y0;
+        if y <= 0.0 || y > 2.5 * delta {
+            continue;
+        }
+        let exact = u * erfc(y / delta);
+        worst = worst.max((gas.velocity[0][g.face(0, 0, j, 0)] - exact).abs());
+    }
+    println!("Stokes' first problem at t = {t_end} s (δ = {:.1} cells): max |u − U erfc| = {worst:.4} U", delta / h);
+    assert!(worst < 0.03, "{worst}");
+}
+
+/// erfc by Abramowitz & Stegun 7.1.26 (|error| < 1.5e-7).
+fn erfc(x: f64) -> f64 {
+    let t = 1.0 / (1.0 + 0.3275911 * x.abs());
+    let poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))));
+    let e = poly * (-x * x).exp();
+    if x >= 0.0 {
+        e
+    } else {
+        2.0 - e
+    }
+}
+
+/// Ghia, Ghia & Shin (1982), Re = 100: u on the vertical centreline.
+const GHIA_U: [(f64, f64); 17] = [
+    (1.0000, 1.00000),
+    (0.9766, 0.84123),
+    (0.9688, 0.78871),
+    (0.9609, 0.73722),
+    (0.9531, 0.68717),
+    (0.8516, 0.23151),
+    (0.7344, 0.00332),
+    (0.6172, -0.13641),
+    (0.5000, -0.20581),
+    (0.4531, -0.21090),
+    (0.2813, -0.15662),
+    (0.1719, -0.10150),
+    (0.1016, -0.06434),
+    (0.0703, -0.04775),
+    (0.0625, -0.04192),
+    (0.0547, -0.03717),
+    (0.0000, 0.00000),
+];
+
+/// The lid-driven cavity at Re = 100 with its four walls immersed (two cells of wall and
+/// box around them), the lid a half-space sliding along x; returns the RMS deviation of u on
+/// the vertical centreline from Ghia, as a fraction of U, and the largest divergence.
+pub fn immersed_cavity(n: usize) -> (f64, f64) {
+    let h = 1.0 / n as f64;
+    let pad = 2;
+    let b = [
+        Boundary::FreeSlip,
+        Boundary::FreeSlip,
+        Boundary::FreeSlip,
+        Boundary::FreeSlip,
+        Boundary::Periodic,
+        Boundary::Periodic,
+    ];
+    let grid = Grid::new([n + 2 * pad, n + 2 * pad, 1], h, [0.0; 3], b).unwrap();
+    let mut gas = GasSolver::new(fluid(grid, 1.0, 0.01, Vec3::zeros())).unwrap();
+    let lo = pad as f64 * h;
+    let hi = lo + 1.0;
+    let lid = plane_y(hi, false).moving(Motion::Linear {
+        velocity: Vec3::new(1.0, 0.0, 0.0),
+        start: 0.0,
+        stop: f64::INFINITY,
+    });
+    gas.set_walls(vec![
+        Wall::plane([lo, 0.0, 0.0], [1.0, 0.0, 0.0], 0).unwrap(),
+        Wall::plane([hi, 0.0, 0.0], [-1.0, 0.0, 0.0], 0).unwrap(),
+        plane_y(lo, true),
+        lid,
+    ]);
+    while gas.time < 25.0 {
+        let dt = 0.9 * gas.stable_time_step();
+        gas.step(&NO_PARTICLES, dt, &mut []).unwrap();
+    }
+    let g = &gas.config.grid;
+    let mid = pad + n / 2;
+    let profile: Vec<f64> = (0..n).map(|j| gas.velocity[0][g.face(0, mid, pad + j, 0)]).collect();
+    let mut sum = 0.0;
+    for (y, u_ref) in GHIA_U {
+        let s = y / h - 0.5;
+        let u = if s <= 0.0 {
+            profile[0] * (y / (0.5 * h))
+        } else if s >= (n - 1) as f64 {
+            let t = (y - (1.0 - 0.5 * h)) / (0.5 * h);
+            profile[n - 1] + t * (1.0 - profile[n - 1])
+        } else {
+            let j = s.floor() as usize;
+            profile[j] + (s - j as f64) * (profile[j + 1] - profile[j])
+        };
+        sum += (u - u_ref).powi(2);
+    }
+    ((sum / GHIA_U.len() as f64).sqrt(), gas.max_divergence())
+}
+
+/// F3 with IBM walls at CI size (32 cells across): within 2.5 % of the lid speed of Ghia, as
+/// the grid-aligned cavity; the 128-cell case (< 1 %) is the ignored test below.
+#[test]
+fn f3_cavity_with_immersed_walls_coarse() {
+    let (rms, div) = immersed_cavity(32);
+    println!("IBM cavity 32²: RMS deviation from Ghia {rms:.4} U, max |∇·u| {div:.2e} 1/s");
+    assert!(rms < 0.025, "{rms}");
+    assert!(div < 1e-6, "{div}");
+}
+
+#[test]
+#[ignore = "about an hour on one core: the 128-cell IBM cavity of VERIFICATION.md (< 1 %)"]
+fn f3_cavity_with_immersed_walls_128() {
+    let (rms, _) = immersed_cavity(128);
+    println!("IBM cavity 128²: RMS deviation from Ghia {rms:.4} U");
+    assert!(rms < 0.01, "{rms}");
+}
+
+/// The empty die of issue 5 / F4 at cells of h: a plate of thickness 20 mm with a 10 × 10 mm
+/// hole (walls `wall` thick, open gas around them when `wall` is finite), the punch filling
+/// the hole and descending at `speed` from `top` (m, its upper face), an outlet at the top
+/// of the box. Returns the flux through the die mouth and the punch flux at every gas step
+/// (m³/s), and the pressure in the die just above the punch at every step (Pa).
+fn empty_die(h: f64, offset: f64, wall: Option<f64>, top: f64, speed: f64, time: f64, dt: f64) -> DieRun {
+    let side = 10e-3;
+    let depth = 20e-3;
+    let n_xy = (24e-3 / h).round() as usize;
+    let n_z = (40e-3 / h).round() as usize;
+    let mut b = [Boundary::wall(); 6];
+    b[5] = Boundary::PressureOutlet { pressure: 0.0 };
+    let grid = Grid::new([n_xy, n_xy, n_z], h, [0.0; 3], b).unwrap();
+    let mut gas = GasSolver::new(fluid(grid, 1.0, 1.8e-5, Vec3::zeros())).unwrap();
+    // The die's axis at the box centre shifted by `offset` cells; its mouth on a face plane.
+    let c = Vec3::new(12e-3 + offset * h, 12e-3 + offset * h, 0.0);
+    let hole = Shape::Box {
+        half_extents: Vec3::new(side / 2.0, side / 2.0, depth),
+    }
+    .transformed(Default::default(), c);
+    let outer = match wall {
+        None => Shape::Box {
+            half_extents: Vec3::new(1.0, 1.0, depth / 2.0),
+        }
+        .transformed(Default::default(), Vec3::new(0.0, 0.0, depth / 2.0)),
+        Some(t) => Shape::Box {
+            half_extents: Vec3::new(side / 2.0 + t, side / 2.0 + t, depth / 2.0),
+        }
+        .transformed(Default::default(), c + Vec3::new(0.0, 0.0, depth / 2.0)),
+    };
+    let die = Wall::new(outer.difference(hole), 0);
+    let punch = Wall::new(
+        Shape::Box {
+            half_extents: Vec3::new(side / 2.0, side / 2.0, 10e-3),
+        }
+        .transformed(Default::default(), c + Vec3::new(0.0, 0.0, top - 10e-3)),
+        0,
+    )
+    .moving(Motion::Linear {
+        velocity: Vec3::new(0.0, 0.0, -speed),
+        start: 0.0,
+        stop: f64::INFINITY,
+    });
+    gas.set_walls(vec![die, punch]);
+    let g = gas.config.grid.clone();
+    let mouth = (depth / h).round() as usize;
+    let mut run = DieRun::default();
+    let steps = (time / dt).round() as usize;
+    for s in 0..steps {
+        gas.step(&NO_PARTICLES, dt, &mut []).unwrap();
+        let mut flux = 0.0;
+        for j in 0..n_xy {
+            for i in 0..n_xy {
+                flux += gas.velocity[2][g.face(2, i, j, mouth)] * h * h;
+            }
+        }
+        run.mouth_flux.push(flux);
+        // Pressure one cell above the punch's face, at the die axis.
+        let z_top = top - speed * (s + 1) as f64 * dt;
+        let k = ((z_top / h) + 1.0).floor() as usize;
+        let (i, j) = ((c.x / h) as usize, (c.y / h) as usize);
+        run.pressure.push(gas.pressure[g.cell(i, j, k)]);
+        run.excluded.push(gas.immersed.as_ref().unwrap().excluded_count());
+    }
+    run.punch_flux = -side * side * speed;
+    run.max_divergence = gas.max_divergence();
+    run
+}
+
+#[derive(Debug, Default)]
+struct DieRun {
+    mouth_flux: Vec<f64>,
+    punch_flux: f64,
+    pressure: Vec<f64>,
+    excluded: Vec<usize>,
+    max_divergence: f64,
+}
+
+/// F4: the punch descends at 0.083 m/s through 6 mm (12 cell layers uncovered, its face
+/// passing every fraction of a cell); the flux through the die mouth equals punch area ×
+/// speed within 0.5 % at every gas step, grid-aligned and with the die shifted off the grid.
+#[test]
+fn f4_empty_die_mouth_flux_equals_punch_displacement() {
+    let h = 0.5e-3;
+    for offset in [0.0, 0.3] {
+        let run = empty_die(h, offset, None, 17.3e-3, 0.083, 0.072, 1e-3);
+        let worst = run
+            .mouth_flux
+            .iter()
+            .map(|q| (q / run.punch_flux - 1.0).abs())
+            .fold(0.0, f64::max);
+        let uncovered = run.excluded.first().unwrap() - run.excluded.last().unwrap();
+        println!(
+            "empty die, offset {offset}: punch flux {:.4e} m³/s, worst mouth-flux deviation {worst:.2e} over {} gas steps, {uncovered} cells uncovered, max |∇·u| {:.1e} 1/s",
+            run.punch_flux,
+            run.mouth_flux.len(),
+            run.max_divergence
+        );
+        assert!(worst < 5e-3, "offset {offset}: {worst}");
+        assert!(uncovered > 0);
+    }
+}
+
+/// The die of a wall two cells thick standing in open gas: the air the punch draws comes
+/// through the mouth, not through the wall (leak < 0.5 % of the punch flux), and the pressure
+/// above the punch shows no spike as cell layers are uncovered.
+#[test]
+fn f4_thin_die_wall_does_not_leak_and_uncovering_is_smooth() {
+    let h = 0.5e-3;
+    let run = empty_die(h, 0.3, Some(2.0 * h), 17.3e-3, 0.083, 0.072, 1e-3);
+    let leak = run
+        .mouth_flux
+        .iter()
+        .map(|q| (q / run.punch_flux - 1.0).abs())
+        .fold(0.0, f64::max);
+    // After the start-up transient, the pressure above the punch changes smoothly: no step
+    // jumps by more than a small multiple of the typical change.
+    let p = &run.pressure[5..];
+    let jumps: Vec<f64> = p.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    let largest = jumps.iter().cloned().fold(0.0, f64::max);
+    let typical = p.iter().map(|v| v.abs()).sum::<f64>() / p.len() as f64;
+    println!(
+        "thin die wall: leak {leak:.2e} of the punch flux; pressure above the punch {typical:.3e} Pa, largest step-to-step change {largest:.2e} Pa"
+    );
+    assert!(leak < 5e-3, "{leak}");
+    assert!(largest < 0.2 * typical.max(1e-12), "{largest} vs {typical}");
+}
