@@ -5,7 +5,7 @@
 //! mouth = punch area × speed at every gas step, no leak through a thin wall, no pressure
 //! spike as cells are uncovered).
 
-use demcfd_core::gas::{Boundary, GasConfig, GasSolver, Grid, ParticleView};
+use demcfd_core::gas::{Boundary, Forcing, GasConfig, GasSolver, Grid, ParticleView};
 use demcfd_core::motion::Motion;
 use demcfd_core::sdf::Shape;
 use demcfd_core::walls::Wall;
@@ -35,7 +35,7 @@ fn plane_y(y: f64, below: bool) -> Wall {
 /// A channel of `n` cells across H = 1 between IBM walls, the lower one `offset` cells above a
 /// face plane; `top_velocity` moves the upper wall along x; `g` drives the flow along x.
 /// Returns the solver after `time` and the lower wall's y.
-fn channel(n: usize, offset: f64, top_velocity: f64, g: f64, nu: f64, time: f64) -> (GasSolver, f64) {
+fn channel(n: usize, offset: f64, top_velocity: f64, g: f64, nu: f64, time: f64, forcing: Forcing) -> (GasSolver, f64) {
     let h = 1.0 / n as f64;
     let pad = 2;
     let b = [
@@ -47,7 +47,11 @@ fn channel(n: usize, offset: f64, top_velocity: f64, g: f64, nu: f64, time: f64)
         Boundary::Periodic,
     ];
     let grid = Grid::new([1, n + 2 * pad + 1, 1], h, [0.0; 3], b).unwrap();
-    let mut gas = GasSolver::new(fluid(grid, 1.0, nu, Vec3::new(g, 0.0, 0.0))).unwrap();
+    let mut gas = GasSolver::new(GasConfig {
+        wall_forcing: forcing,
+        ..fluid(grid, 1.0, nu, Vec3::new(g, 0.0, 0.0))
+    })
+    .unwrap();
     let y0 = (pad as f64 + offset) * h;
     let top = plane_y(y0 + 1.0, false).moving(Motion::Linear {
         velocity: Vec3::new(top_velocity, 0.0, 0.0),
@@ -81,8 +85,9 @@ fn channel_error(gas: &GasSolver, y0: f64, exact: impl Fn(f64) -> f64) -> f64 {
 }
 
 /// F1 with IBM walls: u = G y (H − y)/(2μ); L2 error below 2 % at 20 cells across for every
-/// offset, and the observed order as the cells halve reported (first order expected where
-/// the wall cuts the control volumes).
+/// offset with the interpolated forcing (second order; measured 1.03 %, 1.16 %, 0 % at
+/// offsets 0, ¼, ½), and the seed's volume-fraction forcing reported beside it (first order:
+/// the wall sits up to half a cell off).
 #[test]
 fn f1_poiseuille_between_immersed_walls() {
     let (nu, g) = (0.1, 1.0);
@@ -92,7 +97,7 @@ fn f1_poiseuille_between_immersed_walls() {
         let errors: Vec<f64> = [10usize, 20, 40]
             .iter()
             .map(|&n| {
-                let (gas, y0) = channel(n, offset, 0.0, g, nu, 20.0);
+                let (gas, y0) = channel(n, offset, 0.0, g, nu, 20.0, Forcing::Interpolated);
                 channel_error(&gas, y0, exact)
             })
             .collect();
@@ -100,9 +105,33 @@ fn f1_poiseuille_between_immersed_walls() {
         table.push((offset, errors, orders));
     }
     println!("IBM Poiseuille (offset, L2 errors at 10/20/40 cells, orders): {table:?}");
-    for (offset, errors, orders) in &table {
+    let seed: Vec<(f64, Vec<f64>)> = [0.0, 0.25, 0.5]
+        .iter()
+        .map(|&offset| {
+            let errors = [10usize, 20, 40]
+                .iter()
+                .map(|&n| {
+                    let (gas, y0) = channel(n, offset, 0.0, g, nu, 20.0, Forcing::VolumeFraction);
+                    channel_error(&gas, y0, exact)
+                })
+                .collect();
+            (offset, errors)
+        })
+        .collect();
+    println!("volume-fraction forcing (offset, L2 errors at 10/20/40 cells): {seed:?}");
+    for (offset, errors) in &seed {
+        let order = (errors[0] / errors[2]).log2() / 2.0;
+        assert!(
+            order > 0.9 && errors[1] < 0.15,
+            "volume fraction, offset {offset}: {errors:?}"
+        );
+    }
+    for (offset, errors, _) in &table {
         assert!(errors[1] < 0.02, "offset {offset}: {errors:?}");
-        assert!(orders.iter().all(|&o| o > 0.9), "offset {offset}: orders {orders:?}");
+        // Mean order over the two halvings (at offset ½ the 20-cell walls pass through face
+        // centres exactly, which makes that grid exact and the single-step orders meaningless).
+        let order = (errors[0] / errors[2]).log2() / 2.0;
+        assert!(order > 1.8, "offset {offset}: mean order {order}, {errors:?}");
     }
 }
 
@@ -112,10 +141,11 @@ fn f1_poiseuille_between_immersed_walls() {
 fn f2_couette_and_stokes_first_problem_with_a_moving_wall() {
     let n = 20;
     let (u, nu) = (1.0, 0.1);
-    let (gas, y0) = channel(n, 0.3, u, 0.0, nu, 20.0);
+    let (gas, y0) = channel(n, 0.3, u, 0.0, nu, 20.0, Forcing::Interpolated);
     let couette = channel_error(&gas, y0, |y| u * y);
     println!("Couette: relative L2 error {couette:.2e}");
-    assert!(couette < 0.02, "{couette}");
+    // The linear profile is exact for the interpolated forcing.
+    assert!(couette < 1e-6, "{couette}");
 
     // Stokes: the plate y < y0 moves at U; the fluid above is deep (free slip far away).
     let h = 0.02;
@@ -153,8 +183,11 @@ fn f2_couette_and_stokes_first_problem_with_a_moving_wall() {
         let exact = u * erfc(y / delta);
         worst = worst.max((gas.velocity[0][g.face(0, 0, j, 0)] - exact).abs());
     }
-    println!("Stokes' first problem at t = {t_end} s (δ = {:.1} cells): max |u − U erfc| = {worst:.4} U", delta / h);
-    assert!(worst < 0.03, "{worst}");
+    println!(
+        "Stokes' first problem at t = {t_end} s (δ = {:.1} cells): max |u − U erfc| = {worst:.4} U",
+        delta / h
+    );
+    assert!(worst < 5e-3, "{worst}");
 }
 
 /// erfc by Abramowitz & Stegun 7.1.26 (|error| < 1.5e-7).
@@ -243,13 +276,13 @@ pub fn immersed_cavity(n: usize) -> (f64, f64) {
     ((sum / GHIA_U.len() as f64).sqrt(), gas.max_divergence())
 }
 
-/// F3 with IBM walls at CI size (32 cells across): within 2.5 % of the lid speed of Ghia, as
-/// the grid-aligned cavity; the 128-cell case (< 1 %) is the ignored test below.
+/// F3 with IBM walls at CI size (32 cells across): within 1 % of the lid speed of Ghia
+/// (measured 0.50 %); the 128-cell case (< 1 %) is the ignored test below.
 #[test]
 fn f3_cavity_with_immersed_walls_coarse() {
     let (rms, div) = immersed_cavity(32);
     println!("IBM cavity 32²: RMS deviation from Ghia {rms:.4} U, max |∇·u| {div:.2e} 1/s");
-    assert!(rms < 0.025, "{rms}");
+    assert!(rms < 0.01, "{rms}");
     assert!(div < 1e-6, "{div}");
 }
 
@@ -266,7 +299,17 @@ fn f3_cavity_with_immersed_walls_128() {
 /// the hole and descending at `speed` from `top` (m, its upper face), an outlet at the top
 /// of the box. Returns the flux through the die mouth and the punch flux at every gas step
 /// (m³/s), and the pressure in the die just above the punch at every step (Pa).
-fn empty_die(h: f64, offset: f64, wall: Option<f64>, top: f64, speed: f64, time: f64, dt: f64) -> DieRun {
+#[allow(clippy::too_many_arguments)]
+fn empty_die(
+    h: f64,
+    offset: f64,
+    wall: Option<f64>,
+    top: f64,
+    speed: f64,
+    time: f64,
+    dt: f64,
+    forcing: Forcing,
+) -> DieRun {
     let side = 10e-3;
     let depth = 20e-3;
     let n_xy = (24e-3 / h).round() as usize;
@@ -274,11 +317,16 @@ fn empty_die(h: f64, offset: f64, wall: Option<f64>, top: f64, speed: f64, time:
     let mut b = [Boundary::wall(); 6];
     b[5] = Boundary::PressureOutlet { pressure: 0.0 };
     let grid = Grid::new([n_xy, n_xy, n_z], h, [0.0; 3], b).unwrap();
-    let mut gas = GasSolver::new(fluid(grid, 1.0, 1.8e-5, Vec3::zeros())).unwrap();
+    let mut gas = GasSolver::new(GasConfig {
+        wall_forcing: forcing,
+        ..fluid(grid, 1.0, 1.8e-5, Vec3::zeros())
+    })
+    .unwrap();
     // The die's axis at the box centre shifted by `offset` cells; its mouth on a face plane.
     let c = Vec3::new(12e-3 + offset * h, 12e-3 + offset * h, 0.0);
+    // The hole runs through the plate and beyond it both ways.
     let hole = Shape::Box {
-        half_extents: Vec3::new(side / 2.0, side / 2.0, depth),
+        half_extents: Vec3::new(side / 2.0, side / 2.0, 2.0 * depth),
     }
     .transformed(Default::default(), c);
     let outer = match wall {
@@ -309,7 +357,7 @@ fn empty_die(h: f64, offset: f64, wall: Option<f64>, top: f64, speed: f64, time:
     let mouth = (depth / h).round() as usize;
     let mut run = DieRun::default();
     let steps = (time / dt).round() as usize;
-    for s in 0..steps {
+    for _ in 0..steps {
         gas.step(&NO_PARTICLES, dt, &mut []).unwrap();
         let mut flux = 0.0;
         for j in 0..n_xy {
@@ -318,12 +366,13 @@ fn empty_die(h: f64, offset: f64, wall: Option<f64>, top: f64, speed: f64, time:
             }
         }
         run.mouth_flux.push(flux);
-        // Pressure one cell above the punch's face, at the die axis.
-        let z_top = top - speed * (s + 1) as f64 * dt;
-        let k = ((z_top / h) + 1.0).floor() as usize;
+        // Pressure in the die's mouth cell on its axis (a fixed point the punch never
+        // reaches).
+        let k = mouth - 1;
         let (i, j) = ((c.x / h) as usize, (c.y / h) as usize);
         run.pressure.push(gas.pressure[g.cell(i, j, k)]);
         run.excluded.push(gas.immersed.as_ref().unwrap().excluded_count());
+        run.iterations.push(gas.last_solve.iterations);
     }
     run.punch_flux = -side * side * speed;
     run.max_divergence = gas.max_divergence();
@@ -336,6 +385,7 @@ struct DieRun {
     punch_flux: f64,
     pressure: Vec<f64>,
     excluded: Vec<usize>,
+    iterations: Vec<usize>,
     max_divergence: f64,
 }
 
@@ -344,9 +394,9 @@ struct DieRun {
 /// speed within 0.5 % at every gas step, grid-aligned and with the die shifted off the grid.
 #[test]
 fn f4_empty_die_mouth_flux_equals_punch_displacement() {
-    let h = 0.5e-3;
+    let h = 1e-3;
     for offset in [0.0, 0.3] {
-        let run = empty_die(h, offset, None, 17.3e-3, 0.083, 0.072, 1e-3);
+        let run = empty_die(h, offset, None, 17.3e-3, 0.083, 0.072, 1e-3, Forcing::Interpolated);
         let worst = run
             .mouth_flux
             .iter()
@@ -354,10 +404,11 @@ fn f4_empty_die_mouth_flux_equals_punch_displacement() {
             .fold(0.0, f64::max);
         let uncovered = run.excluded.first().unwrap() - run.excluded.last().unwrap();
         println!(
-            "empty die, offset {offset}: punch flux {:.4e} m³/s, worst mouth-flux deviation {worst:.2e} over {} gas steps, {uncovered} cells uncovered, max |∇·u| {:.1e} 1/s",
+            "empty die, offset {offset}: punch flux {:.4e} m³/s, worst mouth-flux deviation {worst:.2e} over {} gas steps, {uncovered} cells uncovered, max |∇·u| {:.1e} 1/s, pressure iterations {:?}",
             run.punch_flux,
             run.mouth_flux.len(),
-            run.max_divergence
+            run.max_divergence,
+            run.iterations.iter().max()
         );
         assert!(worst < 5e-3, "offset {offset}: {worst}");
         assert!(uncovered > 0);
@@ -365,26 +416,65 @@ fn f4_empty_die_mouth_flux_equals_punch_displacement() {
 }
 
 /// The die of a wall two cells thick standing in open gas: the air the punch draws comes
-/// through the mouth, not through the wall (leak < 0.5 % of the punch flux), and the pressure
-/// above the punch shows no spike as cell layers are uncovered.
+/// through the mouth, not through the wall (leak < 0.5 % of the punch flux), with either
+/// forcing; and the pressure in the die's mouth shows no spike as the punch uncovers cell
+/// layers: after the first cell of travel it stays within ρ_f U² of its mean (the start-up
+/// transient of the impulsively started punch is ~100 times larger).
 #[test]
 fn f4_thin_die_wall_does_not_leak_and_uncovering_is_smooth() {
-    let h = 0.5e-3;
-    let run = empty_die(h, 0.3, Some(2.0 * h), 17.3e-3, 0.083, 0.072, 1e-3);
-    let leak = run
-        .mouth_flux
-        .iter()
-        .map(|q| (q / run.punch_flux - 1.0).abs())
-        .fold(0.0, f64::max);
-    // After the start-up transient, the pressure above the punch changes smoothly: no step
-    // jumps by more than a small multiple of the typical change.
-    let p = &run.pressure[5..];
-    let jumps: Vec<f64> = p.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
-    let largest = jumps.iter().cloned().fold(0.0, f64::max);
-    let typical = p.iter().map(|v| v.abs()).sum::<f64>() / p.len() as f64;
-    println!(
-        "thin die wall: leak {leak:.2e} of the punch flux; pressure above the punch {typical:.3e} Pa, largest step-to-step change {largest:.2e} Pa"
-    );
-    assert!(leak < 5e-3, "{leak}");
-    assert!(largest < 0.2 * typical.max(1e-12), "{largest} vs {typical}");
+    let (h, speed) = (1e-3, 0.083);
+    for forcing in [Forcing::Interpolated, Forcing::VolumeFraction] {
+        let run = empty_die(h, 0.3, Some(2.0 * h), 17.3e-3, speed, 0.072, 1e-3, forcing);
+        let leak = run
+            .mouth_flux
+            .iter()
+            .map(|q| (q / run.punch_flux - 1.0).abs())
+            .fold(0.0, f64::max);
+        let settled = &run.pressure[12..];
+        let mean = settled.iter().sum::<f64>() / settled.len() as f64;
+        let swing = settled.iter().map(|p| (p - mean).abs()).fold(0.0, f64::max);
+        let start_up = run.pressure[0].abs();
+        println!(
+            "thin die wall, {forcing:?}: leak {leak:.2e} of the punch flux; mouth pressure {mean:.2e} Pa, largest deviation while uncovering {swing:.2e} Pa (ρU² = {:.2e} Pa, start-up {start_up:.2e} Pa)",
+            speed * speed
+        );
+        assert!(leak < 5e-3, "{forcing:?}: {leak}");
+        assert!(swing < speed * speed, "{forcing:?}: {swing}");
+    }
+}
+
+/// Gas sealed in a closed container while a piston inside it moves has no incompressible
+/// solution: the step stops with an error that says so, never with a silent blow-up.
+#[test]
+fn sealed_pocket_with_a_moving_wall_is_an_error() {
+    let h = 1e-3;
+    let mut b = [Boundary::wall(); 6];
+    b[5] = Boundary::PressureOutlet { pressure: 0.0 };
+    let grid = Grid::new([16, 16, 16], h, [0.0; 3], b).unwrap();
+    let mut gas = GasSolver::new(fluid(grid, 1.0, 1.8e-5, Vec3::zeros())).unwrap();
+    let centre = Vec3::repeat(8e-3);
+    let cavity = Shape::Box {
+        half_extents: Vec3::repeat(4.3e-3),
+    }
+    .transformed(Default::default(), centre);
+    let container = Wall::new(Shape::Complement(Box::new(cavity)), 0);
+    let piston = Wall::new(
+        Shape::Box {
+            half_extents: Vec3::new(4.3e-3, 4.3e-3, 1.5e-3),
+        }
+        .transformed(Default::default(), centre - Vec3::new(0.0, 0.0, 2.5e-3)),
+        0,
+    )
+    .moving(Motion::Linear {
+        velocity: Vec3::new(0.0, 0.0, 0.1),
+        start: 0.0,
+        stop: f64::INFINITY,
+    });
+    gas.set_walls(vec![container, piston]);
+    let e = (0..5)
+        .find_map(|_| gas.step(&NO_PARTICLES, 1e-3, &mut []).err())
+        .expect("a sealed, compressed pocket must be refused")
+        .to_string();
+    assert!(e.contains("pressure solve") && e.contains("no solution"), "{e}");
+    println!("{e}");
 }

@@ -3,16 +3,29 @@
 //!
 //! Every gas control volume — a cell, or the cube of side h centred on a face, which is the
 //! control volume of that face's velocity — gets a **solid fraction** α ∈ \[0, 1\], the part of
-//! its volume inside a wall. The momentum predictor's velocity u* is blended with the wall
-//! velocity U_B,
+//! its volume inside a wall. The cells' α sets the open volume of the void fraction. The
+//! momentum predictor's velocity u* is blended with the wall velocity U_B in the seed's form
 //!
-//!   u = (1 − α) u* + α U_B,   i.e. the force  f_IB = α ε ρ_f (U_B − u*)/Δt  \[N/m³\],
+//!   u = (1 − α) u_f + α U_B,   i.e. the force  f_IB = α ε ρ_f (U_B − u_f)/Δt  \[N/m³\],
 //!
-//! and the projection corrects only the gas part, u = u** − (1 − α) a ∇φ, so the velocity in a
-//! wall stays the wall's own and the mixture velocity (gas in the gas, wall velocity in the
-//! walls) is discretely divergence-free: a descending punch draws exactly its swept volume
-//! through every plane above it. Control volumes of cells whose six faces are all solid are
-//! left out of the pressure solve.
+//! in one of two ways ([`Forcing`]):
+//!
+//! * **volume fraction** (the seed's): α the face's solid fraction, u_f its own predictor.
+//!   Simple and smooth in time, but the no-slip wall sits where α first reaches 1 when the
+//!   step is small: up to half a cell off (first order, 3–14 % L2 error in Poiseuille flow at
+//!   20 cells, tests/f_ibm.rs);
+//! * **interpolated** (default, Fadlun et al. 2000): faces whose centre lies in a wall take
+//!   U_B (α = 1); the first gas face next to them takes the linear profile through U_B at the
+//!   wall and the predictor u_f of its neighbour one cell farther out along the axis closest to
+//!   the wall normal, α = h/(d + h) with d the distance to the wall along that axis. The wall
+//!   is where the SDF puts it, at any sub-cell offset.
+//!
+//! In both, the projection corrects only the gas part of a face, u = u** − (1 − α_p) a ∇φ (α_p
+//! the face's α with volume fractions, 0 or 1 with interpolation), so the velocity in a wall
+//! stays the wall's own and the mixture velocity (gas in the gas, wall velocity in the walls)
+//! is discretely divergence-free: a descending punch draws exactly its swept volume through
+//! every plane above it. Cells whose six faces are all solid are left out of the pressure
+//! solve.
 //!
 //! α from the SDF: a control volume whose centre is farther than L·(√3/2)·h from the surface
 //! (L the Lipschitz bound of φ: 1 for exact distance functions, √3 for sampled fields) is
@@ -71,7 +84,7 @@ fn volume_below(m: [f64; 3], alpha: f64) -> f64 {
 pub fn cube_solid_fraction(value: f64, gradient: Vec3, h: f64) -> f64 {
     let m = gradient.abs();
     let s = m.x + m.y + m.z;
-    if !(s > 1e-300) {
+    if s.is_nan() || s <= 1e-300 {
         return if value > 0.0 { 1.0 } else { 0.0 };
     }
     let mut sorted = [m.x / s, m.y / s, m.z / s];
@@ -100,12 +113,7 @@ impl Solid<'_> {
         best
     }
 
-    /// Solid fraction of the cube of side `h` centred at `c`, and the wall deepest at `c`.
-    fn fraction(&self, c: &Vec3, h: f64, subdivisions: u32) -> (f64, usize) {
-        let (e, w) = self.evaluate(c);
-        (self.fraction_from(c, h, subdivisions, e), w)
-    }
-
+    /// Solid fraction of the cube of side `h` centred at `c`, where the walls give `e`.
     fn fraction_from(&self, c: &Vec3, h: f64, subdivisions: u32, e: Evaluation) -> f64 {
         let reach = 0.5 * 3f64.sqrt() * h * self.lipschitz;
         if e.value >= reach {
@@ -115,7 +123,24 @@ impl Solid<'_> {
             return 0.0;
         }
         if subdivisions == 0 {
-            return cube_solid_fraction(e.value, e.gradient, h);
+            if self.walls.len() == 1 {
+                return cube_solid_fraction(e.value, e.gradient, h);
+            }
+            // Walls that touch without overlapping (a punch in its die) fill the leaf
+            // together: their fractions add (overlaps are clipped at 1).
+            let total: f64 = self
+                .walls
+                .iter()
+                .map(|w| {
+                    let e = w.evaluate(c);
+                    if e.value <= -reach {
+                        0.0
+                    } else {
+                        cube_solid_fraction(e.value, e.gradient, h)
+                    }
+                })
+                .sum();
+            return total.min(1.0);
         }
         let q = 0.25 * h;
         let mut sum = 0.0;
@@ -132,34 +157,95 @@ impl Solid<'_> {
 /// No wall holds this control volume.
 pub const NO_WALL: u16 = u16::MAX;
 
+/// How the wall velocity is imposed on the gas faces near a wall.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Forcing {
+    /// u = (1 − α) u* + α U_B with α the face's solid fraction (the seed's form).
+    VolumeFraction,
+    /// Faces inside walls take U_B, the first gas faces the linear profile through the wall
+    /// (second-order wall position; the default).
+    Interpolated,
+}
+
+/// What the forcing does to one face.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaceRole {
+    /// Gas: the predictor's value (blended with U_B by α under volume-fraction forcing).
+    Open,
+    /// Inside a wall: U_B, no pressure correction.
+    Solid,
+    /// First gas face by a wall: u = U_B + (1 − w)(u*_partner − U_B), w = h/(d + h).
+    Forced {
+        /// The face one cell farther from the wall \[index\].
+        partner: u32,
+        /// w \[-\].
+        wall_weight: f64,
+    },
+}
+
 /// The control volumes of one kind: the faces normal to axis 0, 1, 2, or the cells (3).
 const KINDS: usize = 4;
 const CELLS: usize = 3;
 
-/// Solid fractions and wall velocities of every gas control volume, kept up to date as the
-/// walls move.
+/// φ at a face centre and the way to the nearest wall surface from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Probe {
+    /// φ of the deepest wall at the centre \[m\] (−∞ with no wall near).
+    phi: f64,
+    /// ±(b + 1): the axis b closest to the wall normal and the direction along it towards
+    /// the surface (for a centre in the gas, into the wall; inside a wall, out of it).
+    step: i8,
+    /// Distance to the surface along that axis, |φ| / |n_b| \[m\].
+    distance: f64,
+}
+
+const FAR: Probe = Probe {
+    phi: f64::NEG_INFINITY,
+    step: 0,
+    distance: f64::INFINITY,
+};
+
+/// What one evaluation of a control volume gives.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    alpha: f64,
+    owner: usize,
+    velocity: Vec3,
+    probe: Probe,
+}
+
+/// Solid fractions, wall velocities and the forcing of every gas control volume, kept up to
+/// date as the walls move.
 #[derive(Debug, Clone)]
 pub struct ImmersedBoundary {
     /// The walls (the same as the particles').
     pub walls: Vec<Wall>,
+    /// How the wall velocity is imposed.
+    pub forcing: Forcing,
     /// Times each cut control volume is split into 2³ (0: one plane per control volume).
     pub subdivisions: u32,
     /// α of the faces normal to x, y, z, and of the cells \[-\].
     pub solid: [Vec<f64>; KINDS],
     /// Wall velocity along the face normal at the faces normal to x, y, z \[m/s\].
     pub wall_velocity: [Vec<f64>; 3],
-    /// The wall deepest at each face centre, where α > 0 ([`NO_WALL`] elsewhere).
+    /// The wall deepest at each face centre, where it is within two cells ([`NO_WALL`]
+    /// elsewhere).
     pub owner: [Vec<u16>; 3],
+    /// The forcing of each face (interpolated forcing; all `Open` or `Solid` by α otherwise).
+    pub role: [Vec<FaceRole>; 3],
     /// Whether each cell is left out of the pressure solve (all six faces solid).
     pub excluded: Vec<bool>,
     /// Time of the placement \[s\].
     pub time: f64,
-    /// Wall time spent on updates.
+    /// Wall time spent on placements.
     pub update_time: Duration,
-    /// Control volumes re-evaluated at the last update (cut ones count once).
+    /// Control volumes re-evaluated at the last update.
     pub last_update_volumes: usize,
+    probe: [Vec<Probe>; 3],
     static_solid: [Vec<f64>; KINDS],
     static_owner: [Vec<u16>; 3],
+    static_probe: [Vec<Probe>; 3],
+    static_role: [Vec<FaceRole>; 3],
     /// Index boxes (per kind) re-evaluated at the last update for the moving walls.
     moving_boxes: Vec<[IndexBox; KINDS]>,
     grid: Grid,
@@ -176,6 +262,16 @@ struct IndexBox {
 impl IndexBox {
     fn count(&self) -> usize {
         (0..3).map(|a| self.hi[a].saturating_sub(self.lo[a])).product()
+    }
+
+    fn for_each(&self, mut f: impl FnMut([usize; 3])) {
+        for k in self.lo[2]..self.hi[2] {
+            for j in self.lo[1]..self.hi[1] {
+                for i in self.lo[0]..self.hi[0] {
+                    f([i, j, k]);
+                }
+            }
+        }
     }
 }
 
@@ -204,56 +300,74 @@ fn flat(dims: [usize; 3], idx: [usize; 3]) -> usize {
 impl ImmersedBoundary {
     /// The walls on `grid` at time `t` \[s\]. `None` when no wall reaches into the box and none
     /// moves (the scene needs no immersed boundary).
-    pub fn new(grid: &Grid, walls: Vec<Wall>, subdivisions: u32, t: f64) -> Option<Self> {
+    pub fn new(grid: &Grid, walls: Vec<Wall>, forcing: Forcing, subdivisions: u32, t: f64) -> Option<Self> {
         if walls.is_empty() {
             return None;
         }
         let started = Instant::now();
         let lipschitz = walls
             .iter()
-            .map(|w| if w.shape.finest_sample_spacing().is_some() { 3f64.sqrt() } else { 1.0 })
-            .fold(1.0, f64::max);
-        let static_walls: Vec<&Wall> = walls.iter().filter(|w| w.motion.is_static()).collect();
-        let mut static_solid: [Vec<f64>; KINDS] = std::array::from_fn(|k| vec![0.0; dims_of(grid, k).iter().product()]);
-        let mut static_owner: [Vec<u16>; 3] = std::array::from_fn(|k| vec![NO_WALL; grid.face_count(k)]);
-        if !static_walls.is_empty() {
-            let index: Vec<usize> = (0..walls.len()).filter(|&w| walls[w].motion.is_static()).collect();
-            let solid = Solid {
-                walls: static_walls.iter().map(|w| PlacedWall::at(w, t)).collect(),
-                lipschitz,
-            };
-            for kind in 0..KINDS {
-                let dims = dims_of(grid, kind);
-                let whole = IndexBox { lo: [0; 3], hi: dims };
-                let values = evaluate_box(grid, &solid, kind, whole, subdivisions);
-                for (i, (alpha, w, _)) in values.into_iter().enumerate() {
-                    static_solid[kind][i] = alpha;
-                    if kind < 3 && alpha > 0.0 {
-                        static_owner[kind][i] = index[w] as u16;
-                    }
+            .map(|w| {
+                if w.shape.finest_sample_spacing().is_some() {
+                    3f64.sqrt()
+                } else {
+                    1.0
                 }
-            }
-        }
-        let any_moving = walls.iter().any(|w| !w.motion.is_static());
-        if !any_moving && !reaches_into_box(grid, &static_solid) {
-            return None;
-        }
+            })
+            .fold(1.0, f64::max);
         let mut ibm = ImmersedBoundary {
-            solid: static_solid.clone(),
+            solid: std::array::from_fn(|k| vec![0.0; dims_of(grid, k).iter().product()]),
             wall_velocity: std::array::from_fn(|k| vec![0.0; grid.face_count(k)]),
-            owner: static_owner.clone(),
+            owner: std::array::from_fn(|k| vec![NO_WALL; grid.face_count(k)]),
+            role: std::array::from_fn(|k| vec![FaceRole::Open; grid.face_count(k)]),
             excluded: Vec::new(),
             time: t,
             update_time: Duration::ZERO,
             last_update_volumes: 0,
-            static_solid,
-            static_owner,
+            probe: std::array::from_fn(|k| vec![FAR; grid.face_count(k)]),
+            static_solid: Default::default(),
+            static_owner: Default::default(),
+            static_probe: Default::default(),
+            static_role: Default::default(),
             moving_boxes: Vec::new(),
             grid: grid.clone(),
             lipschitz,
-            walls,
+            forcing,
             subdivisions,
+            walls,
         };
+        let fixed: Vec<usize> = (0..ibm.walls.len())
+            .filter(|&w| ibm.walls[w].motion.is_static())
+            .collect();
+        if !fixed.is_empty() {
+            let solid = Solid {
+                walls: fixed.iter().map(|&w| PlacedWall::at(&ibm.walls[w], t)).collect(),
+                lipschitz,
+            };
+            let whole: [IndexBox; KINDS] = std::array::from_fn(|kind| IndexBox {
+                lo: [0; 3],
+                hi: dims_of(grid, kind),
+            });
+            let samples: Vec<Vec<Sample>> = whole
+                .iter()
+                .enumerate()
+                .map(|(kind, b)| evaluate_box(grid, &solid, kind, *b, subdivisions))
+                .collect();
+            for (kind, values) in samples.into_iter().enumerate() {
+                ibm.store(kind, whole[kind], &values, &fixed);
+            }
+            for (a, b) in whole.iter().take(3).enumerate() {
+                ibm.assign_roles(a, *b);
+            }
+        }
+        let any_moving = ibm.walls.iter().any(|w| !w.motion.is_static());
+        if !any_moving && !reaches_into_box(grid, &ibm.solid) {
+            return None;
+        }
+        ibm.static_solid = ibm.solid.clone();
+        ibm.static_owner = ibm.owner.clone();
+        ibm.static_probe = ibm.probe.clone();
+        ibm.static_role = ibm.role.clone();
         ibm.place_moving(t);
         ibm.update_time = started.elapsed();
         Some(ibm)
@@ -267,6 +381,77 @@ impl ImmersedBoundary {
         self.update_time += started.elapsed();
     }
 
+    /// Writes the samples of box `b` of `kind`; `index` maps the evaluated walls to the list.
+    fn store(&mut self, kind: usize, b: IndexBox, values: &[Sample], index: &[usize]) {
+        let dims = dims_of(&self.grid, kind);
+        let mut n = 0;
+        b.for_each(|idx| {
+            let f = flat(dims, idx);
+            let v = values[n];
+            n += 1;
+            self.solid[kind][f] = v.alpha;
+            if kind < 3 {
+                // The nearest wall's velocity wherever a face may be forced by it.
+                let near = v.alpha > 0.0 || v.probe.distance < 2.0 * self.grid.spacing;
+                self.owner[kind][f] = if near { index[v.owner] as u16 } else { NO_WALL };
+                self.wall_velocity[kind][f] = if near { v.velocity[kind] } else { 0.0 };
+                self.probe[kind][f] = v.probe;
+            }
+        });
+    }
+
+    /// The role of every face of box `b` normal to `a` from the probes.
+    fn assign_roles(&mut self, a: usize, b: IndexBox) {
+        let dims = self.grid.face_dims(a);
+        b.for_each(|idx| {
+            let f = flat(dims, idx);
+            self.role[a][f] = match self.forcing {
+                Forcing::VolumeFraction => {
+                    if self.solid[a][f] >= 1.0 {
+                        FaceRole::Solid
+                    } else {
+                        FaceRole::Open
+                    }
+                }
+                Forcing::Interpolated => self.interpolated_role(a, dims, idx),
+            };
+        });
+    }
+
+    fn interpolated_role(&self, a: usize, dims: [usize; 3], idx: [usize; 3]) -> FaceRole {
+        let f = flat(dims, idx);
+        let p = self.probe[a][f];
+        if p.phi >= 0.0 {
+            return FaceRole::Solid;
+        }
+        if p.step == 0 || p.distance >= self.grid.spacing {
+            return FaceRole::Open;
+        }
+        let axis = (p.step.unsigned_abs() - 1) as usize;
+        let towards = p.step.signum() as isize;
+        let at = |offset: isize| -> Option<usize> {
+            let mut x = idx;
+            let v = x[axis] as isize + offset;
+            if v < 0 || v >= dims[axis] as isize {
+                return None;
+            }
+            x[axis] = v as usize;
+            Some(flat(dims, x))
+        };
+        match (at(towards), at(-towards)) {
+            (Some(wall_side), Some(partner))
+                if self.probe[a][wall_side].phi >= 0.0 && self.probe[a][partner].phi < 0.0 =>
+            {
+                let h = self.grid.spacing;
+                FaceRole::Forced {
+                    partner: partner as u32,
+                    wall_weight: h / (p.distance + h),
+                }
+            }
+            _ => FaceRole::Open,
+        }
+    }
+
     fn place_moving(&mut self, t: f64) {
         self.time = t;
         let grid = self.grid.clone();
@@ -276,56 +461,62 @@ impl ImmersedBoundary {
             }
         }
         self.last_update_volumes = 0;
-        let solid = Solid {
-            walls: self.walls.iter().map(|w| PlacedWall::at(w, t)).collect(),
-            lipschitz: self.lipschitz,
-        };
         let moving: Vec<usize> = (0..self.walls.len())
             .filter(|&w| !self.walls[w].motion.is_static())
             .collect();
-        for &w in &moving {
-            let bounds = solid.walls[w].surface_bounds();
+        if !moving.is_empty() {
+            let placed: Vec<PlacedWall<'_>> = self.walls.iter().map(|w| PlacedWall::at(w, t)).collect();
             let margin = self.lipschitz * grid.spacing;
-            let boxes: [IndexBox; KINDS] = std::array::from_fn(|kind| index_box(&grid, kind, &bounds, margin));
-            for (kind, b) in boxes.iter().enumerate() {
-                let values = evaluate_box(&grid, &solid, kind, *b, self.subdivisions);
-                self.last_update_volumes += values.len();
-                let dims = dims_of(&grid, kind);
-                let mut n = 0;
-                for k in b.lo[2]..b.hi[2] {
-                    for j in b.lo[1]..b.hi[1] {
-                        for i in b.lo[0]..b.hi[0] {
-                            let f = flat(dims, [i, j, k]);
-                            let (alpha, owner, velocity) = values[n];
-                            n += 1;
-                            self.solid[kind][f] = alpha;
-                            if kind < 3 {
-                                self.owner[kind][f] = if alpha > 0.0 { owner as u16 } else { NO_WALL };
-                                self.wall_velocity[kind][f] = if alpha > 0.0 { velocity[kind] } else { 0.0 };
-                            }
-                        }
-                    }
+            let boxes: Vec<[IndexBox; KINDS]> = moving
+                .iter()
+                .map(|&w| {
+                    let bounds = placed[w].surface_bounds();
+                    std::array::from_fn(|kind| index_box(&grid, kind, &bounds, margin))
+                })
+                .collect();
+            let solid = Solid {
+                walls: placed,
+                lipschitz: self.lipschitz,
+            };
+            let all: Vec<usize> = (0..self.walls.len()).collect();
+            let samples: Vec<Vec<Vec<Sample>>> = boxes
+                .iter()
+                .map(|bs| {
+                    bs.iter()
+                        .enumerate()
+                        .map(|(kind, b)| evaluate_box(&grid, &solid, kind, *b, self.subdivisions))
+                        .collect()
+                })
+                .collect();
+            drop(solid);
+            for (bs, values) in boxes.iter().zip(samples) {
+                for (kind, v) in values.iter().enumerate() {
+                    self.last_update_volumes += v.len();
+                    self.store(kind, bs[kind], v, &all);
                 }
             }
-            self.moving_boxes.push(boxes);
+            for bs in &boxes {
+                for (a, b) in bs.iter().take(3).enumerate() {
+                    self.assign_roles(a, *b);
+                }
+            }
+            self.moving_boxes = boxes;
         }
-        self.excluded = excluded_cells(&grid, &self.solid);
+        self.excluded = excluded_cells(&grid, &self.role);
     }
 
     fn restore_static(&mut self, kind: usize, b: IndexBox) {
         let dims = dims_of(&self.grid, kind);
-        for k in b.lo[2]..b.hi[2] {
-            for j in b.lo[1]..b.hi[1] {
-                for i in b.lo[0]..b.hi[0] {
-                    let f = flat(dims, [i, j, k]);
-                    self.solid[kind][f] = self.static_solid[kind][f];
-                    if kind < 3 {
-                        self.owner[kind][f] = self.static_owner[kind][f];
-                        self.wall_velocity[kind][f] = 0.0;
-                    }
-                }
+        b.for_each(|idx| {
+            let f = flat(dims, idx);
+            self.solid[kind][f] = self.static_solid[kind][f];
+            if kind < 3 {
+                self.owner[kind][f] = self.static_owner[kind][f];
+                self.wall_velocity[kind][f] = 0.0;
+                self.probe[kind][f] = self.static_probe[kind][f];
+                self.role[kind][f] = self.static_role[kind][f];
             }
-        }
+        });
     }
 
     /// α of the cells \[-\].
@@ -336,6 +527,44 @@ impl ImmersedBoundary {
     /// Number of cells left out of the pressure solve.
     pub fn excluded_count(&self) -> usize {
         self.excluded.iter().filter(|&&e| e).count()
+    }
+
+    /// Whether face `f` normal to `a` lies in a wall (it carries U_B and no correction).
+    #[inline]
+    pub fn is_solid_face(&self, a: usize, f: usize) -> bool {
+        self.role[a][f] == FaceRole::Solid
+    }
+
+    /// Imposes the walls on the predictor `u` of the faces normal to `a` for which `solved`
+    /// holds, and scales the correction coefficients `coefficient` of the projection by the
+    /// open part of each face (solid faces get none).
+    pub fn force(&self, a: usize, u: &mut [f64], coefficient: &mut [f64], solved: impl Fn(usize) -> bool) {
+        let predictor = u.to_vec();
+        for f in 0..u.len() {
+            let u_wall = self.wall_velocity[a][f];
+            match self.role[a][f] {
+                FaceRole::Solid => {
+                    coefficient[f] = 0.0;
+                    if solved(f) {
+                        u[f] = u_wall;
+                    }
+                }
+                FaceRole::Open => {
+                    let alpha = self.solid[a][f];
+                    if self.forcing == Forcing::VolumeFraction && alpha > 0.0 {
+                        coefficient[f] *= 1.0 - alpha;
+                        if solved(f) {
+                            u[f] = (1.0 - alpha) * predictor[f] + alpha * u_wall;
+                        }
+                    }
+                }
+                FaceRole::Forced { partner, wall_weight } => {
+                    if solved(f) {
+                        u[f] = u_wall + (1.0 - wall_weight) * (predictor[partner as usize] - u_wall);
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -354,8 +583,8 @@ fn reaches_into_box(grid: &Grid, solid: &[Vec<f64>; KINDS]) -> bool {
     })
 }
 
-/// Cells whose six faces are all wholly solid.
-fn excluded_cells(grid: &Grid, solid: &[Vec<f64>; KINDS]) -> Vec<bool> {
+/// Cells whose six faces are all in walls.
+fn excluded_cells(grid: &Grid, role: &[Vec<FaceRole>; 3]) -> Vec<bool> {
     let [nx, ny, nz] = grid.cells;
     let mut out = vec![false; grid.cell_count()];
     for k in 0..nz {
@@ -364,7 +593,8 @@ fn excluded_cells(grid: &Grid, solid: &[Vec<f64>; KINDS]) -> Vec<bool> {
                 out[grid.cell(i, j, k)] = (0..3).all(|a| {
                     let mut hi = [i, j, k];
                     hi[a] += 1;
-                    solid[a][grid.face(a, i, j, k)] >= 1.0 && solid[a][grid.face(a, hi[0], hi[1], hi[2])] >= 1.0
+                    role[a][grid.face(a, i, j, k)] == FaceRole::Solid
+                        && role[a][grid.face(a, hi[0], hi[1], hi[2])] == FaceRole::Solid
                 });
             }
         }
@@ -386,30 +616,58 @@ fn index_box(grid: &Grid, kind: usize, bounds: &Aabb, margin: f64) -> IndexBox {
         let to_index = |x: f64| (x - grid.origin[a]) / h - shift;
         let l = to_index(bounds.min[a] - grow).floor();
         let u = to_index(bounds.max[a] + grow).ceil();
-        let clip = |v: f64| if v.is_nan() { 0 } else { v.clamp(0.0, dims[a] as f64) as usize };
+        let clip = |v: f64| {
+            if v.is_nan() {
+                0
+            } else {
+                v.clamp(0.0, dims[a] as f64) as usize
+            }
+        };
         lo[a] = if bounds.min[a].is_finite() { clip(l) } else { 0 };
-        hi[a] = if bounds.max[a].is_finite() { clip(u + 1.0) } else { dims[a] };
+        hi[a] = if bounds.max[a].is_finite() {
+            clip(u + 1.0)
+        } else {
+            dims[a]
+        };
     }
     IndexBox { lo, hi }
 }
 
-/// (α, deepest wall, its velocity at the centre) of every control volume of `b`, in index
-/// order, evaluated in parallel over planes.
-fn evaluate_box(grid: &Grid, solid: &Solid<'_>, kind: usize, b: IndexBox, subdivisions: u32) -> Vec<(f64, usize, Vec3)> {
+/// The samples of every control volume of `b`, in index order, evaluated in parallel over
+/// planes.
+fn evaluate_box(grid: &Grid, solid: &Solid<'_>, kind: usize, b: IndexBox, subdivisions: u32) -> Vec<Sample> {
     if b.count() == 0 {
         return Vec::new();
     }
     let h = grid.spacing;
-    let planes: Vec<Vec<(f64, usize, Vec3)>> = (b.lo[2]..b.hi[2])
+    let planes: Vec<Vec<Sample>> = (b.lo[2]..b.hi[2])
         .into_par_iter()
         .map(|k| {
             let mut out = Vec::with_capacity((b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]));
             for j in b.lo[1]..b.hi[1] {
                 for i in b.lo[0]..b.hi[0] {
                     let c = centre_of(grid, kind, [i, j, k]);
-                    let (alpha, w) = solid.fraction(&c, h, subdivisions);
+                    let (e, w) = solid.evaluate(&c);
+                    let alpha = solid.fraction_from(&c, h, subdivisions, e);
                     let alpha = if alpha > 1.0 - 1e-12 { 1.0 } else { alpha };
-                    out.push((alpha, w, solid.walls[w].velocity_at(&c)));
+                    let n = e.gradient;
+                    let axis = n.iamax();
+                    let towards = if (n[axis] > 0.0) == (e.value < 0.0) { 1 } else { -1 };
+                    let probe = if n[axis] != 0.0 && e.value.is_finite() {
+                        Probe {
+                            phi: e.value,
+                            step: towards * (axis as i8 + 1),
+                            distance: e.value.abs() / n[axis].abs(),
+                        }
+                    } else {
+                        Probe { phi: e.value, ..FAR }
+                    };
+                    out.push(Sample {
+                        alpha,
+                        owner: w,
+                        velocity: solid.walls[w].velocity_at(&c),
+                        probe,
+                    });
                 }
             }
             out
@@ -492,7 +750,8 @@ mod tests {
         let sphere_volume = 4.0 / 3.0 * PI * radius.powi(3);
         let half = Vec3::new(0.31, 0.22, 0.17);
         let box_volume = 8.0 * half.x * half.y * half.z;
-        let rotation = nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(Vec3::new(1.0, 2.0, 3.0)), 0.6);
+        let rotation =
+            nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(Vec3::new(1.0, 2.0, 3.0)), 0.6);
         let mut report = Vec::new();
         for subdivisions in 0..3 {
             let mut worst_sphere: f64 = 0.0;
@@ -505,7 +764,8 @@ mod tests {
                     (sphere, sphere_volume, &mut worst_sphere),
                     (cube, box_volume, &mut worst_box),
                 ] {
-                    let ibm = ImmersedBoundary::new(&g, vec![wall], subdivisions, 0.0).unwrap();
+                    let ibm =
+                        ImmersedBoundary::new(&g, vec![wall], Forcing::VolumeFraction, subdivisions, 0.0).unwrap();
                     let v: f64 = ibm.cell_solid().iter().sum::<f64>() * h * h * h;
                     *worst = worst.max((v / exact - 1.0).abs());
                 }
@@ -515,10 +775,19 @@ mod tests {
         println!("solid volume relative errors (subdivisions, sphere, rotated box): {report:?}");
         // Measured: sphere (R = 5.9 h) 0.74 %, 0.18 %, 0.045 %; rotated box 1.9 %, 0.43 %,
         // 0.11 %: second order in the leaf size (each subdivision divides the error by 4).
-        assert!(report[0].1 < 1e-2 && report[1].1 < 2.5e-3 && report[2].1 < 7e-4, "{report:?}");
-        assert!(report[0].2 < 2.5e-2 && report[1].2 < 6e-3 && report[2].2 < 1.6e-3, "{report:?}");
+        assert!(
+            report[0].1 < 1e-2 && report[1].1 < 2.5e-3 && report[2].1 < 7e-4,
+            "{report:?}"
+        );
+        assert!(
+            report[0].2 < 2.5e-2 && report[1].2 < 6e-3 && report[2].2 < 1.6e-3,
+            "{report:?}"
+        );
         for w in report.windows(2) {
-            assert!(w[0].1 / w[1].1 > 3.5 && w[0].2 / w[1].2 > 3.5, "order below 2: {report:?}");
+            assert!(
+                w[0].1 / w[1].1 > 3.5 && w[0].2 / w[1].2 > 3.5,
+                "order below 2: {report:?}"
+            );
         }
     }
 
@@ -528,15 +797,18 @@ mod tests {
         let h = 0.1;
         let g = grid(10, h, [0.0; 3]);
         let floor = Wall::plane([0.0, 0.0, 0.2], [0.0, 0.0, 1.0], 0).unwrap();
-        let ball = Wall::new(Shape::Sphere { radius: 0.15 }.transformed(Default::default(), Vec3::new(0.3, 0.55, 0.65)), 0)
-            .moving(Motion::Linear {
-                velocity: Vec3::new(1.0, 0.0, 0.0),
-                start: 0.0,
-                stop: f64::INFINITY,
-            });
-        let mut ibm = ImmersedBoundary::new(&g, vec![floor.clone(), ball], 2, 0.0).unwrap();
+        let ball = Wall::new(
+            Shape::Sphere { radius: 0.15 }.transformed(Default::default(), Vec3::new(0.3, 0.55, 0.65)),
+            0,
+        )
+        .moving(Motion::Linear {
+            velocity: Vec3::new(1.0, 0.0, 0.0),
+            start: 0.0,
+            stop: f64::INFINITY,
+        });
+        let mut ibm = ImmersedBoundary::new(&g, vec![floor.clone(), ball], Forcing::Interpolated, 2, 0.0).unwrap();
         let volume = |ibm: &ImmersedBoundary| ibm.cell_solid().iter().sum::<f64>() * h * h * h;
-        let floor_only = ImmersedBoundary::new(&g, vec![floor], 2, 0.0).unwrap();
+        let floor_only = ImmersedBoundary::new(&g, vec![floor], Forcing::Interpolated, 2, 0.0).unwrap();
         let sphere = 4.0 / 3.0 * PI * 0.15f64.powi(3);
         for t in [0.0, 0.2, 0.4] {
             ibm.update(t);
@@ -562,13 +834,23 @@ mod tests {
     #[test]
     fn excluded_cells_and_no_ibm_when_walls_are_outside() {
         let g = grid(8, 0.1, [0.0; 3]);
-        let floor = Wall::plane([0.0, 0.0, 0.3], [0.0, 0.0, 1.0], 0).unwrap();
-        let ibm = ImmersedBoundary::new(&g, vec![floor], 1, 0.0).unwrap();
-        // Cells k = 0, 1 are solid, their top faces at z = 0.2 and 0.3 too; the face at
-        // z = 0.3 is half solid (its control volume straddles the plane): k = 0, 1 excluded.
+        let floor = Wall::plane([0.0, 0.0, 0.32], [0.0, 0.0, 1.0], 0).unwrap();
+        let ibm = ImmersedBoundary::new(&g, vec![floor.clone()], Forcing::VolumeFraction, 1, 0.0).unwrap();
+        // Cells k = 0, 1, 2 are solid; the face at z = 0.3 is 70 % solid (its control volume
+        // straddles the plane), so with volume fractions k = 0, 1 are excluded...
         assert_eq!(ibm.excluded_count(), 2 * 64);
-        assert!((ibm.solid[2][g.face(2, 4, 4, 3)] - 0.5).abs() < 1e-12);
+        assert!((ibm.solid[2][g.face(2, 4, 4, 3)] - 0.7).abs() < 1e-12);
+        // ...and with interpolation, which takes a face whose centre is in the wall as solid,
+        // k = 2 as well; the faces at z = 0.35 are the forced first gas faces, 0.03 from the
+        // wall: weight h/(d + h).
+        let ibm = ImmersedBoundary::new(&g, vec![floor], Forcing::Interpolated, 1, 0.0).unwrap();
+        assert_eq!(ibm.excluded_count(), 3 * 64);
+        let FaceRole::Forced { partner, wall_weight } = ibm.role[0][g.face(0, 4, 4, 3)] else {
+            panic!("{:?}", ibm.role[0][g.face(0, 4, 4, 3)]);
+        };
+        assert_eq!(partner as usize, g.face(0, 4, 4, 4));
+        assert!((wall_weight - 0.1 / 0.13).abs() < 1e-12);
         let outside = Wall::plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0).unwrap();
-        assert!(ImmersedBoundary::new(&g, vec![outside], 1, 0.0).is_none());
+        assert!(ImmersedBoundary::new(&g, vec![outside], Forcing::Interpolated, 1, 0.0).is_none());
     }
 }

@@ -11,5 +11,5 @@ pub mod solver;
 
 pub use coupling::DragLaw;
 pub use grid::{Boundary, Grid};
-pub use ibm::ImmersedBoundary;
+pub use ibm::{Forcing, ImmersedBoundary};
 pub use solver::{GasConfig, GasSolver, ParticleView, PressureSolver};

@@ -455,6 +455,21 @@ impl Multigrid {
                 } else {
                     inactive.zero(phi);
                 }
+                // The recurrence's residual must stay near the true one. Rounding alone
+                // separates them when a warm start is large against a small source (1e-4
+                // seen); a system without solution (gas cells cut off from every outlet with
+                // a net source) drives φ so far that the true residual is of order one.
+                fine.apply(phi, &mut q);
+                let true_res = rhs.iter().zip(&q).map(|(b, a)| (b - a) * (b - a)).sum::<f64>().sqrt() / norm_b;
+                if true_res.is_nan() || true_res > 1e-2 {
+                    return Err(DemError::Unstable {
+                        step: 0,
+                        stage: "pressure solve",
+                        detail: format!(
+                            "the pressure equation has no solution: true relative residual {true_res:.3e} after {it} iterations (gas cells cut off from every outlet with a net source, e.g. a pocket closed by walls)"
+                        ),
+                    });
+                }
                 return Ok(SolveReport {
                     iterations: it,
                     relative_residual: res,
@@ -466,7 +481,7 @@ impl Multigrid {
                     step: 0,
                     stage: "pressure solve",
                     detail: format!(
-                        "no convergence: relative residual {res:.3e} after {it} iterations (tolerance {tolerance:.1e})"
+                        "no convergence: relative residual {res:.3e} after {it} iterations (tolerance {tolerance:.1e}); if walls seal gas off from every outlet while its volume changes, the pressure equation has no solution"
                     ),
                 });
             }
@@ -638,7 +653,11 @@ fn lower_triplets(level: &Level, pin: f64, pinned: usize) -> Vec<faer::sparse::T
         for j in 0..ny {
             for i in 0..nx {
                 let c = i + nx * (j + ny * kk);
-                let d = if level.diag_eff[c] == 0.0 { 1.0 } else { level.diag_eff[c] };
+                let d = if level.diag_eff[c] == 0.0 {
+                    1.0
+                } else {
+                    level.diag_eff[c]
+                };
                 t.push(Triplet::new(c, c, d + if c == pinned { pin } else { 0.0 }));
                 let mut push = |nb: usize, k: f64| {
                     if nb != c {
@@ -700,9 +719,14 @@ impl CholeskySolver {
             inactive.zero(&mut rhs);
         }
         let pinned = (0..n).find(|&c| level.diag_eff[c] != 0.0).unwrap_or(0);
-        let pin = if singular { level.diag_eff[pinned].max(1e-300) } else { 0.0 };
-        let a = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &lower_triplets(level, pin, pinned))
-            .map_err(|e| DemError::invalid("pressure solver", format!("{e:?}"), "a valid sparse pattern"))?;
+        let pin = if singular {
+            level.diag_eff[pinned].max(1e-300)
+        } else {
+            0.0
+        };
+        let a =
+            faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &lower_triplets(level, pin, pinned))
+                .map_err(|e| DemError::invalid("pressure solver", format!("{e:?}"), "a valid sparse pattern"))?;
         let llt = faer::sparse::linalg::solvers::Llt::try_new_with_symbolic(
             self.symbolic.clone(),
             a.as_ref(),
@@ -854,7 +878,9 @@ mod tests {
             let n = level.len();
             let blocked = |c: usize| c % 8 < 3 && (c / 8) % 8 < 3 && c / 64 < 3;
             assert_eq!((0..n).filter(|&c| level.diag_eff[c] == 0.0).count(), 27);
-            let b: Vec<f64> = (0..n).map(|c| if blocked(c) { 5.0 } else { ((c * 31) % 17) as f64 - 8.0 }).collect();
+            let b: Vec<f64> = (0..n)
+                .map(|c| if blocked(c) { 5.0 } else { ((c * 31) % 17) as f64 - 8.0 })
+                .collect();
             let mut x_mg = vec![1.0; n];
             Multigrid::new(level.clone(), periodic)
                 .solve(&b, &mut x_mg, 1e-11, 200)

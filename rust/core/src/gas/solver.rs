@@ -22,7 +22,7 @@
 use crate::error::{require_positive, DemError, Result};
 use crate::gas::coupling::{stencil, DragLaw, Stencil};
 use crate::gas::grid::{Boundary, Grid};
-use crate::gas::ibm::ImmersedBoundary;
+use crate::gas::ibm::{Forcing, ImmersedBoundary};
 use crate::gas::poisson::{CholeskySolver, Level, Multigrid, SolveReport};
 use crate::walls::Wall;
 use crate::Vec3;
@@ -56,6 +56,8 @@ pub struct GasConfig {
     pub immersed_walls: bool,
     /// Times a control volume cut by a wall is split into 2³ for its solid fraction.
     pub wall_subdivisions: u32,
+    /// How the walls impose their velocity on the gas.
+    pub wall_forcing: Forcing,
 }
 
 /// The solver of the pressure equation.
@@ -86,6 +88,7 @@ impl GasConfig {
             pressure_solver: PressureSolver::MultigridCg,
             immersed_walls: true,
             wall_subdivisions: 1,
+            wall_forcing: Forcing::Interpolated,
         }
     }
 
@@ -252,7 +255,13 @@ impl GasSolver {
     /// Lets `walls` act on the gas as an immersed boundary, placed at the gas's time. A
     /// scene whose walls stay outside the box and do not move gets none.
     pub fn set_walls(&mut self, walls: Vec<Wall>) {
-        self.immersed = ImmersedBoundary::new(&self.config.grid, walls, self.config.wall_subdivisions, self.time);
+        self.immersed = ImmersedBoundary::new(
+            &self.config.grid,
+            walls,
+            self.config.wall_forcing,
+            self.config.wall_subdivisions,
+            self.time,
+        );
     }
 
     /// Void fraction of every cell from the particles (cloud-in-cell), floored at ε_min: per
@@ -379,7 +388,7 @@ impl GasSolver {
                 eps_old: &eps_old,
                 eps: &self.void_fraction,
             };
-            let walls = self.immersed.as_ref().map(|ibm| (&ibm.solid[a], &ibm.wall_velocity[a]));
+            let ibm = self.immersed.as_ref();
             let rows: Vec<(Vec<f64>, Vec<f64>)> = (0..dims[2])
                 .into_par_iter()
                 .map(|k| {
@@ -392,17 +401,9 @@ impl GasSolver {
                             let ef1 = field.face_eps(field.eps, lo, hi);
                             let kf = 0.5 * (lo.map_or(0.0, |c| k_cell[c]) + hi.map_or(0.0, |c| k_cell[c]));
                             let diag = ef1 * rho / dt + kf;
-                            // IBM: α of the face's control volume and the wall's velocity.
-                            let (alpha, u_wall) = walls.map_or((0.0, 0.0), |(s, w)| {
-                                let f = g.face(a, i, j, k);
-                                (s[f], w[f])
-                            });
-                            row_a[i + dims[0] * j] = (1.0 - alpha) * ef1 / diag;
-                            if !field.solved(a, idx) {
-                                continue;
-                            }
-                            if alpha >= 1.0 {
-                                row_u[i + dims[0] * j] = u_wall;
+                            row_a[i + dims[0] * j] = ef1 / diag;
+                            // Faces inside walls take the wall's velocity afterwards.
+                            if !field.solved(a, idx) || ibm.is_some_and(|b| b.is_solid_face(a, g.face(a, i, j, k))) {
                                 continue;
                             }
                             let ef0 = field.face_eps(field.eps_old, lo, hi);
@@ -415,12 +416,7 @@ impl GasSolver {
                                 + ef1 * rho * self.config.gravity[a]
                                 - ef1 * dpdx
                                 + kv;
-                            let u_star = rhs / diag;
-                            row_u[i + dims[0] * j] = if alpha > 0.0 {
-                                (1.0 - alpha) * u_star + alpha * u_wall
-                            } else {
-                                u_star
-                            };
+                            row_u[i + dims[0] * j] = rhs / diag;
                         }
                     }
                     (row_u, row_a)
@@ -436,6 +432,15 @@ impl GasSolver {
                         }
                     }
                 }
+            }
+            if let Some(ibm) = &self.immersed {
+                let (dims, n_a) = (g.face_dims(a), g.cells[a]);
+                let stride = [1, dims[0], dims[0] * dims[1]][a];
+                let periodic = g.periodic(a);
+                ibm.force(a, &mut us, &mut aa, |f| {
+                    let along = (f / stride) % dims[a];
+                    (along > 0 && along < n_a) || (periodic && along == 0)
+                });
             }
             outlet_and_periodic_faces(&g, a, &mut us, &mut aa);
             u_star[a] = us;
@@ -563,7 +568,7 @@ impl GasSolver {
         // Forces on the particles: drag with the new gas velocity, and −V ∇p.
         let t4 = Instant::now();
         let cell_u = cell_velocities(&g, &self.velocity);
-        let grad_p = pressure_gradient(&g, &self.pressure, self.immersed.as_ref().map(|i| &i.solid));
+        let grad_p = pressure_gradient(&g, &self.pressure, self.immersed.as_ref());
         forces
             .par_iter_mut()
             .zip(self.stencils.par_iter())
@@ -781,9 +786,9 @@ fn cell_velocities(g: &Grid, u: &[Vec<f64>; 3]) -> Vec<Vec3> {
 }
 
 /// Cell-centred ∇p by central differences (one-sided at box faces, using the outlet pressure
-/// half a cell away where there is one, and zero normal gradient at walls); faces wholly
-/// inside an immersed wall (α = 1 in `solid`) are skipped, the other face's gradient used.
-fn pressure_gradient(g: &Grid, p: &[f64], solid: Option<&[Vec<f64>; 4]>) -> Vec<Vec3> {
+/// half a cell away where there is one, and zero normal gradient at walls); faces inside an
+/// immersed wall are skipped, the other face's gradient used.
+fn pressure_gradient(g: &Grid, p: &[f64], solid: Option<&ImmersedBoundary>) -> Vec<Vec3> {
     let h = g.spacing;
     let mut out = vec![Vec3::zeros(); g.cell_count()];
     for k in 0..g.cells[2] {
@@ -811,7 +816,7 @@ fn pressure_gradient(g: &Grid, p: &[f64], solid: Option<&[Vec<f64>; 4]>) -> Vec<
                     out[c][a] = match solid {
                         None => 0.5 * (g_lo + g_hi),
                         Some(s) => {
-                            let closed = |x: [usize; 3]| s[a][g.face(a, x[0], x[1], x[2])] >= 1.0;
+                            let closed = |x: [usize; 3]| s.is_solid_face(a, g.face(a, x[0], x[1], x[2]));
                             match (closed(idx), closed(hi)) {
                                 (false, false) => 0.5 * (g_lo + g_hi),
                                 (true, false) => g_hi,
