@@ -58,7 +58,13 @@ class DemSystem:
     def gas_fields(
         self,
     ) -> (
-        tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | None
+        tuple[
+            npt.NDArray[np.float64],
+            npt.NDArray[np.float64],
+            npt.NDArray[np.float64],
+            npt.NDArray[np.float64],
+        ]
+        | None
     ): ...
     def gas_stats(self) -> dict[str, Any] | None: ...
     @property

@@ -110,6 +110,16 @@ class Gas:
         pressure_solver: ``"multigrid"`` (conjugate gradients preconditioned by a multigrid
             V-cycle, warm-started; the default) or ``"cholesky"`` (faer's sparse direct solver,
             exact but far slower beyond ~10⁴ cells).
+        immersed_walls: whether the scene's walls act on the gas as an immersed boundary
+            (SPEC §4.2; default True). Walls that stay outside the box and do not move cost
+            nothing either way.
+        wall_forcing: ``"interpolated"`` (faces inside walls take the wall velocity, the first
+            gas faces the linear profile through the wall: second order, the default) or
+            ``"volume_fraction"`` (the seed's u = (1 − α) u + α U_B with α the face's solid
+            fraction: first order, the wall up to half a cell off, but smoother in time).
+        wall_subdivisions: times a control volume cut by a wall is split into 2³ for its solid
+            fraction (0–4; default 1: spheres to 0.2 %, rotated boxes to 0.4 % at 6 cells per
+            radius).
     """
 
     cells: Sequence[int]
@@ -125,6 +135,9 @@ class Gas:
     two_way: bool = True
     max_step: float = 1e-4
     pressure_solver: str = "multigrid"
+    immersed_walls: bool = True
+    wall_forcing: str = "interpolated"
+    wall_subdivisions: int = 1
 
     def __post_init__(self) -> None:
         cells = tuple(self.cells)
@@ -168,6 +181,14 @@ class Gas:
             raise InputError(
                 f"invalid gas.pressure_solver: {self.pressure_solver!r} (allowed: 'multigrid' or 'cholesky')"
             )
+        if self.wall_forcing not in ("interpolated", "volume_fraction"):
+            raise InputError(
+                f"invalid gas.wall_forcing: {self.wall_forcing!r} "
+                "(allowed: 'interpolated' or 'volume_fraction')"
+            )
+        s = self.wall_subdivisions
+        if not (isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= 4):
+            raise InputError(f"invalid gas.wall_subdivisions: {s!r} (allowed: an integer 0 to 4)")
 
     @classmethod
     def box(
@@ -223,6 +244,9 @@ class Gas:
             500,
             bool(self.two_way),
             self.pressure_solver,
+            bool(self.immersed_walls),
+            int(self.wall_subdivisions),
+            self.wall_forcing,
         )
 
     def describe(self) -> str:
@@ -232,4 +256,9 @@ class Gas:
         return (
             f"gas: {c[0]}×{c[1]}×{c[2]} = {n} cells of {self.cell_size * 1e3:.3g} mm, "
             f"{'two' if self.two_way else 'one'}-way, {self.drag} drag"
+            + (
+                f", walls immersed ({self.wall_forcing.replace('_', ' ')})"
+                if self.immersed_walls
+                else ""
+            )
         )

@@ -305,18 +305,21 @@ class Simulation:
         return self._gas
 
     def gas_fields(self) -> dict[str, FloatArray] | None:
-        """The gas now, cell-centred, indexed [i, j, k]: ``void_fraction`` and ``pressure``
-        [Pa] of shape (nx, ny, nz), ``velocity`` [m/s] of shape (nx, ny, nz, 3), and the centre
-        coordinates ``x``, ``y``, ``z`` [m]. None without gas."""
+        """The gas now, cell-centred, indexed [i, j, k]: ``void_fraction`` (over each cell's
+        open volume), ``solid_fraction`` α (the part of each cell inside walls) and
+        ``pressure`` [Pa] of shape (nx, ny, nz), ``velocity`` [m/s] of shape (nx, ny, nz, 3)
+        (the wall's velocity inside walls), and the centre coordinates ``x``, ``y``, ``z`` [m].
+        None without gas."""
         if self._gas is None:
             return None
         fields = self._core.gas_fields()
         assert fields is not None
-        eps, p, u = fields
+        eps, p, u, alpha = fields
         dims = tuple(self._gas.cells)
         x, y, z = self._gas.centres()
         return {
             "void_fraction": np.asarray(eps).reshape(dims, order="F"),
+            "solid_fraction": np.asarray(alpha).reshape(dims, order="F"),
             "pressure": np.asarray(p).reshape(dims, order="F"),
             "velocity": np.asarray(u).reshape((*dims, 3), order="F"),
             "x": x,
@@ -326,7 +329,10 @@ class Simulation:
 
     def gas_stats(self) -> dict[str, float] | None:
         """Gas steps, gas time [s], DEM steps per gas step, the last pressure solve's
-        iterations and residual, and seconds spent per part; None without gas."""
+        iterations and residual, seconds spent per part (``immersed_boundary_s``: placing the
+        moving walls), and with immersed walls ``cells_inside_walls`` (left out of the pressure
+        solve) and ``wall_volumes_updated`` (control volumes re-evaluated at the last gas
+        step); None without gas."""
         stats = self._core.gas_stats()
         return None if stats is None else dict(stats)
 

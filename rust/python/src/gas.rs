@@ -5,7 +5,7 @@
 //! `("periodic",)`.
 
 use crate::{input_error, to_py_err};
-use demcfd_core::gas::{Boundary, DragLaw, GasConfig, Grid, PressureSolver};
+use demcfd_core::gas::{Boundary, DragLaw, Forcing, GasConfig, Grid, PressureSolver};
 use demcfd_core::Vec3;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -85,6 +85,17 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> PyResult<GasConfig> {
         },
         immersed_walls: t.get_item(13)?.extract()?,
         wall_subdivisions: t.get_item(14)?.extract()?,
+        wall_forcing: match t.get_item(15)?.extract::<String>()?.as_str() {
+            "interpolated" => Forcing::Interpolated,
+            "volume_fraction" => Forcing::VolumeFraction,
+            other => {
+                return Err(input_error(
+                    "gas.wall_forcing",
+                    format!("'{other}'"),
+                    "'interpolated' or 'volume_fraction'",
+                ))
+            }
+        },
     };
     config.validate().map_err(to_py_err)?;
     Ok(config)

@@ -367,14 +367,20 @@ impl PyDemSystem {
         Bound<'py, PyArray1<f64>>,
         Bound<'py, PyArray1<f64>>,
         Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray1<f64>>,
     )> {
         let g = self.sim.gas()?;
         let u = g.cell_velocities();
         let vel = Array2::from_shape_fn((u.len(), 3), |(c, a)| u[c][a]);
+        let solid = g
+            .immersed
+            .as_ref()
+            .map_or_else(|| vec![0.0; g.pressure.len()], |ibm| ibm.cell_solid().to_vec());
         Some((
-            g.void_fraction.clone().into_pyarray(py),
+            g.open_void_fraction.clone().into_pyarray(py),
             g.pressure.clone().into_pyarray(py),
             vel.into_pyarray(py),
+            solid.into_pyarray(py),
         ))
     }
 
@@ -391,6 +397,11 @@ impl PyDemSystem {
         out.set_item("coupling_s", g.timers.coupling.as_secs_f64())?;
         out.set_item("momentum_s", g.timers.momentum.as_secs_f64())?;
         out.set_item("pressure_s", g.timers.pressure.as_secs_f64())?;
+        out.set_item("immersed_boundary_s", g.timers.immersed_boundary.as_secs_f64())?;
+        if let Some(ibm) = &g.immersed {
+            out.set_item("cells_inside_walls", ibm.excluded_count())?;
+            out.set_item("wall_volumes_updated", ibm.last_update_volumes)?;
+        }
         Ok(Some(out))
     }
 
