@@ -478,3 +478,29 @@ fn sealed_pocket_with_a_moving_wall_is_an_error() {
     assert!(e.contains("pressure solve") && e.contains("no solution"), "{e}");
     println!("{e}");
 }
+
+/// The moving punch in its die on 1 and on 2 threads: the same bits.
+#[test]
+fn immersed_walls_are_thread_count_independent() {
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                empty_die(
+                    1e-3,
+                    0.3,
+                    Some(2e-3),
+                    17.3e-3,
+                    0.083,
+                    0.005,
+                    1e-3,
+                    Forcing::Interpolated,
+                )
+            })
+    };
+    let (one, two) = (run(1), run(2));
+    assert_eq!(one.mouth_flux, two.mouth_flux);
+    assert_eq!(one.pressure, two.pressure);
+}

@@ -348,7 +348,7 @@ impl ImmersedBoundary {
                 lo: [0; 3],
                 hi: dims_of(grid, kind),
             });
-            let samples: Vec<Vec<Sample>> = whole
+            let samples: Vec<Vec<Option<Sample>>> = whole
                 .iter()
                 .enumerate()
                 .map(|(kind, b)| evaluate_box(grid, &solid, kind, *b, subdivisions))
@@ -376,19 +376,24 @@ impl ImmersedBoundary {
     /// Places the walls at time `t` \[s\]: restores the static values where moving walls were,
     /// re-evaluates the control volumes near the moving walls' surfaces with all walls.
     pub fn update(&mut self, t: f64) {
+        if self.walls.iter().all(|w| w.motion.is_static()) {
+            return;
+        }
         let started = Instant::now();
         self.place_moving(t);
         self.update_time += started.elapsed();
     }
 
-    /// Writes the samples of box `b` of `kind`; `index` maps the evaluated walls to the list.
-    fn store(&mut self, kind: usize, b: IndexBox, values: &[Sample], index: &[usize]) {
+    /// Writes the samples of box `b` of `kind` (in index order; None keeps what is there);
+    /// `index` maps the evaluated walls to the wall list.
+    fn store(&mut self, kind: usize, b: IndexBox, values: &[Option<Sample>], index: &[usize]) {
         let dims = dims_of(&self.grid, kind);
         let mut n = 0;
         b.for_each(|idx| {
-            let f = flat(dims, idx);
-            let v = values[n];
+            let sample = values[n];
             n += 1;
+            let Some(v) = sample else { return };
+            let f = flat(dims, idx);
             self.solid[kind][f] = v.alpha;
             if kind < 3 {
                 // The nearest wall's velocity wherever a face may be forced by it.
@@ -396,6 +401,35 @@ impl ImmersedBoundary {
                 self.owner[kind][f] = if near { index[v.owner] as u16 } else { NO_WALL };
                 self.wall_velocity[kind][f] = if near { v.velocity[kind] } else { 0.0 };
                 self.probe[kind][f] = v.probe;
+            }
+        });
+    }
+
+    /// Writes the samples of the moving walls over the static values: solid fractions add
+    /// (clipped at 1: exact where walls touch without overlapping, as a punch in its die), the
+    /// deeper wall at a face centre gives its velocity and probe.
+    fn store_over_static(&mut self, kind: usize, b: IndexBox, values: &[Option<Sample>], moving: &[usize]) {
+        let dims = dims_of(&self.grid, kind);
+        let h = self.grid.spacing;
+        let mut n = 0;
+        b.for_each(|idx| {
+            let sample = values[n];
+            n += 1;
+            let Some(v) = sample else { return };
+            let f = flat(dims, idx);
+            self.solid[kind][f] = snap(self.static_solid[kind][f] + v.alpha);
+            if kind < 3 {
+                let fixed = self.static_probe[kind][f];
+                if v.probe.phi > fixed.phi {
+                    let near = v.alpha > 0.0 || v.probe.distance < 2.0 * h;
+                    self.owner[kind][f] = if near { moving[v.owner] as u16 } else { NO_WALL };
+                    self.wall_velocity[kind][f] = if near { v.velocity[kind] } else { 0.0 };
+                    self.probe[kind][f] = v.probe;
+                } else {
+                    self.owner[kind][f] = self.static_owner[kind][f];
+                    self.wall_velocity[kind][f] = 0.0;
+                    self.probe[kind][f] = fixed;
+                }
             }
         });
     }
@@ -474,25 +508,25 @@ impl ImmersedBoundary {
                     std::array::from_fn(|kind| index_box(&grid, kind, &bounds, margin))
                 })
                 .collect();
+            // The moving walls alone; their fractions add to the static ones.
             let solid = Solid {
-                walls: placed,
+                walls: moving.iter().map(|&w| placed[w]).collect(),
                 lipschitz: self.lipschitz,
             };
-            let all: Vec<usize> = (0..self.walls.len()).collect();
-            let samples: Vec<Vec<Vec<Sample>>> = boxes
+            let samples: Vec<Vec<Vec<Option<Sample>>>> = boxes
                 .iter()
                 .map(|bs| {
                     bs.iter()
                         .enumerate()
-                        .map(|(kind, b)| evaluate_box(&grid, &solid, kind, *b, self.subdivisions))
+                        .map(|(kind, b)| evaluate_box_near(&grid, &solid, kind, *b, self.subdivisions))
                         .collect()
                 })
                 .collect();
             drop(solid);
             for (bs, values) in boxes.iter().zip(samples) {
                 for (kind, v) in values.iter().enumerate() {
-                    self.last_update_volumes += v.len();
-                    self.store(kind, bs[kind], v, &all);
+                    self.last_update_volumes += v.iter().filter(|s| s.is_some()).count();
+                    self.store_over_static(kind, bs[kind], v, &moving);
                 }
             }
             for bs in &boxes {
@@ -633,14 +667,23 @@ fn index_box(grid: &Grid, kind: usize, bounds: &Aabb, margin: f64) -> IndexBox {
     IndexBox { lo, hi }
 }
 
-/// The samples of every control volume of `b`, in index order, evaluated in parallel over
-/// planes.
-fn evaluate_box(grid: &Grid, solid: &Solid<'_>, kind: usize, b: IndexBox, subdivisions: u32) -> Vec<Sample> {
+/// The samples of `solid` (the moving walls) for the control volumes of `b`, in index order;
+/// None where every wall of `solid` is farther than a cell (the static values stand). Deep
+/// inside, one evaluation; only the control volumes the surface cuts are subdivided.
+fn evaluate_box_near(
+    grid: &Grid,
+    solid: &Solid<'_>,
+    kind: usize,
+    b: IndexBox,
+    subdivisions: u32,
+) -> Vec<Option<Sample>> {
     if b.count() == 0 {
         return Vec::new();
     }
     let h = grid.spacing;
-    let planes: Vec<Vec<Sample>> = (b.lo[2]..b.hi[2])
+    // Beyond `far` a wall neither cuts the control volume nor forces its face (d < h).
+    let far = 1.01 * h * (0.5 * 3f64.sqrt() * solid.lipschitz).max(1.0);
+    let planes: Vec<Vec<Option<Sample>>> = (b.lo[2]..b.hi[2])
         .into_par_iter()
         .map(|k| {
             let mut out = Vec::with_capacity((b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]));
@@ -648,26 +691,88 @@ fn evaluate_box(grid: &Grid, solid: &Solid<'_>, kind: usize, b: IndexBox, subdiv
                 for i in b.lo[0]..b.hi[0] {
                     let c = centre_of(grid, kind, [i, j, k]);
                     let (e, w) = solid.evaluate(&c);
-                    let alpha = solid.fraction_from(&c, h, subdivisions, e);
-                    let alpha = if alpha > 1.0 - 1e-12 { 1.0 } else { alpha };
-                    let n = e.gradient;
-                    let axis = n.iamax();
-                    let towards = if (n[axis] > 0.0) == (e.value < 0.0) { 1 } else { -1 };
-                    let probe = if n[axis] != 0.0 && e.value.is_finite() {
-                        Probe {
-                            phi: e.value,
-                            step: towards * (axis as i8 + 1),
-                            distance: e.value.abs() / n[axis].abs(),
-                        }
+                    out.push(if e.value <= -far {
+                        None
+                    } else if e.value >= far {
+                        Some(Sample {
+                            alpha: 1.0,
+                            owner: w,
+                            velocity: solid.walls[w].velocity_at(&c),
+                            probe: probe_of(&e),
+                        })
                     } else {
-                        Probe { phi: e.value, ..FAR }
-                    };
-                    out.push(Sample {
-                        alpha,
-                        owner: w,
-                        velocity: solid.walls[w].velocity_at(&c),
-                        probe,
+                        let alpha = solid.fraction_from(&c, h, subdivisions, e);
+                        Some(Sample {
+                            alpha: snap(alpha),
+                            owner: w,
+                            velocity: solid.walls[w].velocity_at(&c),
+                            probe: probe_of(&e),
+                        })
                     });
+                }
+            }
+            out
+        })
+        .collect();
+    planes.into_iter().flatten().collect()
+}
+
+/// A solid fraction within 1e-9 of 1 is 1: a face left open by rounding alone would carry a
+/// correction coefficient of 1e-12 and a pressure to match.
+fn snap(alpha: f64) -> f64 {
+    if alpha > 1.0 - 1e-9 {
+        1.0
+    } else {
+        alpha
+    }
+}
+
+fn probe_of(e: &Evaluation) -> Probe {
+    let n = e.gradient;
+    let axis = n.iamax();
+    let towards = if (n[axis] > 0.0) == (e.value < 0.0) { 1 } else { -1 };
+    if n[axis] != 0.0 && e.value.is_finite() {
+        Probe {
+            phi: e.value,
+            step: towards * (axis as i8 + 1),
+            distance: e.value.abs() / n[axis].abs(),
+        }
+    } else {
+        Probe { phi: e.value, ..FAR }
+    }
+}
+
+/// The sample of the control volume of side `h` centred at `c`.
+fn sample_at(solid: &Solid<'_>, c: &Vec3, h: f64, subdivisions: u32) -> Sample {
+    let (e, w) = solid.evaluate(c);
+    let alpha = solid.fraction_from(c, h, subdivisions, e);
+    Sample {
+        alpha: snap(alpha),
+        owner: w,
+        velocity: solid.walls[w].velocity_at(c),
+        probe: probe_of(&e),
+    }
+}
+
+/// The samples of every control volume of `b`, in index order, evaluated in parallel over
+/// planes.
+fn evaluate_box(grid: &Grid, solid: &Solid<'_>, kind: usize, b: IndexBox, subdivisions: u32) -> Vec<Option<Sample>> {
+    if b.count() == 0 {
+        return Vec::new();
+    }
+    let h = grid.spacing;
+    let planes: Vec<Vec<Option<Sample>>> = (b.lo[2]..b.hi[2])
+        .into_par_iter()
+        .map(|k| {
+            let mut out = Vec::with_capacity((b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]));
+            for j in b.lo[1]..b.hi[1] {
+                for i in b.lo[0]..b.hi[0] {
+                    out.push(Some(sample_at(
+                        solid,
+                        &centre_of(grid, kind, [i, j, k]),
+                        h,
+                        subdivisions,
+                    )));
                 }
             }
             out
