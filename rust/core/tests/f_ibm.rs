@@ -504,3 +504,22 @@ fn immersed_walls_are_thread_count_independent() {
     assert_eq!(one.mouth_flux, two.mouth_flux);
     assert_eq!(one.pressure, two.pressure);
 }
+
+/// F4 on the seed's grid (0.5 mm cells, 184,320 cells): `cargo test --release --test f_ibm
+/// -- --ignored f4_seed`.
+#[test]
+#[ignore = "26 s: F4 at the seed's 0.5 mm cells (2026-12-13: worst deviation 2.2e-9, ≤ 9 CG iterations)"]
+fn f4_seed_grid_mouth_flux_equals_punch_displacement() {
+    let run = empty_die(0.5e-3, 0.3, None, 17.3e-3, 0.083, 0.072, 1e-3, Forcing::Interpolated);
+    let worst = run
+        .mouth_flux
+        .iter()
+        .map(|q| (q / run.punch_flux - 1.0).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "empty die at 0.5 mm: worst mouth-flux deviation {worst:.2e} over {} gas steps, pressure iterations ≤ {:?}",
+        run.mouth_flux.len(),
+        run.iterations.iter().max()
+    );
+    assert!(worst < 5e-3, "{worst}");
+}
