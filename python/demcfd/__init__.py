@@ -2,16 +2,20 @@
 
 Soft-sphere DEM particles and walls of any shape as signed distance functions
 (:mod:`demcfd.shapes`) with prescribed motion (:mod:`demcfd.motion`); the volume-averaged gas
-and the immersed boundary to follow. SI units throughout; numpy arrays in and out.
+(:mod:`demcfd.gas`), which sees the same walls as an immersed boundary; a run driver
+(:func:`demcfd.run`) with XDMF/HDF5 output for ParaView (:mod:`demcfd.output`) and plots
+(:mod:`demcfd.plots`). SI units throughout; numpy arrays in and out.
 
     >>> import demcfd
     >>> sim = demcfd.Simulation(positions, radii, material=demcfd.Material.seed(),
     ...                         walls=[demcfd.PlaneWall((0, 0, 0), (0, 0, 1))])
     >>> sim.run_until(0.1)
+    >>> demcfd.run(sim, 0.2, output="out", output_interval=0.01)   # progress bar, snapshots
 """
 
-from . import gas, motion, shapes
+from . import gas, motion, output, plots, shapes
 from ._core import __version__
+from .driver import RunReport, run
 from .errors import DemcfdError, InputError, StabilityError, TimeStepError
 from .materials import ContactLaw, Material
 from .simulation import Diagnostics, Simulation
@@ -24,6 +28,7 @@ __all__ = [
     "InputError",
     "Material",
     "PlaneWall",
+    "RunReport",
     "Simulation",
     "StabilityError",
     "TimeStepError",
@@ -31,5 +36,8 @@ __all__ = [
     "__version__",
     "gas",
     "motion",
+    "output",
+    "plots",
+    "run",
     "shapes",
 ]

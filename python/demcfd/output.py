@@ -1,0 +1,328 @@
+"""Results users can open in ParaView: an XDMF index over HDF5 snapshots (SPEC §7).
+
+One :class:`XdmfSeries` writes, per output, one HDF5 file ``<name>_<n>.h5`` holding
+
+* ``/particles``: ``position``, ``velocity``, ``angular_velocity``, ``force`` (N, 3),
+  ``radius`` (N,), ``id`` (N,) — a Polyvertex grid;
+* ``/gas`` (scenes with gas): cell-centred ``void_fraction``, ``solid_fraction``,
+  ``pressure`` (nz, ny, nx) and ``velocity`` (nz, ny, nx, 3) — a 3DCoRectMesh;
+* ``/walls``: each wall's signed distance φ [m] at the nodes of the wall grid (the gas grid's
+  nodes, or a grid around the particles without gas) — contour φ = 0 to see the surface;
+
+and rewrites ``<name>.xmf``, one temporal collection per series (particles, gas, walls).
+Each snapshot is written to a temporary file and renamed into place, and so is the index, so
+the files on disk form a valid series at every moment — a crashed or interrupted run can still
+be opened. Arrays are stored z-slowest as VTK's XDMF reader expects, with origin and spacing
+given in z, y, x order.
+
+    >>> series = demcfd.output.XdmfSeries("out", name="die")
+    >>> series.write(sim)          # after each output interval
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .errors import InputError
+
+if TYPE_CHECKING:
+    from .simulation import Simulation
+
+__all__ = ["XdmfSeries", "read_index", "require_writable"]
+
+
+def require_writable(directory: str | os.PathLike[str]) -> Path:
+    """Creates ``directory`` if needed and proves it writable (a probe file is written and
+    removed); raises :class:`InputError` naming it otherwise — before any run starts."""
+    path = Path(directory)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".probe-"):
+            pass
+    except OSError as e:
+        raise InputError(
+            f"invalid output directory: {str(path)!r} cannot be written ({e.strerror or e}) "
+            "(allowed: a directory this process can create and write)"
+        ) from e
+    return path
+
+
+def _atomic_bytes(target: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+class _WallGrid:
+    """Nodes on which the walls' φ is sampled: origin (x, y, z), spacing, node counts."""
+
+    def __init__(self, origin: np.ndarray, spacing: float, nodes: tuple[int, int, int]) -> None:
+        self.origin, self.spacing, self.nodes = origin, spacing, nodes
+
+    def points(self) -> np.ndarray:
+        axes = [self.origin[a] + self.spacing * np.arange(self.nodes[a]) for a in range(3)]
+        z, y, x = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
+        return np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
+
+
+class XdmfSeries:
+    """A time series of snapshots in ``directory`` (created, and checked writable now).
+
+    Args:
+        directory: where the files go.
+        name: the stem of the files (``name.xmf``, ``name_000000.h5``, …).
+        walls: whether to sample the walls' φ (default True when the scene has walls).
+        wall_cell_size: node spacing of the wall grid without gas [m] (default: the largest
+            particle diameter, at most 128 nodes per axis).
+    """
+
+    def __init__(
+        self,
+        directory: str | os.PathLike[str],
+        name: str = "demcfd",
+        *,
+        walls: bool = True,
+        wall_cell_size: float | None = None,
+    ) -> None:
+        if not name or any(c in name for c in "/\\\0") or name.startswith("."):
+            raise InputError(f"invalid output name: {name!r} (allowed: a plain file stem)")
+        self.directory = require_writable(directory)
+        self.name = name
+        self.walls = walls
+        self.wall_cell_size = wall_cell_size
+        self.snapshots: list[dict[str, Any]] = []
+        self._wall_grid: _WallGrid | None = None
+
+    @property
+    def index(self) -> Path:
+        """The XDMF file to open in ParaView."""
+        return self.directory / f"{self.name}.xmf"
+
+    def write(self, sim: Simulation, label: str = "") -> Path:
+        """Writes a snapshot of ``sim`` now and updates the index; returns the HDF5 file.
+        ``label`` is stored with it (e.g. ``"crash"`` for the state a run stopped in)."""
+        import h5py
+
+        n = len(self.snapshots)
+        target = self.directory / f"{self.name}_{n:06d}.h5"
+        fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=f".{target.name}.")
+        os.close(fd)
+        meta: dict[str, Any] = {"file": target.name, "time": float(sim.time), "step": sim.steps}
+        try:
+            with h5py.File(tmp, "w") as h5:
+                h5.attrs["time"] = sim.time
+                h5.attrs["step"] = sim.steps
+                h5.attrs["label"] = label
+                p = h5.create_group("particles")
+                p["position"] = sim.positions
+                p["velocity"] = sim.velocities
+                p["angular_velocity"] = sim.angular_velocities
+                p["force"] = sim.forces
+                p["radius"] = sim.radii
+                p["id"] = np.arange(sim.particle_count, dtype=np.int64)
+                meta["particles"] = sim.particle_count
+                fields = sim.gas_fields()
+                if fields is not None and sim.gas is not None:
+                    g = h5.create_group("gas")
+                    for key in ("void_fraction", "solid_fraction", "pressure"):
+                        g[key] = np.ascontiguousarray(fields[key].transpose(2, 1, 0))
+                    g["velocity"] = np.ascontiguousarray(fields["velocity"].transpose(2, 1, 0, 3))
+                    g.attrs["origin"] = np.asarray(sim.gas.origin, dtype=float)
+                    g.attrs["spacing"] = float(sim.gas.cell_size)
+                    g.attrs["cells"] = np.asarray(sim.gas.cells)
+                    meta["gas"] = {
+                        "cells": tuple(int(c) for c in sim.gas.cells),
+                        "origin": tuple(float(o) for o in sim.gas.origin),
+                        "spacing": float(sim.gas.cell_size),
+                    }
+                if self.walls and sim.walls:
+                    grid = self._grid_for(sim)
+                    w = h5.create_group("walls")
+                    pts = grid.points()
+                    names = []
+                    for k, wall in enumerate(sim.walls):
+                        pose = wall.motion.pose(sim.time)
+                        local = (pts - np.asarray(pose.translation)) @ pose.rotation
+                        phi = wall.shape.signed_distance(local)
+                        key = wall.name or f"wall_{k}"
+                        names.append(key)
+                        w[key] = phi.reshape(grid.nodes[2], grid.nodes[1], grid.nodes[0])
+                    w.attrs["origin"] = grid.origin
+                    w.attrs["spacing"] = grid.spacing
+                    meta["walls"] = {
+                        "names": names,
+                        "origin": tuple(float(o) for o in grid.origin),
+                        "spacing": grid.spacing,
+                        "nodes": grid.nodes,
+                    }
+            os.replace(tmp, target)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        self.snapshots.append(meta)
+        _atomic_bytes(self.index, self._xdmf().encode())
+        return target
+
+    def _grid_for(self, sim: Simulation) -> _WallGrid:
+        if self._wall_grid is None:
+            g = sim.gas
+            if g is not None:
+                cells = tuple(int(c) for c in g.cells)
+                self._wall_grid = _WallGrid(
+                    np.asarray(g.origin, dtype=float),
+                    float(g.cell_size),
+                    (cells[0] + 1, cells[1] + 1, cells[2] + 1),
+                )
+            else:
+                x = sim.positions
+                lo, hi = x.min(axis=0), x.max(axis=0)
+                pad = 0.1 * (hi - lo).max() + 4 * float(sim.radii.max())
+                lo, hi = lo - pad, hi + pad
+                h = self.wall_cell_size or 2.0 * float(sim.radii.max())
+                h = max(h, float((hi - lo).max()) / 127)
+                nodes = tuple(int(np.ceil((hi[a] - lo[a]) / h)) + 1 for a in range(3))
+                self._wall_grid = _WallGrid(lo, h, nodes)  # type: ignore[arg-type]
+        return self._wall_grid
+
+    def _xdmf(self) -> str:
+        out = ['<?xml version="1.0" ?>', '<Xdmf Version="2.0">', "  <Domain>"]
+        series: dict[str, list[str]] = {"particles": [], "gas": [], "walls": []}
+        for s in self.snapshots:
+            f, t = s["file"], s["time"]
+            n = s["particles"]
+            series["particles"].append(_particles_grid(f, t, n))
+            if "gas" in s:
+                series["gas"].append(_gas_grid(f, t, s["gas"]))
+            if "walls" in s:
+                series["walls"].append(_walls_grid(f, t, s["walls"]))
+        for name, grids in series.items():
+            if grids:
+                out.append(
+                    f'    <Grid Name="{name}" GridType="Collection" CollectionType="Temporal">'
+                )
+                out.extend(grids)
+                out.append("    </Grid>")
+        out += ["  </Domain>", "</Xdmf>", ""]
+        return "\n".join(out)
+
+
+def _item(file: str, path: str, dims: str, kind: str = "Float", precision: int = 8) -> str:
+    return (
+        f'<DataItem Dimensions="{dims}" NumberType="{kind}" Precision="{precision}" '
+        f'Format="HDF">{file}:{path}</DataItem>'
+    )
+
+
+def _particles_grid(file: str, t: float, n: int) -> str:
+    attrs = [
+        ("velocity", "Vector", f"{n} 3"),
+        ("angular_velocity", "Vector", f"{n} 3"),
+        ("force", "Vector", f"{n} 3"),
+        ("radius", "Scalar", f"{n}"),
+    ]
+    lines = [
+        '      <Grid Name="particles" GridType="Uniform">',
+        f'        <Time Value="{t!r}"/>',
+        f'        <Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1"/>',
+        f'        <Geometry GeometryType="XYZ">{_item(file, "/particles/position", f"{n} 3")}</Geometry>',
+    ]
+    for key, kind, dims in attrs:
+        lines.append(
+            f'        <Attribute Name="{key}" AttributeType="{kind}" Center="Node">'
+            f"{_item(file, '/particles/' + key, dims)}</Attribute>"
+        )
+    lines.append(
+        '        <Attribute Name="id" AttributeType="Scalar" Center="Node">'
+        f"{_item(file, '/particles/id', str(n), 'Int', 8)}</Attribute>"
+    )
+    lines.append("      </Grid>")
+    return "\n".join(lines)
+
+
+def _corect(
+    origin: tuple[float, ...], spacing: tuple[float, ...], nodes: tuple[int, ...]
+) -> list[str]:
+    """Topology and geometry of a 3DCoRectMesh of `nodes` (x, y, z) with `origin` and
+    `spacing` given per axis x, y, z: written in the z, y, x order VTK's readers expect."""
+    nx, ny, nz = nodes
+    return [
+        f'        <Topology TopologyType="3DCoRectMesh" Dimensions="{nz} {ny} {nx}"/>',
+        '        <Geometry GeometryType="ORIGIN_DXDYDZ">',
+        f'          <DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">'
+        f"{origin[2]!r} {origin[1]!r} {origin[0]!r}</DataItem>",
+        f'          <DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">'
+        f"{spacing[2]!r} {spacing[1]!r} {spacing[0]!r}</DataItem>",
+        "        </Geometry>",
+    ]
+
+
+def _gas_grid(file: str, t: float, gas: dict[str, Any]) -> str:
+    nx, ny, nz = gas["cells"]
+    lines = ['      <Grid Name="gas" GridType="Uniform">', f'        <Time Value="{t!r}"/>']
+    lines += _corect(gas["origin"], (gas["spacing"],) * 3, (nx + 1, ny + 1, nz + 1))
+    for key in ("void_fraction", "solid_fraction", "pressure"):
+        lines.append(
+            f'        <Attribute Name="{key}" AttributeType="Scalar" Center="Cell">'
+            f"{_item(file, '/gas/' + key, f'{nz} {ny} {nx}')}</Attribute>"
+        )
+    lines.append(
+        '        <Attribute Name="velocity" AttributeType="Vector" Center="Cell">'
+        f"{_item(file, '/gas/velocity', f'{nz} {ny} {nx} 3')}</Attribute>"
+    )
+    lines.append("      </Grid>")
+    return "\n".join(lines)
+
+
+def _walls_grid(file: str, t: float, walls: dict[str, Any]) -> str:
+    nx, ny, nz = walls["nodes"]
+    lines = ['      <Grid Name="walls" GridType="Uniform">', f'        <Time Value="{t!r}"/>']
+    lines += _corect(walls["origin"], (walls["spacing"],) * 3, (nx, ny, nz))
+    for key in walls["names"]:
+        lines.append(
+            f'        <Attribute Name="{key}" AttributeType="Scalar" Center="Node">'
+            f"{_item(file, '/walls/' + key, f'{nz} {ny} {nx}')}</Attribute>"
+        )
+    lines.append("      </Grid>")
+    return "\n".join(lines)
+
+
+def read_index(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """What a result holds: for each snapshot of the series at ``path`` (a directory or an
+    .xmf file), its time, step, label and the groups and arrays of its HDF5 file."""
+    import h5py
+
+    p = Path(path)
+    files = sorted(p.glob("*_[0-9][0-9][0-9][0-9][0-9][0-9].h5")) if p.is_dir() else []
+    if p.suffix == ".xmf":
+        files = sorted(p.parent.glob(f"{p.stem}_[0-9][0-9][0-9][0-9][0-9][0-9].h5"))
+    if not files:
+        raise InputError(f"invalid result: {str(p)!r} holds no demcfd snapshots")
+    out = []
+    for f in files:
+        with h5py.File(f, "r") as h5:
+            arrays = {}
+            for group in h5:
+                for key, ds in h5[group].items():
+                    arrays[f"{group}/{key}"] = tuple(ds.shape)
+            out.append(
+                {
+                    "file": f.name,
+                    "time": float(h5.attrs["time"]),
+                    "step": int(h5.attrs["step"]),
+                    "label": str(h5.attrs.get("label", "")),
+                    "arrays": arrays,
+                }
+            )
+    return out

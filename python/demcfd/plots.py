@@ -1,0 +1,106 @@
+"""Small matplotlib helpers for the examples: time series and gas cross-sections, saved as
+PNG files (the non-interactive Agg backend, so they work on machines without a display)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["gas_section", "time_series"]
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def time_series(
+    path: str | os.PathLike[str],
+    time: Sequence[float],
+    series: Mapping[str, Sequence[float]],
+    *,
+    ylabel: str,
+    title: str = "",
+    xlabel: str = "time [s]",
+) -> Path:
+    """Plots each named series against ``time`` on one axis and saves ``path`` (PNG)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
+    for label, values in series.items():
+        ax.plot(np.asarray(time), np.asarray(values), label=label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    if len(series) > 1:
+        ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def gas_section(
+    path: str | os.PathLike[str],
+    fields: Mapping[str, Any],
+    *,
+    axis: str = "y",
+    index: int | None = None,
+    quantity: str = "pressure",
+    title: str = "",
+) -> Path:
+    """A cross-section of the gas from :meth:`demcfd.Simulation.gas_fields`: ``quantity``
+    (a scalar field) in colour on the plane normal to ``axis`` through cell ``index`` (default
+    the middle), the in-plane gas velocity as arrows, cells inside walls hatched out."""
+    plt = _pyplot()
+    a = "xyz".index(axis)
+    data = np.asarray(fields[quantity])
+    n = data.shape[a]
+    k = n // 2 if index is None else index
+    take = [slice(None)] * 3
+    take[a] = slice(k, k + 1)
+    section = data[tuple(take)].squeeze(axis=a)
+    u = np.asarray(fields["velocity"])[tuple(take)].squeeze(axis=a)
+    solid = np.asarray(fields.get("solid_fraction", np.zeros_like(data)))[tuple(take)].squeeze(
+        axis=a
+    )
+    h, v = [b for b in range(3) if b != a]
+    xs, ys = np.asarray(fields["xyz"[h]]), np.asarray(fields["xyz"[v]])
+    fig, ax = plt.subplots(figsize=(6, 5), dpi=120)
+    masked = np.ma.masked_where(solid >= 1.0, section)
+    mesh = ax.pcolormesh(xs * 1e3, ys * 1e3, masked.T, shading="nearest", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label=quantity)
+    step = max(1, max(len(xs), len(ys)) // 24)
+    speed = float(np.hypot(u[..., h], u[..., v]).max())
+    if speed > 0:
+        # The fastest arrow spans 0.9 of the arrow spacing.
+        spacing_mm = step * float(xs[1] - xs[0]) * 1e3 if len(xs) > 1 else 1.0
+        ax.quiver(
+            xs[::step] * 1e3,
+            ys[::step] * 1e3,
+            u[::step, ::step, h].T,
+            u[::step, ::step, v].T,
+            color="white",
+            angles="xy",
+            scale_units="xy",
+            scale=speed / (0.9 * spacing_mm),
+        )
+    ax.set_xlabel(f"{'xyz'[h]} [mm]")
+    ax.set_ylabel(f"{'xyz'[v]} [mm]")
+    ax.set_aspect("equal")
+    ax.set_title(title or f"{quantity} and gas velocity, {axis} = {fields[axis][k] * 1e3:.3g} mm")
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out)
+    plt.close(fig)
+    return out

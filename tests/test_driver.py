@@ -1,0 +1,85 @@
+"""The run driver: output schedule and callbacks, Ctrl-C (a real SIGINT during a long call),
+a crash snapshot when a run goes unstable, refusals before the first step."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import demcfd
+from demcfd import gas, motion, output, shapes
+
+R = 125e-6
+
+
+def _heap(n: int = 64) -> demcfd.Simulation:
+    g = np.stack(np.meshgrid(np.arange(4), np.arange(4), np.arange(n // 16), indexing="ij"), -1)
+    x = (g.reshape(-1, 3) + 0.5) * 2.2 * R
+    return demcfd.Simulation(x, np.full(len(x), R), walls=[demcfd.PlaneWall((0, 0, 0), (0, 0, 1))])
+
+
+def test_schedule_callbacks_and_snapshots(tmp_path: Path) -> None:
+    sim = _heap()
+    seen: list[float] = []
+    report = demcfd.run(
+        sim, 2e-3, output=tmp_path, output_interval=5e-4, callbacks=[lambda s: seen.append(s.time)]
+    )
+    assert not report.stopped and report.end_time == pytest.approx(2e-3, abs=sim.time_step)
+    info = output.read_index(tmp_path)
+    times = [s["time"] for s in info]
+    assert len(times) == 5 and times[0] == 0.0
+    np.testing.assert_allclose(times[1:], [5e-4, 1e-3, 1.5e-3, 2e-3], atol=sim.time_step)
+    np.testing.assert_allclose(seen, times[1:])
+    assert report.steps == sim.steps and report.particle_steps_per_second > 0
+
+
+def test_ctrl_c_stops_at_a_step_and_writes_a_last_snapshot(tmp_path: Path) -> None:
+    sim = _heap(512)
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        demcfd.run(sim, 10.0, output=tmp_path, progress=False)
+    timer.cancel()
+    info = output.read_index(tmp_path)
+    assert info[-1]["label"] == "interrupted" and 0 < info[-1]["step"] == sim.steps
+    assert info[-1]["time"] == pytest.approx(sim.time)
+    # The state is intact: the run goes on.
+    sim.step(10)
+
+
+def test_an_unstable_run_writes_a_crash_snapshot(tmp_path: Path) -> None:
+    """Gas sealed in a box whose piston starts moving at t = 2 ms: the pressure equation has
+    no solution; the error names the stage and the crash snapshot."""
+    cavity = shapes.Box((8e-3, 8e-3, 8e-3), center=(4e-3, 4e-3, 4e-3))
+    container = demcfd.Wall(~cavity, name="container")
+    piston = demcfd.Wall(
+        shapes.Box((8e-3, 8e-3, 2e-3), center=(4e-3, 4e-3, 1e-3)),
+        motion=motion.Linear((0, 0, 0.1), start=2e-3, stop=1.0),
+        name="piston",
+    )
+    air = gas.Gas.box(
+        (-1e-3, -1e-3, -1e-3), (9e-3, 9e-3, 9e-3), 1e-3, boundaries={"z+": gas.Outlet(0.0)}
+    )
+    sim = demcfd.Simulation(
+        [[4e-3, 4e-3, 6e-3]], [R], walls=[container, piston], gas=air, gravity=(0, 0, 0)
+    )
+    with pytest.raises(demcfd.StabilityError, match=r"pressure solve.*crash snapshot"):
+        demcfd.run(sim, 0.01, output=tmp_path, output_interval=1e-3, progress=False)
+    assert output.read_index(tmp_path)[-1]["label"] == "crash"
+
+
+def test_bad_run_settings_are_refused_before_the_first_step(tmp_path: Path) -> None:
+    sim = _heap()
+    with pytest.raises(demcfd.InputError, match="end_time"):
+        demcfd.run(sim, -1.0)
+    with pytest.raises(demcfd.InputError, match="output_interval"):
+        demcfd.run(sim, 1e-3, output=tmp_path, output_interval=0.0)
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(demcfd.InputError, match="output directory"):
+        demcfd.run(sim, 1e-3, output=tmp_path / "file" / "out")
+    assert sim.steps == 0
