@@ -95,6 +95,10 @@ class DemSystem:
         """Energies [J], momentum, overlaps [m] and contact counts."""
     def timers(self) -> dict[str, float]:
         """Seconds per stage of the step."""
+    def state(self) -> dict[str, npt.NDArray[Any]]:
+        """The dynamic state: named float64 and uint64 arrays."""
+    def restore(self, state: dict[str, npt.NDArray[Any]]) -> None:
+        """Continues from a state of state()."""
     def neighbor_stats(self) -> dict[str, float]:
         """Neighbour-list builds, pairs, wall entries, skin [m]."""
 

@@ -7,8 +7,8 @@ callbacks, a progress bar, and safe stops.
 * The output directory is checked writable before the first step.
 * A progress bar (tqdm) shows the simulated time, the ETA and particle-steps per second when
   stderr is a terminal, and stays silent otherwise (``progress=`` forces either).
-* Ctrl-C finishes the current step, writes a last snapshot (label ``"interrupted"``) and
-  raises KeyboardInterrupt with the state intact.
+* Ctrl-C finishes the current step, writes a last snapshot (label ``"interrupted"``) and the
+  checkpoint, and raises KeyboardInterrupt with the state intact.
 * A run that goes unstable (a :class:`demcfd.StabilityError` naming the step, the stage and
   the particle or cell) writes a crash snapshot (label ``"crash"``) first; the error's message
   names the file.
@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from .errors import InputError, StabilityError
-from .output import XdmfSeries
+from .output import XdmfSeries, require_writable
 
 if TYPE_CHECKING:
     from .simulation import Simulation
@@ -68,6 +68,7 @@ def run(
     callbacks: Sequence[Callback] = (),
     callback_interval: float | None = None,
     progress: bool | None = None,
+    checkpoint: str | os.PathLike[str] | None = None,
 ) -> RunReport:
     """Advances ``sim`` to ``end_time`` [s].
 
@@ -79,6 +80,8 @@ def run(
         callbacks: functions called with the simulation every ``callback_interval`` [s]
             (default: at every snapshot time, or only at the end without output).
         progress: show a progress bar (default: when stderr is a terminal).
+        checkpoint: a file to write the full state to at the end and on Ctrl-C (see
+            :meth:`demcfd.Simulation.save_checkpoint`); its directory is checked first.
     """
     t0 = float(sim.time)
     end = float(end_time)
@@ -90,6 +93,8 @@ def run(
     ):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise InputError(f"invalid {name}: {value} (allowed: > 0 s)")
+    if checkpoint is not None:
+        require_writable(os.path.dirname(os.path.abspath(checkpoint)))
     series = output if isinstance(output, XdmfSeries) or output is None else XdmfSeries(output)
     marks = _schedule(t0, end, output_interval if series is not None else None)
     calls = set(_schedule(t0, end, callback_interval or output_interval))
@@ -119,6 +124,8 @@ def run(
         report.stopped = "interrupted"
         if series is not None:
             report.snapshots.append(str(series.write(sim, label="interrupted")))
+        if checkpoint is not None:
+            sim.save_checkpoint(checkpoint)
         raise
     except StabilityError as e:
         report.stopped = "crash"
@@ -132,6 +139,8 @@ def run(
         report.end_time = float(sim.time)
         report.steps = sim.steps - steps0
         report.wall_seconds = time.perf_counter() - started
+    if checkpoint is not None:
+        sim.save_checkpoint(checkpoint)
     return report
 
 

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -213,6 +215,20 @@ class Simulation:
         steps = self._core.steps_until(t)
         self._core.step(steps)
         return steps
+
+    def save_checkpoint(self, path: str | os.PathLike[str]) -> Path:
+        """Writes the complete dynamic state to one HDF5 file, atomically (see
+        :mod:`demcfd.checkpoint`); returns its path."""
+        from . import checkpoint
+
+        return checkpoint.save(self, path)
+
+    def load_checkpoint(self, path: str | os.PathLike[str]) -> None:
+        """Continues from a checkpoint of a simulation of the same scene: the run goes on with
+        the same bits as one that never stopped. Refuses a damaged file or another scene's."""
+        from . import checkpoint
+
+        checkpoint.load(self, path)
 
     # --- state --------------------------------------------------------------------------
     @property

@@ -8,6 +8,7 @@
 // Kernels index several parallel arrays with one loop index; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
 
+pub mod checkpoint;
 pub mod contact;
 pub mod diagnostics;
 pub mod error;
@@ -27,6 +28,7 @@ pub mod walls;
 /// A 3-vector of f64 (SI units wherever it appears).
 pub type Vec3 = nalgebra::Vector3<f64>;
 
+pub use checkpoint::State;
 pub use error::{DemError, Result};
 pub use material::{ContactParameters, Material, PairLaw};
 pub use motion::{Motion, Pose};

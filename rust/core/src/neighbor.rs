@@ -337,9 +337,50 @@ impl NeighborList {
             wall_history.extend_from_slice(&wall_hist);
         }
 
+        self.pair_start = pair_start;
+        self.pair_partner = pair_partner;
+        self.pair_history = pair_history;
+        self.wall_start = wall_start;
+        self.wall_index = wall_index;
+        self.wall_history = wall_history;
+        self.position_at_build = particles.position.clone();
+        self.derive();
+        self.builds += 1;
+    }
+
+    /// Lists read back from a checkpoint: the pairs and wall entries of each slot with their
+    /// histories, the positions at the last build and the build count; the transposed list
+    /// and the chunk bounds are derived again (the same bits as at the build).
+    #[allow(clippy::too_many_arguments)]
+    pub fn restore(
+        &mut self,
+        pair_start: Vec<u32>,
+        pair_partner: Vec<u32>,
+        pair_history: Vec<Vec3>,
+        wall_start: Vec<u32>,
+        wall_index: Vec<u16>,
+        wall_history: Vec<Vec3>,
+        position_at_build: Vec<Vec3>,
+        builds: u64,
+    ) {
+        self.pair_start = pair_start;
+        self.pair_partner = pair_partner;
+        self.pair_history = pair_history;
+        self.wall_start = wall_start;
+        self.wall_index = wall_index;
+        self.wall_history = wall_history;
+        self.position_at_build = position_at_build;
+        self.builds = builds;
+        self.derive();
+    }
+
+    /// The transposed pair list, the chunk bounds and the near-wall slots, from the lists.
+    fn derive(&mut self) {
+        let n = self.pair_start.len() - 1;
+        let pair_partner = &self.pair_partner;
         // Transpose: pairs in which each slot is the partner, in ascending pair order.
         let mut incoming_start = vec![0u32; n + 1];
-        for &j in &pair_partner {
+        for &j in pair_partner {
             incoming_start[j as usize + 1] += 1;
         }
         for i in 0..n {
@@ -353,15 +394,8 @@ impl NeighborList {
             *slot += 1;
         }
 
-        self.pair_start = pair_start;
-        self.pair_partner = pair_partner;
-        self.pair_history = pair_history;
         self.incoming_start = incoming_start;
         self.incoming_pair = incoming_pair;
-        self.wall_start = wall_start;
-        self.wall_index = wall_index;
-        self.wall_history = wall_history;
-        self.position_at_build = particles.position.clone();
         let chunk_bounds = |start: &[u32]| -> Vec<usize> {
             (0..n)
                 .step_by(CHUNK)
@@ -381,7 +415,6 @@ impl NeighborList {
             .map(|&i| self.wall_start[i as usize] as usize)
             .chain(std::iter::once(self.wall_index.len()))
             .collect();
-        self.builds += 1;
     }
 
     /// History of the pair (old slots `a`, `b`) in the lists before a rebuild, from a's side.

@@ -120,67 +120,67 @@ pub struct StageTimers {
 /// Scratch arrays of the step (never saved; reused, so the step loop does not allocate
 /// except when a rebuild changes the number of pairs).
 #[derive(Debug, Clone, Default)]
-struct Workspace {
-    predicted_velocity: Vec<Vec3>,
-    predicted_angular_velocity: Vec<Vec3>,
-    pairs: PairBuffers,
+pub(crate) struct Workspace {
+    pub(crate) predicted_velocity: Vec<Vec3>,
+    pub(crate) predicted_angular_velocity: Vec<Vec3>,
+    pub(crate) pairs: PairBuffers,
     /// Gas force (drag and −V∇p) on each particle, held between gas steps \[N\].
-    gas_force: Vec<Vec3>,
+    pub(crate) gas_force: Vec<Vec3>,
     /// This step's result of each particle–wall entry.
-    wall_results: Vec<WallResult>,
+    pub(crate) wall_results: Vec<WallResult>,
     /// Per-chunk wall loads of the wall stage, `chunks × walls` (summed in chunk order).
-    wall_loads: Vec<WallLoad>,
+    pub(crate) wall_loads: Vec<WallLoad>,
 }
 
 /// The walls' placement: poses at the force evaluation, and at the last neighbour build.
 #[derive(Debug, Clone, Default)]
-struct WallPlacement {
+pub(crate) struct WallPlacement {
     /// Pose of each wall at the current time.
-    now: Vec<Pose>,
+    pub(crate) now: Vec<Pose>,
     /// Pose of each wall at the last neighbour build.
-    at_build: Vec<Pose>,
+    pub(crate) at_build: Vec<Pose>,
     /// For each wall, the largest distance from its reference point at the build to a point
     /// any particle can reach before the next build \[m\] (bounds the arc of a rotation).
-    extent_at_build: Vec<f64>,
+    pub(crate) extent_at_build: Vec<f64>,
     /// Whether any wall ever moves.
-    any_moving: bool,
+    pub(crate) any_moving: bool,
 }
 
 /// The gas of a scene and when it steps.
 #[derive(Debug)]
-struct GasCoupling {
-    solver: GasSolver,
+pub(crate) struct GasCoupling {
+    pub(crate) solver: GasSolver,
     /// DEM steps per gas step now.
-    interval: u64,
+    pub(crate) interval: u64,
     /// DEM steps since the last gas step.
-    since: u64,
+    pub(crate) since: u64,
     /// Largest gas step \[s\].
-    max_step: f64,
+    pub(crate) max_step: f64,
 }
 
 /// A DEM simulation.
 pub struct Simulation {
-    particles: Particles,
-    neighbors: NeighborList,
-    walls: Vec<Wall>,
-    placement: WallPlacement,
+    pub(crate) particles: Particles,
+    pub(crate) neighbors: NeighborList,
+    pub(crate) walls: Vec<Wall>,
+    pub(crate) placement: WallPlacement,
     /// Load of the particles on each wall at the last force evaluation.
-    wall_loads: Vec<WallLoad>,
-    laws: PairTable,
-    gravity: Vec3,
-    time_step: f64,
-    contact_time: f64,
-    critical_time_step: f64,
-    time: f64,
-    steps: u64,
-    max_initial_overlap: f64,
+    pub(crate) wall_loads: Vec<WallLoad>,
+    pub(crate) laws: PairTable,
+    pub(crate) gravity: Vec3,
+    pub(crate) time_step: f64,
+    pub(crate) contact_time: f64,
+    pub(crate) critical_time_step: f64,
+    pub(crate) time: f64,
+    pub(crate) steps: u64,
+    pub(crate) max_initial_overlap: f64,
     /// Bound on |v*| of this step's force evaluation \[m/s\] (scratch).
-    max_speed: f64,
-    workspace: Workspace,
+    pub(crate) max_speed: f64,
+    pub(crate) workspace: Workspace,
     /// The gas and its coupling state.
-    gas: Option<GasCoupling>,
-    timers: StageTimers,
-    pool: std::sync::Arc<rayon::ThreadPool>,
+    pub(crate) gas: Option<GasCoupling>,
+    pub(crate) timers: StageTimers,
+    pub(crate) pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
 impl std::fmt::Debug for Simulation {

@@ -415,6 +415,39 @@ impl PyDemSystem {
         vectors_by_id(py, &self.sim, f)
     }
 
+    /// The dynamic state (checkpoint): a dict of named float64 and uint64 arrays.
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let state = self.sim.state();
+        let out = PyDict::new(py);
+        for (name, v) in state.reals {
+            out.set_item(name, v.into_pyarray(py))?;
+        }
+        for (name, v) in state.integers {
+            out.set_item(name, v.into_pyarray(py))?;
+        }
+        Ok(out)
+    }
+
+    /// Continues from a state of `state()` (float64 and uint64 arrays by name).
+    fn restore(&mut self, state: &Bound<'_, PyDict>) -> PyResult<()> {
+        let mut s = demcfd_core::State::default();
+        for (key, value) in state.iter() {
+            let name: String = key.extract()?;
+            if let Ok(a) = value.extract::<PyReadonlyArray1<'_, f64>>() {
+                s.reals.push((name, a.as_array().to_vec()));
+            } else if let Ok(a) = value.extract::<PyReadonlyArray1<'_, u64>>() {
+                s.integers.push((name, a.as_array().to_vec()));
+            } else {
+                return Err(input_error(
+                    "checkpoint",
+                    format!("'{name}' is not a one-dimensional float64 or uint64 array"),
+                    "a demcfd checkpoint",
+                ));
+            }
+        }
+        self.sim.restore(&s).map_err(to_py_err)
+    }
+
     /// Neighbour-list statistics: builds, pairs in the list, skin \[m\].
     fn neighbor_stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let nl = self.sim.neighbors();

@@ -176,7 +176,7 @@ pub struct GasSolver {
     /// Accumulated time per part.
     pub timers: GasTimers,
     /// Last pressure correction, the warm start of the next solve.
-    correction: Vec<f64>,
+    pub(crate) correction: Vec<f64>,
     stencils: Vec<Stencil>,
     void_at_particle: Vec<f64>,
     drag_coefficient: Vec<f64>,

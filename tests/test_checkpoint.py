@@ -1,0 +1,141 @@
+"""Checkpoint and restart through Python (issue 6): a run of 2N steps, and a run of N steps,
+checkpoint, restart in a new process, N more steps end with the same bits — particles on a
+descending punch in a box, with the gas drawn after it; a damaged or another scene's
+checkpoint is refused; Ctrl-C writes one."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import demcfd
+
+SCENE = """
+import numpy as np
+import demcfd
+from demcfd import gas, motion, shapes
+
+R = 125e-6
+
+
+def scene(with_gas=True):
+    g = np.stack(np.meshgrid(np.arange(8), np.arange(8), np.arange(5), indexing="ij"), -1)
+    x = (g.reshape(-1, 3) + 0.7) * 2.4 * R + [0, 0, 1.2e-3]
+    x[:, 0] += (np.arange(len(x)) % 11) * 2e-6
+    side = 3e-3
+    box = [
+        demcfd.PlaneWall((0, 0, 0), (0, 0, 1)),
+        demcfd.PlaneWall((0, 0, 0), (1, 0, 0)),
+        demcfd.PlaneWall((side, 0, 0), (-1, 0, 0)),
+        demcfd.PlaneWall((0, 0, 0), (0, 1, 0)),
+        demcfd.PlaneWall((0, side, 0), (0, -1, 0)),
+    ]
+    punch = demcfd.Wall(
+        shapes.Box((1.5e-3, 1.5e-3, 1e-3), center=(1.5e-3, 1.5e-3, 0.5e-3)),
+        motion=motion.Linear((0, 0, -0.05), start=0.0, stop=0.01),
+        name="punch",
+    )
+    air = None
+    if with_gas:
+        air = gas.Gas.box((0, 0, 0), (side, side, 4e-3), 0.5e-3, boundaries={"z+": gas.Outlet(0.0)})
+    return demcfd.Simulation(x, np.full(len(x), R), walls=[*box, punch], gas=air, threads=2)
+
+
+def fingerprint(sim):
+    parts = [sim.positions, sim.velocities, sim.angular_velocities]
+    f = sim.gas_fields()
+    if f is not None:
+        parts += [f["pressure"], f["velocity"]]
+    return np.concatenate([np.ravel(p) for p in parts])
+"""
+
+N = 1200
+
+
+def _python(code: str, cwd: Path) -> None:
+    done = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
+@pytest.mark.parametrize("with_gas", [True, False])
+def test_restart_in_a_new_process_gives_the_same_bits(tmp_path: Path, with_gas: bool) -> None:
+    (tmp_path / "scene.py").write_text(SCENE)
+    _python(
+        f"from scene import scene\nsim = scene({with_gas})\nsim.step({N})\n"
+        "sim.save_checkpoint('half.h5')",
+        tmp_path,
+    )
+    _python(
+        f"import numpy as np\nfrom scene import scene, fingerprint\nsim = scene({with_gas})\n"
+        f"sim.load_checkpoint('half.h5')\nsim.step({N})\n"
+        "np.save('restarted.npy', fingerprint(sim))\nprint(sim.steps)",
+        tmp_path,
+    )
+    sys.path.insert(0, str(tmp_path))
+    try:
+        from scene import fingerprint, scene  # type: ignore[import-not-found]
+    finally:
+        sys.path.remove(str(tmp_path))
+        sys.modules.pop("scene", None)
+    straight = scene(with_gas)
+    straight.step(2 * N)
+    assert straight.neighbor_stats()["builds"] > 2
+    restarted = np.load(tmp_path / "restarted.npy")
+    np.testing.assert_array_equal(restarted.view(np.uint64), fingerprint(straight).view(np.uint64))
+
+
+def _small() -> demcfd.Simulation:
+    x = np.array([[0.0, 0.0, 1.3e-4], [3e-4, 0.0, 1.3e-4]])
+    return demcfd.Simulation(x, [125e-6, 125e-6], walls=[demcfd.PlaneWall((0, 0, 0), (0, 0, 1))])
+
+
+def test_damaged_and_foreign_checkpoints_are_refused(tmp_path: Path) -> None:
+    sim = _small()
+    sim.step(20)
+    path = sim.save_checkpoint(tmp_path / "a.h5")
+    other = _small()
+    other.load_checkpoint(path)
+    assert other.steps == 20 and other.time == sim.time
+    damaged = tmp_path / "damaged.h5"
+    damaged.write_bytes(path.read_bytes()[:300])
+    with pytest.raises(demcfd.InputError, match="cannot be read"):
+        _small().load_checkpoint(damaged)
+    three = demcfd.Simulation(
+        [[0, 0, 1.3e-4], [3e-4, 0, 1.3e-4], [6e-4, 0, 1.3e-4]],
+        np.full(3, 125e-6),
+        walls=[demcfd.PlaneWall((0, 0, 0), (0, 0, 1))],
+    )
+    with pytest.raises(demcfd.InputError, match="another scene.*particle_count"):
+        three.load_checkpoint(path)
+    (tmp_path / "text.h5").write_text("not hdf5")
+    with pytest.raises(demcfd.InputError, match="invalid checkpoint"):
+        _small().load_checkpoint(tmp_path / "text.h5")
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_ctrl_c_writes_a_checkpoint_that_continues(tmp_path: Path) -> None:
+    g = np.stack(np.meshgrid(np.arange(8), np.arange(8), np.arange(8), indexing="ij"), -1)
+    x = (g.reshape(-1, 3) + 0.5) * 2.2 * 125e-6
+    sim = demcfd.Simulation(
+        x, np.full(len(x), 125e-6), walls=[demcfd.PlaneWall((0, 0, 0), (0, 0, 1))]
+    )
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        demcfd.run(sim, 10.0, checkpoint=tmp_path / "stop.h5", progress=False)
+    timer.cancel()
+    again = demcfd.Simulation(
+        x, np.full(len(x), 125e-6), walls=[demcfd.PlaneWall((0, 0, 0), (0, 0, 1))]
+    )
+    again.load_checkpoint(tmp_path / "stop.h5")
+    assert again.steps == sim.steps > 0
+    sim.step(50)
+    again.step(50)
+    np.testing.assert_array_equal(again.positions, sim.positions)
