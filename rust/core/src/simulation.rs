@@ -176,6 +176,9 @@ pub struct Simulation {
     pub(crate) max_initial_overlap: f64,
     /// Bound on |v*| of this step's force evaluation \[m/s\] (scratch).
     pub(crate) max_speed: f64,
+    /// Speed at which a particle crosses half the smallest radius in one step \[m/s\]: beyond
+    /// it contacts are no longer resolved, and the run has run away.
+    pub(crate) runaway_speed: f64,
     pub(crate) workspace: Workspace,
     /// The gas and its coupling state.
     pub(crate) gas: Option<GasCoupling>,
@@ -342,6 +345,7 @@ impl Simulation {
             any_moving: config.walls.iter().any(|w| !w.motion.is_static()),
             ..Default::default()
         };
+        let runaway_speed = 0.5 * particles.radius.iter().cloned().fold(f64::INFINITY, f64::min) / time_step;
         let mut sim = Simulation {
             particles,
             neighbors: NeighborList::new(skin),
@@ -356,6 +360,7 @@ impl Simulation {
             time: 0.0,
             steps: 0,
             max_initial_overlap: config.max_initial_overlap,
+            runaway_speed,
             max_speed: 0.0,
             gas,
             workspace: Workspace {
@@ -451,6 +456,9 @@ impl Simulation {
             return Err(self.unstable(slot, "kick and drift"));
         }
         self.max_speed = bounds.max_speed_squared.sqrt();
+        if self.max_speed > self.runaway_speed {
+            return Err(self.runaway());
+        }
         let wall_travel = self.place_walls((self.steps + 1) as f64 * self.time_step);
         let particle_travel = bounds.max_displacement_squared.sqrt();
         if self.neighbors.needs_rebuild(bounds.max_displacement_squared)
@@ -625,6 +633,27 @@ impl Simulation {
         match bad {
             None => Ok(()),
             Some(slot) => Err(self.unstable(slot, "contact forces and kick")),
+        }
+    }
+
+    /// The error of a run whose fastest particle crosses more than half the smallest radius
+    /// in a step (energy running away: contacts are no longer resolved).
+    fn runaway(&self) -> DemError {
+        let v = &self.workspace.predicted_velocity;
+        let slot = (0..v.len())
+            .max_by(|&a, &b| v[a].norm_squared().total_cmp(&v[b].norm_squared()))
+            .unwrap_or(0);
+        let p = &self.particles;
+        DemError::Unstable {
+            step: self.steps + 1,
+            stage: "kick and drift",
+            detail: format!(
+                "particle id {}: runaway speed {:.3e} m/s crosses {:.2} of the smallest radius per step (limit 0.5; kinetic energy running away, or a time step far too large for the speeds); position {:?}",
+                p.id[slot],
+                v[slot].norm(),
+                v[slot].norm() / (2.0 * self.runaway_speed),
+                p.position[slot].as_slice(),
+            ),
         }
     }
 

@@ -172,3 +172,29 @@ fn a_blown_up_state_stops_with_step_stage_and_particle() {
         "{err}"
     );
 }
+
+/// A particle that crosses more than half a radius per step (energy running away) stops the
+/// run at the kick and drift, naming it, before its contacts go unresolved.
+#[test]
+fn a_runaway_particle_stops_the_run() {
+    let cfg = config(
+        material(0.9, 0.3),
+        vec![],
+        [0.0; 3],
+        TimeStep::FractionOfContactTime(0.05),
+    );
+    let mut sim = Simulation::new(&input(&[[0.0; 3], [2.02 * R, 0.0, 0.0]], &[]), cfg).unwrap();
+    let dt = sim.time_step();
+    sim.step_n(2).unwrap();
+    let mut v = vec![[0.0; 3]; 2];
+    v[0] = [0.4 * R / dt, 0.0, 0.0];
+    sim.set_velocities_by_id(&v).unwrap();
+    sim.step_n(1).unwrap();
+    v[0] = [0.6 * R / dt, 0.0, 0.0];
+    sim.set_velocities_by_id(&v).unwrap();
+    let err = sim.step_n(1).unwrap_err().to_string();
+    assert!(
+        err.contains("runaway") && err.contains("particle id 0") && err.contains("step 4"),
+        "{err}"
+    );
+}
