@@ -60,7 +60,7 @@ def test_punch_draws_its_swept_volume_through_the_die(forcing: str) -> None:
     solid = (0.024**2 - 0.01**2) * 0.02 + 0.01**2 * top
     assert float(f["solid_fraction"].sum()) * H**3 == pytest.approx(solid, rel=1e-9)
     assert stats["cells_inside_walls"] > 0 and stats["immersed_boundary_s"] >= 0.0
-    assert "walls immersed" in sim.summary()
+    assert "immersed walls" in sim.summary() and "gas immersed_boundary" in sim.summary()
 
 
 def test_walls_outside_the_gas_cost_nothing() -> None:

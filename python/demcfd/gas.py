@@ -256,9 +256,4 @@ class Gas:
         return (
             f"gas: {c[0]}×{c[1]}×{c[2]} = {n} cells of {self.cell_size * 1e3:.3g} mm, "
             f"{'two' if self.two_way else 'one'}-way, {self.drag} drag"
-            + (
-                f", walls immersed ({self.wall_forcing.replace('_', ' ')})"
-                if self.immersed_walls
-                else ""
-            )
         )

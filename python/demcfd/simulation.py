@@ -414,7 +414,12 @@ class Simulation:
                 if self._walls
                 else ", no walls"
             )
-            + ("; " + self._gas.describe() if self._gas is not None else "; gas: off"),
+            + ("; " + self._gas.describe() if self._gas is not None else "; gas: off")
+            + (
+                f"; immersed walls ({self._gas.wall_forcing.replace('_', ' ')} forcing)"
+                if self._gas is not None and "cells_inside_walls" in (self.gas_stats() or {})
+                else ""
+            ),
             f"  particles: {self.particle_count}, contacts: {d.pair_contacts} pair + "
             f"{d.wall_contacts} wall, max overlap {d.max_relative_overlap:.3%} of radius"
             + (f", {d.particles_inside_walls} INSIDE WALLS" if d.particles_inside_walls else ""),
@@ -432,6 +437,19 @@ class Simulation:
         for name, seconds in timers.items():
             share = seconds / total if total > 0 else 0.0
             lines.append(f"    {name:<20} {seconds:9.3f} s  {share:6.1%}")
+        stats = self.gas_stats()
+        if stats is not None:
+            lines.append(
+                f"  gas: {int(stats['steps'])} steps ({int(stats['interval'])} DEM steps each now), "
+                f"last pressure solve {int(stats['pressure_iterations'])} iterations"
+                + (
+                    f", {int(stats['cells_inside_walls'])} cells inside walls left out"
+                    if "cells_inside_walls" in stats
+                    else ""
+                )
+            )
+            for part in ("immersed_boundary", "void_fraction", "coupling", "momentum", "pressure"):
+                lines.append(f"    {'gas ' + part:<20} {stats[part + '_s']:9.3f} s")
         return "\n".join(lines)
 
     def __repr__(self) -> str:
