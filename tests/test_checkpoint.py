@@ -126,11 +126,16 @@ def test_ctrl_c_writes_a_checkpoint_that_continues(tmp_path: Path) -> None:
     sim = demcfd.Simulation(
         x, np.full(len(x), 125e-6), walls=[demcfd.PlaneWall((0, 0, 0), (0, 0, 1))]
     )
+    # A process started in the background may inherit SIGINT ignored: take Python's handler.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        demcfd.run(sim, 10.0, checkpoint=tmp_path / "stop.h5", progress=False)
-    timer.cancel()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            demcfd.run(sim, 0.5, checkpoint=tmp_path / "stop.h5", progress=False)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     again = demcfd.Simulation(
         x, np.full(len(x), 125e-6), walls=[demcfd.PlaneWall((0, 0, 0), (0, 0, 1))]
     )

@@ -40,11 +40,16 @@ def test_schedule_callbacks_and_snapshots(tmp_path: Path) -> None:
 
 def test_ctrl_c_stops_at_a_step_and_writes_a_last_snapshot(tmp_path: Path) -> None:
     sim = _heap(512)
+    # A process started in the background may inherit SIGINT ignored: take Python's handler.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        demcfd.run(sim, 10.0, output=tmp_path, progress=False)
-    timer.cancel()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            demcfd.run(sim, 0.5, output=tmp_path, progress=False)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     info = output.read_index(tmp_path)
     assert info[-1]["label"] == "interrupted" and 0 < info[-1]["step"] == sim.steps
     assert info[-1]["time"] == pytest.approx(sim.time)
