@@ -523,3 +523,65 @@ fn f4_seed_grid_mouth_flux_equals_punch_displacement() {
     );
     assert!(worst < 5e-3, "{worst}");
 }
+
+/// Cut cells and particles: next to an immersed sphere the particles' volume lands in open
+/// space only — Σ over cells of (1 − ε_open)(1 − α) V = Σ of particle volumes, the same for the
+/// equations' ε — and the drag on every particle is finite.
+#[test]
+fn void_fraction_of_cut_cells_is_taken_over_their_open_volume() {
+    let h = 1e-3;
+    let b = [Boundary::Periodic; 6];
+    let grid = Grid::new([8, 8, 8], h, [0.0; 3], b).unwrap();
+    let mut gas = GasSolver::new(fluid(grid, 1.0, 1.8e-5, Vec3::zeros())).unwrap();
+    let centre = Vec3::repeat(4e-3);
+    let ball = 2.3e-3;
+    gas.set_walls(vec![Wall::new(
+        Shape::Sphere { radius: ball }.transformed(Default::default(), centre),
+        0,
+    )]);
+    let r = 125e-6;
+    let mut s = 3u64;
+    let mut rnd = || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut x = Vec::new();
+    while x.len() < 400 {
+        let p = Vec3::new(rnd(), rnd(), rnd()) * 8e-3;
+        let d = (p - centre).norm();
+        // A shell hugging the sphere: every particle's stencil reaches into cut cells.
+        if d > ball + r && d < ball + 1.2e-3 {
+            x.push(p);
+        }
+    }
+    let v = vec![Vec3::new(0.0, 0.0, -0.01); x.len()];
+    let radii = vec![r; x.len()];
+    let view = ParticleView {
+        positions: &x,
+        velocities: &v,
+        radii: &radii,
+    };
+    gas.start(&view);
+    let ibm = gas.immersed.as_ref().unwrap();
+    let vol = h * h * h;
+    let particles = x.len() as f64 * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+    let open: f64 = gas
+        .open_void_fraction
+        .iter()
+        .zip(ibm.cell_solid())
+        .map(|(e, a)| (1.0 - e) * (1.0 - a) * vol)
+        .sum();
+    let mixture: f64 = gas.void_fraction.iter().map(|e| (1.0 - e) * vol).sum();
+    let cut = ibm.cell_solid().iter().filter(|&&a| a > 0.0 && a < 1.0).count();
+    println!(
+        "{cut} cut cells; solid volume over open volumes {:.3e}, particles {particles:.3e}",
+        open
+    );
+    assert!(cut > 50);
+    assert!((open / particles - 1.0).abs() < 1e-12 && (mixture / particles - 1.0).abs() < 1e-12);
+    assert!(gas.open_void_fraction.iter().all(|&e| (0.2..=1.0).contains(&e)));
+    let mut forces = vec![Vec3::zeros(); x.len()];
+    gas.step(&view, 1e-4, &mut forces).unwrap();
+    assert!(forces.iter().all(|f| f.iter().all(|c| c.is_finite())));
+    assert!(forces.iter().any(|f| f.norm() > 0.0));
+}
