@@ -4,7 +4,9 @@ The seed powder of the die-filling case (d = 250 µm, ρ = 1500 kg/m³, k = 50 N
 μ = 0.3) is inserted on a loose jittered lattice above the floor of a square box of plane
 walls and falls under gravity until it is at rest. The run prints its summary (models,
 time step, contacts, time per stage, particle-steps per second) and the mean solid fraction
-of the bed interior, and checks that the bed is at rest in a random packing.
+of the bed interior, and checks that the bed is at rest in a random packing. It writes the
+pour as an XDMF/HDF5 series for ParaView and a plot of the kinetic energy against time to
+``--output`` (default ``out/pour_and_settle``).
 
     python examples/pour_and_settle.py              # 3,000 particles, about 25 s
     python examples/pour_and_settle.py --full       # 50,000 particles
@@ -15,10 +17,12 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
 import demcfd
+from demcfd import output, plots
 from demcfd.beds import box_walls, loose_lattice
 
 DIAMETER = 250e-6  # [m]
@@ -64,20 +68,35 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument("--full", action="store_true", help="50,000 particles")
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument("--max-time", type=float, default=0.5, help="simulated time limit [s]")
+    parser.add_argument("--output", default="out/pour_and_settle", help="results directory")
     args = parser.parse_args(argv)
     n = 50_000 if args.full else args.particles
 
+    series = output.XdmfSeries(args.output, name="pour")
     sim, side = build(n, args.threads)
     print(sim)
+    series.write(sim)
     start = time.perf_counter()
     # Settle: run in slices until the fastest particle moves slower than 1 mm/s.
     slice_time = 0.01
+    times, energies = [0.0], [sim.diagnostics().kinetic_energy]
     while sim.time < args.max_time:
         sim.run_until(sim.time + slice_time)
+        series.write(sim)
+        times.append(sim.time)
+        energies.append(sim.diagnostics().kinetic_energy)
         speed = float(np.max(np.linalg.norm(sim.velocities, axis=1)))
         if speed < 1e-3:
             break
     wall = time.perf_counter() - start
+    png = plots.time_series(
+        Path(args.output) / "kinetic_energy.png",
+        times,
+        {"kinetic energy": energies},
+        ylabel="kinetic energy [J]",
+        title=f"pour and settle, {n} seed particles",
+    )
+    print(f"results: {series.index}, {png}")
     pos = sim.positions
     phi = solid_fraction(pos, side)
     print(sim.summary())
@@ -93,7 +112,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     assert np.all(pos[:, :2] < side - 0.9 * r), "a particle left the box"
     if n >= 2000:
         assert 0.5 < phi < 0.66, f"solid fraction {phi:.3f} is not a random packing"
-    return {"time": sim.time, "solid_fraction": phi, "speed": speed, "wall": wall}
+    return {"time": sim.time, "solid_fraction": phi, "speed": speed, "wall": wall, "png": str(png)}
 
 
 if __name__ == "__main__":

@@ -21,10 +21,11 @@ def load(name: str) -> ModuleType:
     return module
 
 
-def test_pour_and_settle_comes_to_rest() -> None:
-    result = load("pour_and_settle").main(["--particles", "500"])
+def test_pour_and_settle_comes_to_rest(tmp_path: Path) -> None:
+    result = load("pour_and_settle").main(["--particles", "500", "--output", str(tmp_path)])
     assert result["speed"] < 1e-3
     assert 0.05 < result["time"] < 0.5
+    assert (tmp_path / "pour.xmf").exists() and (tmp_path / "kinetic_energy.png").exists()
 
 
 def test_loose_lattice_starts_without_overlap() -> None:
@@ -49,8 +50,12 @@ def test_loose_lattice_starts_without_overlap() -> None:
     assert pos[:, 2].min() > d / 2
 
 
-def test_fluidised_bed_carries_most_of_its_weight() -> None:
+def test_fluidised_bed_carries_most_of_its_weight(tmp_path: Path) -> None:
     """At 1,000 particles and 0.1 s the bed is fluidised but still settling: Δp within 15 % of
     its net weight per area (the 2,000-particle default reaches +2.5 %, the Rust C2 test 1.4 %)."""
-    result = load("fluidised_bed").main(["--particles", "1000", "--time", "0.1"])
+    result = load("fluidised_bed").main(
+        ["--particles", "1000", "--time", "0.1", "--output", str(tmp_path)]
+    )
+    for name in ("bed.xmf", "pressure_drop.png", "section.png"):
+        assert (tmp_path / name).exists(), name
     assert abs(result["pressure_drop"] / result["weight_per_area"] - 1) < 0.15
