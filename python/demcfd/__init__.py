@@ -13,7 +13,7 @@ Soft-sphere DEM particles and walls of any shape as signed distance functions
     >>> demcfd.run(sim, 0.2, output="out", output_interval=0.01)   # progress bar, snapshots
 """
 
-from . import gas, motion, output, plots, shapes
+from . import gas, motion, output, plots, scenes, shapes
 from ._core import __version__
 from .driver import RunReport, run
 from .errors import DemcfdError, InputError, StabilityError, TimeStepError
@@ -39,5 +39,6 @@ __all__ = [
     "output",
     "plots",
     "run",
+    "scenes",
     "shapes",
 ]

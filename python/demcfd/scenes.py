@@ -1,0 +1,332 @@
+"""The reference scene (SPEC §5): die filling with suction.
+
+A D-shaped container (a half-cylinder, flat wall on y = 0, axis z) holds a bed of powder on
+its floor z = 0; a square die hole in the floor, centred ``die_offset`` from the flat wall,
+is closed at t = 0 by the top face of a lower punch, which then descends at ``punch_speed``
+for ``stroke``. With air, the gas fills the box around the container and the die (cells of
+``cell_size``, ambient pressure on top); the same walls act on it as an immersed boundary, so
+the air the punch draws into the die must come down through the powder.
+
+    >>> scene = demcfd.scenes.die_filling(particles=20_000, particle_diameter=0.5e-3)
+    >>> bed = scene.prepare_bed()                # lattice, damped settle; saved to a file
+    >>> sim = scene.simulation(bed.positions)
+    >>> demcfd.run(sim, scene.end_time, output="out", output_interval=0.01)
+    >>> scene.die_fill(sim)                      # mass [kg] and fill ratio in the die
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import gas as gas_module
+from . import motion, shapes
+from ._validate import FloatArray, positive
+from .errors import InputError
+from .materials import Material
+from .simulation import Simulation
+from .walls import Wall
+
+__all__ = ["Bed", "DieFilling", "die_filling"]
+
+
+@dataclass(frozen=True)
+class Bed:
+    """A settled bed: centres (N, 3) [m] and how it was made."""
+
+    positions: FloatArray
+    diameter: float
+    solid_fraction: float
+    """Mean solid fraction of the bed's interior (away from walls, floor and surface)."""
+    height: float
+    """Height of the bed surface above the floor [m] (99th percentile of the centres + r)."""
+    settle_time: float
+    """Simulated time of the settle [s]."""
+    wall_seconds: float
+    steps: int
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Writes the bed to an HDF5 file (atomically) that :meth:`load` reads back."""
+        import tempfile
+
+        import h5py
+
+        target = Path(path)
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
+        os.close(fd)
+        try:
+            with h5py.File(tmp, "w") as h5:
+                h5["positions"] = self.positions
+                for key in ("diameter", "solid_fraction", "height", "settle_time", "wall_seconds"):
+                    h5.attrs[key] = getattr(self, key)
+                h5.attrs["steps"] = self.steps
+                h5.attrs["format"] = "demcfd-bed"
+            os.replace(tmp, target)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return target
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Bed:
+        """A bed written by :meth:`save`."""
+        import h5py
+
+        try:
+            with h5py.File(path, "r") as h5:
+                if h5.attrs.get("format") != "demcfd-bed":
+                    raise InputError(f"invalid bed file: {str(path)!r} is not a demcfd bed")
+                a = h5.attrs
+                return cls(
+                    positions=np.asarray(h5["positions"][()]),
+                    diameter=float(a["diameter"]),
+                    solid_fraction=float(a["solid_fraction"]),
+                    height=float(a["height"]),
+                    settle_time=float(a["settle_time"]),
+                    wall_seconds=float(a["wall_seconds"]),
+                    steps=int(a["steps"]),
+                )
+        except (OSError, KeyError) as e:
+            raise InputError(f"invalid bed file: {str(path)!r} cannot be read ({e})") from e
+
+
+@dataclass(frozen=True)
+class DieFilling:
+    """Every parameter of the die-filling scene (SI units); see :func:`die_filling`."""
+
+    container_diameter: float = 40e-3
+    die_width: float = 10e-3
+    """Along x [m]."""
+    die_depth: float = 10e-3
+    """Along y [m]."""
+    die_offset: float = 10e-3
+    """Distance of the die's centre from the flat wall [m]."""
+    punch_height: float = 20e-3
+    stroke: float = 20e-3
+    punch_speed: float = 0.1
+    particle_diameter: float = 250e-6
+    particles: int = 500_000
+    material: Material = field(default_factory=Material.seed)
+    with_air: bool = True
+    cell_size: float = 0.5e-3
+    gas_height: float = 20e-3
+    """Height of the gas box above the floor [m] (room for the bed and the air above it)."""
+    gas_density: float = 1.0
+    gas_viscosity: float = 1.8e-5
+    end_time: float = 0.24
+    threads: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in (
+            "container_diameter",
+            "die_width",
+            "die_depth",
+            "die_offset",
+            "punch_height",
+            "stroke",
+            "punch_speed",
+            "particle_diameter",
+            "cell_size",
+            "gas_height",
+            "end_time",
+        ):
+            positive(f"die_filling.{name}", getattr(self, name))
+        r = self.container_diameter / 2
+        if (
+            self.die_offset - self.die_depth / 2 <= 0
+            or math.hypot(self.die_width / 2, self.die_offset + self.die_depth / 2) >= r
+        ):
+            raise InputError(
+                f"invalid die_filling.die_offset: {self.die_offset} m puts the "
+                f"{self.die_width} × {self.die_depth} m die outside the container floor "
+                "(allowed: the die wholly inside the half-disc)"
+            )
+        if self.stroke > self.punch_height:
+            raise InputError(
+                f"invalid die_filling.stroke: {self.stroke} m (allowed: <= punch_height "
+                f"{self.punch_height} m, so the punch still fills the die below)"
+            )
+        if not (isinstance(self.particles, int) and self.particles >= 1):
+            raise InputError(f"invalid die_filling.particles: {self.particles!r} (allowed: >= 1)")
+
+    @property
+    def radius(self) -> float:
+        return self.container_diameter / 2
+
+    @property
+    def stop_time(self) -> float:
+        """When the punch has travelled the stroke and stops [s]."""
+        return self.stroke / self.punch_speed
+
+    def container(self, material: Material | None = None) -> Wall:
+        """The container with its floor and the die hole: one wall."""
+        hole = shapes.Box(
+            (self.die_width, self.die_depth, 4 * (self.punch_height + self.gas_height)),
+            center=(0.0, self.die_offset, 0.0),
+        )
+        cavity = shapes.HalfCylinder(self.radius)
+        floor = shapes.HalfSpace((0, 0, 0), (0, 0, 1))
+        return Wall((~cavity | floor) - hole, material=material or self.material, name="container")
+
+    def punch(self, moving: bool = True, material: Material | None = None) -> Wall:
+        """The lower punch, its top face at z = 0 at t = 0 (descending when `moving`)."""
+        box = shapes.Box(
+            (self.die_width, self.die_depth, self.punch_height),
+            center=(0.0, self.die_offset, -self.punch_height / 2),
+        )
+        m = (
+            motion.Linear((0, 0, -self.punch_speed), start=0.0, stop=self.stop_time)
+            if moving
+            else motion.Static()
+        )
+        return Wall(box, material=material or self.material, motion=m, name="punch")
+
+    def gas(self) -> gas_module.Gas | None:
+        """The air around the container and in the die (None without air)."""
+        if not self.with_air:
+            return None
+        r = self.radius
+        return gas_module.Gas.box(
+            (-r, 0.0, -self.stroke),
+            (r, r, self.gas_height),
+            self.cell_size,
+            boundaries={"z+": gas_module.Outlet(0.0)},
+            density=self.gas_density,
+            viscosity=self.gas_viscosity,
+        )
+
+    def lattice(self, seed: int = 0) -> FloatArray:
+        """`particles` centres on a jittered loose lattice (spacing 1.25 d) inside the D,
+        layer by layer from the floor up."""
+        d = self.particle_diameter
+        spacing, jitter = 1.25 * d, 0.1 * d
+        r = self.radius
+        keep = r - 0.5 * spacing - jitter
+        n_x = int(2 * keep / spacing)
+        n_y = int(keep / spacing)
+        xs = -keep + spacing * (np.arange(n_x) + 0.5) * (2 * keep / spacing) / n_x
+        ys = spacing * (np.arange(n_y) + 0.5) * (keep / spacing) / n_y + 0.25 * spacing
+        gx, gy = np.meshgrid(xs, ys, indexing="ij")
+        inside = gx**2 + gy**2 < keep**2
+        layer = np.stack([gx[inside], gy[inside]], axis=1)
+        if len(layer) == 0:
+            raise InputError(
+                f"invalid die_filling.particle_diameter: {d} m (allowed: far smaller than "
+                f"the container radius {r} m)"
+            )
+        layers = math.ceil(self.particles / len(layer))
+        z = (np.arange(layers) + 0.5) * spacing + 0.5 * d
+        pos = np.concatenate([np.column_stack([layer, np.full(len(layer), zk)]) for zk in z])
+        pos = pos[: self.particles]
+        rng = np.random.default_rng(seed)
+        return pos + rng.uniform(-jitter, jitter, pos.shape)
+
+    def prepare_bed(
+        self,
+        *,
+        seed: int = 0,
+        max_time: float = 2.0,
+        rest_speed: float = 5e-3,
+        path: str | os.PathLike[str] | None = None,
+    ) -> Bed:
+        """Pours the lattice onto the floor (die closed by the resting punch, no air) with the
+        restitution lowered to 0.3 — the damped fast path — until the fastest particle is
+        slower than `rest_speed` [m/s]; saves the bed to `path` if given."""
+        d = self.particle_diameter
+        pos = self.lattice(seed)
+        damped = replace(self.material, restitution=0.3, name=f"{self.material.name} (settling)")
+        sim = Simulation(
+            pos,
+            np.full(len(pos), d / 2),
+            material=damped,
+            walls=[self.container(damped), self.punch(False, damped)],
+            threads=self.threads,
+        )
+        started = time.perf_counter()
+        speed = math.inf
+        while sim.time < max_time:
+            sim.run_until(sim.time + 0.01)
+            speed = float(np.max(np.linalg.norm(sim.velocities, axis=1)))
+            if speed < rest_speed:
+                break
+        if speed >= rest_speed:
+            raise InputError(
+                f"invalid die_filling: the bed did not come to rest within {max_time} s "
+                f"(fastest particle {speed:.3g} m/s; allowed: a larger max_time)"
+            )
+        bed = Bed(
+            positions=sim.positions,
+            diameter=d,
+            solid_fraction=self._interior_solid_fraction(sim.positions),
+            height=float(np.percentile(sim.positions[:, 2], 99) + d / 2),
+            settle_time=float(sim.time),
+            wall_seconds=time.perf_counter() - started,
+            steps=sim.steps,
+        )
+        if path is not None:
+            bed.save(path)
+        return bed
+
+    def _interior_solid_fraction(self, x: FloatArray) -> float:
+        """Sphere volume with centres in the core of the bed (2 d from the walls and the floor,
+        3 d below the surface) over that core's volume."""
+        d = self.particle_diameter
+        top = float(np.percentile(x[:, 2], 99)) - 3 * d
+        core_r = self.radius - 2 * d
+        inside = (
+            (np.hypot(x[:, 0], x[:, 1]) < core_r)
+            & (x[:, 1] > 2 * d)
+            & (x[:, 2] > 2 * d)
+            & (x[:, 2] < top)
+        )
+        # The core: a half-disc of radius core_r less the strip y < 2 d, of height top − 2 d.
+        half = 2 * d / core_r
+        area = core_r**2 * (math.pi / 2 - math.asin(half) - half * math.sqrt(1 - half**2))
+        volume = area * (top - 2 * d)
+        if volume <= 0:
+            return float("nan")
+        return float(inside.sum() * math.pi / 6 * d**3 / volume)
+
+    def simulation(self, positions: Any, **settings: Any) -> Simulation:
+        """The die-filling run from a settled bed's `positions` (with air if `with_air`)."""
+        x = np.asarray(positions, dtype=float)
+        return Simulation(
+            x,
+            np.full(len(x), self.particle_diameter / 2),
+            material=self.material,
+            walls=[self.container(), self.punch()],
+            gas=self.gas(),
+            threads=self.threads,
+            **settings,
+        )
+
+    def die_fill(self, sim: Simulation, bulk_solid_fraction: float) -> tuple[float, float]:
+        """Mass of powder in the die [kg] (centres below the floor) and the fill ratio: that
+        mass over the bulk density ρ_s·φ times the die volume the punch has opened."""
+        below = sim.positions[:, 2] < 0.0
+        mass = float(sim.masses[below].sum())
+        travel = min(self.stroke, self.punch_speed * sim.time)
+        capacity = (
+            self.material.density * bulk_solid_fraction * self.die_width * self.die_depth * travel
+        )
+        return mass, (mass / capacity if capacity > 0 else 0.0)
+
+
+def die_filling(**parameters: Any) -> DieFilling:
+    """The die-filling scene of SPEC §5; every parameter a keyword (see :class:`DieFilling`:
+    container diameter 40 mm, die 10 × 10 mm at 10 mm from the flat wall, punch 10 × 10 ×
+    20 mm, stroke 20 mm at 0.1 m/s, 500,000 seed particles of 250 µm, air on cells of 0.5 mm,
+    0.24 s; ``with_air=False`` for the DEM-only run)."""
+    unknown = set(parameters) - set(DieFilling.__dataclass_fields__)
+    if unknown:
+        raise InputError(
+            f"invalid die_filling parameter(s): {sorted(unknown)} (allowed: "
+            f"{', '.join(DieFilling.__dataclass_fields__)})"
+        )
+    return DieFilling(**parameters)

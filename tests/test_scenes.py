@@ -1,0 +1,74 @@
+"""The die-filling scene builder (issue 7, first part): its geometry against SPEC §5, the
+bed preparation fast path, the bed file, and the run built from the bed (a small container so
+that it runs in seconds)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import demcfd
+from demcfd import scenes
+
+
+def test_geometry_follows_the_spec() -> None:
+    s = scenes.die_filling()
+    assert (s.container_diameter, s.die_width, s.die_depth, s.die_offset) == (
+        40e-3,
+        10e-3,
+        10e-3,
+        10e-3,
+    )
+    assert (s.punch_height, s.stroke, s.punch_speed, s.end_time) == (20e-3, 20e-3, 0.1, 0.24)
+    assert s.particles == 500_000 and s.particle_diameter == 250e-6
+    g = s.gas()
+    assert g is not None and tuple(g.cells) == (80, 40, 80)
+    c = s.container().shape
+    # Open inside the D above the floor and in the die; solid below the floor elsewhere, and
+    # outside the curved wall.
+    phi = c.signed_distance(
+        [[0, 15e-3, 5e-3], [0, 10e-3, -5e-3], [0, 3e-3, -1e-3], [0, 21e-3, 5e-3]]
+    )
+    assert phi[0] < 0 and phi[1] < 0 and phi[2] > 0 and phi[3] > 0
+    punch = s.punch()
+    assert punch.motion.pose(0.1).translation == pytest.approx((0, 0, -0.01))
+    assert punch.motion.stop_time == pytest.approx(0.2)
+    assert scenes.die_filling(with_air=False).gas() is None
+    with pytest.raises(demcfd.InputError, match="die_offset"):
+        scenes.die_filling(die_offset=19e-3)
+    with pytest.raises(demcfd.InputError, match="unknown|allowed"):
+        scenes.die_filling(speed=1.0)
+
+
+def test_small_bed_settles_and_the_run_starts_from_it(tmp_path: Path) -> None:
+    s = scenes.die_filling(
+        container_diameter=8e-3,
+        die_width=2e-3,
+        die_depth=2e-3,
+        die_offset=2.5e-3,
+        punch_height=4e-3,
+        stroke=4e-3,
+        particles=800,
+        particle_diameter=0.5e-3,
+        cell_size=0.5e-3,
+        gas_height=4e-3,
+    )
+    bed = s.prepare_bed(path=tmp_path / "bed.h5")
+    assert bed.positions.shape == (800, 3)
+    # At rest on the floor, inside the D, in a random packing.
+    r = s.particle_diameter / 2
+    assert np.all(bed.positions[:, 2] > 0.9 * r) and np.all(bed.positions[:, 1] > 0.9 * r)
+    assert np.all(np.hypot(bed.positions[:, 0], bed.positions[:, 1]) < s.radius - 0.9 * r)
+    assert 0.5 < bed.solid_fraction < 0.66, bed.solid_fraction
+    print(bed)
+    again = scenes.Bed.load(tmp_path / "bed.h5")
+    np.testing.assert_array_equal(again.positions, bed.positions)
+    sim = s.simulation(bed.positions)
+    sim.run_until(5e-3)
+    d = sim.diagnostics()
+    assert d.particles_inside_walls == 0
+    mass, ratio = s.die_fill(sim, bed.solid_fraction)
+    assert mass >= 0.0 and 0.0 <= ratio <= 1.2
+    assert "immersed walls" in sim.summary()
