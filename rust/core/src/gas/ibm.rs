@@ -570,10 +570,26 @@ impl ImmersedBoundary {
     }
 
     /// Imposes the walls on the predictor `u` of the faces normal to `a` for which `solved`
-    /// holds, and scales the correction coefficients `coefficient` of the projection by the
-    /// open part of each face (solid faces get none).
-    pub fn force(&self, a: usize, u: &mut [f64], coefficient: &mut [f64], solved: impl Fn(usize) -> bool) {
+    /// holds, and scales the correction coefficients `coefficient` (a = ε/(ερ/Δt + K)) of the
+    /// projection by the open part of each face (solid faces get none). `pressure_gradient(f)`
+    /// is ∂p⁰/∂x_a at face f \[Pa/m\].
+    ///
+    /// A forced face takes the linear profile through the wall of its partner's predictor
+    /// without the old pressure gradient, ũ = u* + a ∇p⁰, and then its own −a ∇p⁰, as any
+    /// gas face has: with the correction −a ∇φ the step ends with the full −a ∇p of the new
+    /// pressure. (Forcing u* itself would drop ∇p⁰ at the forced faces every step, and the
+    /// incremental pressure would accumulate the correction that puts it back until the
+    /// coupled flow runs away.)
+    pub fn force(
+        &self,
+        a: usize,
+        u: &mut [f64],
+        coefficient: &mut [f64],
+        solved: impl Fn(usize) -> bool,
+        pressure_gradient: impl Fn(usize) -> f64,
+    ) {
         let predictor = u.to_vec();
+        let open_coefficient = coefficient.to_vec();
         for f in 0..u.len() {
             let u_wall = self.wall_velocity[a][f];
             match self.role[a][f] {
@@ -594,7 +610,10 @@ impl ImmersedBoundary {
                 }
                 FaceRole::Forced { partner, wall_weight } => {
                     if solved(f) {
-                        u[f] = u_wall + (1.0 - wall_weight) * (predictor[partner as usize] - u_wall);
+                        let p = partner as usize;
+                        let free = predictor[p] + open_coefficient[p] * pressure_gradient(p);
+                        u[f] =
+                            u_wall + (1.0 - wall_weight) * (free - u_wall) - open_coefficient[f] * pressure_gradient(f);
                     }
                 }
             }

@@ -437,10 +437,22 @@ impl GasSolver {
                 let (dims, n_a) = (g.face_dims(a), g.cells[a]);
                 let stride = [1, dims[0], dims[0] * dims[1]][a];
                 let periodic = g.periodic(a);
-                ibm.force(a, &mut us, &mut aa, |f| {
-                    let along = (f / stride) % dims[a];
-                    (along > 0 && along < n_a) || (periodic && along == 0)
-                });
+                let along = |f: usize| (f / stride) % dims[a];
+                let pressure = &self.pressure;
+                ibm.force(
+                    a,
+                    &mut us,
+                    &mut aa,
+                    |f| (along(f) > 0 && along(f) < n_a) || (periodic && along(f) == 0),
+                    |f| {
+                        let mut idx = [f % dims[0], (f / dims[0]) % dims[1], f / (dims[0] * dims[1])];
+                        idx[a] = along(f);
+                        match face_cells(&g, a, idx) {
+                            (Some(lo), Some(hi)) => (pressure[hi] - pressure[lo]) / h,
+                            _ => 0.0,
+                        }
+                    },
+                );
             }
             outlet_and_periodic_faces(&g, a, &mut us, &mut aa);
             u_star[a] = us;
