@@ -59,3 +59,28 @@ def test_fluidised_bed_carries_most_of_its_weight(tmp_path: Path) -> None:
     for name in ("bed.xmf", "pressure_drop.png", "section.png"):
         assert (tmp_path / name).exists(), name
     assert abs(result["pressure_drop"] / result["weight_per_area"] - 1) < 0.15
+
+
+def test_die_filling_reduced_case_shows_the_suction_effect(tmp_path: Path) -> None:
+    """The reduced die-filling case at 0.3 m/s (4,000 particles of 0.5 mm, about 2 minutes):
+    no particle lost or inside a wall, the die never beyond its capacity, more powder in the
+    die with air than without, and the gas and powder entering the die together make up the
+    punch-swept volume."""
+    r = load("die_filling").main(
+        ["--particles", "4000", "--speed", "0.3", "--output", str(tmp_path)]
+    )
+    s = r["summary"]
+    for case in ("with_air", "without_air"):
+        assert r[case]["particles"] == 4000 and r[case]["inside_walls"] == 0, case
+    assert s["max_fill"] <= 1.0
+    assert s["fill_with_air"] > s["fill_without_air"] > 0.1, s
+    log = r["with_air"]["log"]
+    stop = 10e-3 / 0.3
+    during = [
+        (g + p) / s["punch_flux"]
+        for t, g, p in zip(log["time"], log["gas_flux"], log["powder_flux"], strict=True)
+        if 0.3 * stop < t < 0.9 * stop
+    ]
+    assert abs(float(np.mean(during)) - 1.0) < 0.05, during
+    for name in ("fill.png", "section.png", "with_air.xmf", "without_air.xmf", "bed.h5"):
+        assert (tmp_path / name).exists(), name

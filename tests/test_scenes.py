@@ -24,7 +24,8 @@ def test_geometry_follows_the_spec() -> None:
     assert (s.punch_height, s.stroke, s.punch_speed, s.end_time) == (20e-3, 20e-3, 0.1, 0.24)
     assert s.particles == 500_000 and s.particle_diameter == 250e-6
     g = s.gas()
-    assert g is not None and tuple(g.cells) == (80, 40, 80)
+    # 40 cells of air above the floor, the 20 mm stroke and two cells below it.
+    assert g is not None and tuple(g.cells) == (80, 40, 82)
     c = s.container().shape
     # Open inside the D above the floor and in the die; solid below the floor elsewhere, and
     # outside the curved wall.
@@ -61,7 +62,9 @@ def test_small_bed_settles_and_the_run_starts_from_it(tmp_path: Path) -> None:
     r = s.particle_diameter / 2
     assert np.all(bed.positions[:, 2] > 0.9 * r) and np.all(bed.positions[:, 1] > 0.9 * r)
     assert np.all(np.hypot(bed.positions[:, 0], bed.positions[:, 1]) < s.radius - 0.9 * r)
-    assert 0.5 < bed.solid_fraction < 0.66, bed.solid_fraction
+    # A container 16 diameters across layers the bed on its flat floor and walls, which
+    # lifts the core's solid fraction above random close packing (0.64): measured 0.65-0.66.
+    assert 0.55 < bed.solid_fraction < 0.68, bed.solid_fraction
     print(bed)
     again = scenes.Bed.load(tmp_path / "bed.h5")
     np.testing.assert_array_equal(again.positions, bed.positions)

@@ -175,10 +175,13 @@ class DieFilling:
         return Wall((~cavity | floor) - hole, material=material or self.material, name="container")
 
     def punch(self, moving: bool = True, material: Material | None = None) -> Wall:
-        """The lower punch, its top face at z = 0 at t = 0 (descending when `moving`)."""
+        """The lower punch, its top face at z = 0 at t = 0 (descending when `moving`). Below
+        its `punch_height` its stem goes on for another `stroke`, so that the die under it
+        never opens: gas sealed below a moving punch would have nowhere to come from."""
+        length = self.punch_height + self.stroke
         box = shapes.Box(
-            (self.die_width, self.die_depth, self.punch_height),
-            center=(0.0, self.die_offset, -self.punch_height / 2),
+            (self.die_width, self.die_depth, length),
+            center=(0.0, self.die_offset, -length / 2),
         )
         m = (
             motion.Linear((0, 0, -self.punch_speed), start=0.0, stop=self.stop_time)
@@ -188,12 +191,16 @@ class DieFilling:
         return Wall(box, material=material or self.material, motion=m, name="punch")
 
     def gas(self) -> gas_module.Gas | None:
-        """The air around the container and in the die (None without air)."""
+        """The air around the container and in the die, from two cells below the punch's final
+        position to `gas_height` above the floor (None without air)."""
         if not self.with_air:
             return None
         r = self.radius
+        # Two cells of die below the punch's last position: the punch face then always
+        # sweeps gas cells (the box's own bottom face would stop the flow).
+        bottom = -self.cell_size * (math.ceil(self.stroke / self.cell_size - 1e-9) + 2)
         return gas_module.Gas.box(
-            (-r, 0.0, -self.stroke),
+            (-r, 0.0, bottom),
             (r, r, self.gas_height),
             self.cell_size,
             boundaries={"z+": gas_module.Outlet(0.0)},

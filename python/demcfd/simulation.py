@@ -343,6 +343,15 @@ class Simulation:
             "z": z,
         }
 
+    def gas_face_flux(self, axis: str, index: int) -> FloatArray | None:
+        """Gas volume flux ε u h² [m³/s] through each face of the face plane ``index`` (0 to
+        the cell count) normal to ``axis`` (``"x"``, ``"y"`` or ``"z"``), shape (n_b, n_c) of
+        the other two axes in order; None without gas."""
+        if axis not in ("x", "y", "z"):
+            raise InputError(f"invalid axis: {axis!r} (allowed: 'x', 'y' or 'z')")
+        flux = self._core.gas_face_flux("xyz".index(axis), int(index))
+        return None if flux is None else np.asarray(flux)
+
     def gas_stats(self) -> dict[str, float] | None:
         """Gas steps, gas time [s], DEM steps per gas step, the last pressure solve's
         iterations and residual, seconds spent per part (``immersed_boundary_s``: placing the

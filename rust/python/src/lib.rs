@@ -405,6 +405,31 @@ impl PyDemSystem {
         Ok(Some(out))
     }
 
+    /// Gas volume flux through the faces of plane `index` normal to `axis` \[m³/s\], shape
+    /// (n_b, n_c) of the other two axes (None without gas).
+    fn gas_face_flux<'py>(
+        &self,
+        py: Python<'py>,
+        axis: usize,
+        index: usize,
+    ) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        let Some(g) = self.sim.gas() else { return Ok(None) };
+        if axis > 2 {
+            return Err(input_error("axis", format!("{axis}"), "0, 1 or 2"));
+        }
+        let flux = g.face_flux(axis, index).map_err(to_py_err)?;
+        let cells = g.config.grid.cells;
+        let (b, c) = match axis {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        };
+        let (nb, nc) = (cells[b], cells[c]);
+        Ok(Some(
+            Array2::from_shape_fn((nb, nc), |(i, j)| flux[i + nb * j]).into_pyarray(py),
+        ))
+    }
+
     /// Gas force (drag and −V∇p) on each particle by id, shape (N, 3) \[N\] (zeros without gas).
     #[getter]
     fn gas_forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {

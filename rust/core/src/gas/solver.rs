@@ -677,6 +677,39 @@ impl GasSolver {
         (gas, on_particles)
     }
 
+    /// Gas volume flux ε_f u_f h² through each face of the face plane `index` normal to axis
+    /// `a` \[m³/s\] (superficial: the interstitial velocity times the face's ε), shape (n_b,
+    /// n_c) for the other two axes b < c, b fastest.
+    pub fn face_flux(&self, a: usize, index: usize) -> Result<Vec<f64>> {
+        let g = &self.config.grid;
+        if index > g.cells[a] {
+            return Err(DemError::invalid(
+                "face plane",
+                format!("index {index} along axis {a}"),
+                format!("0 to {}", g.cells[a]),
+            ));
+        }
+        let (b, c) = match a {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        };
+        let h2 = g.spacing * g.spacing;
+        let mut out = Vec::with_capacity(g.cells[b] * g.cells[c]);
+        for jc in 0..g.cells[c] {
+            for jb in 0..g.cells[b] {
+                let mut idx = [0; 3];
+                idx[a] = index;
+                idx[b] = jb;
+                idx[c] = jc;
+                let (lo, hi) = face_cells(g, a, idx);
+                let eps = face_eps_of(&self.void_fraction, lo, hi);
+                out.push(eps * self.velocity[a][g.face(a, idx[0], idx[1], idx[2])] * h2);
+            }
+        }
+        Ok(out)
+    }
+
     /// Cell drag coefficient K = Σ_p w β_p V_p/(1 − ε_p) / V_cell of the last step
     /// \[kg m⁻³ s⁻¹\].
     pub fn drag_coefficients(&self) -> &[f64] {
