@@ -277,7 +277,7 @@ pub fn immersed_cavity(n: usize) -> (f64, f64) {
 }
 
 /// F3 with IBM walls at CI size (32 cells across): within 1 % of the lid speed of Ghia
-/// (measured 0.50 %); the 128-cell case (< 1 %) is the ignored test below.
+/// (measured 0.55 %); the 128-cell case (< 1 %) is the ignored test below.
 #[test]
 fn f3_cavity_with_immersed_walls_coarse() {
     let (rms, div) = immersed_cavity(32);
@@ -508,7 +508,7 @@ fn immersed_walls_are_thread_count_independent() {
 /// F4 on the seed's grid (0.5 mm cells, 184,320 cells): `cargo test --release --test f_ibm
 /// -- --ignored f4_seed`.
 #[test]
-#[ignore = "26 s: F4 at the seed's 0.5 mm cells (2026-12-13: worst deviation 2.2e-9, ≤ 9 CG iterations)"]
+#[ignore = "26 s: F4 at the seed's 0.5 mm cells (2026-12-13: worst deviation 1.4e-9, ≤ 9 CG iterations)"]
 fn f4_seed_grid_mouth_flux_equals_punch_displacement() {
     let run = empty_die(0.5e-3, 0.3, None, 17.3e-3, 0.083, 0.072, 1e-3, Forcing::Interpolated);
     let worst = run
