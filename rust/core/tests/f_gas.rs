@@ -7,6 +7,9 @@ use demcfd_core::gas::coupling::beta_ergun;
 use demcfd_core::gas::{Boundary, DragLaw, GasConfig, GasSolver, Grid, ParticleView, PressureSolver};
 use demcfd_core::Vec3;
 
+mod common;
+use common::ghia_rms;
+
 fn fluid(grid: Grid, density: f64, viscosity: f64, gravity: Vec3) -> GasConfig {
     GasConfig {
         density,
@@ -66,27 +69,6 @@ fn f1_plane_poiseuille_is_second_order() {
     assert!(errors[1] < 6e-3, "{errors:?}");
 }
 
-/// Ghia, Ghia & Shin (1982), Re = 100: u on the vertical centreline.
-const GHIA_U: [(f64, f64); 17] = [
-    (1.0000, 1.00000),
-    (0.9766, 0.84123),
-    (0.9688, 0.78871),
-    (0.9609, 0.73722),
-    (0.9531, 0.68717),
-    (0.8516, 0.23151),
-    (0.7344, 0.00332),
-    (0.6172, -0.13641),
-    (0.5000, -0.20581),
-    (0.4531, -0.21090),
-    (0.2813, -0.15662),
-    (0.1719, -0.10150),
-    (0.1016, -0.06434),
-    (0.0703, -0.04775),
-    (0.0625, -0.04192),
-    (0.0547, -0.03717),
-    (0.0000, 0.00000),
-];
-
 /// The lid-driven cavity at Re = 100 on an n × n grid, run to t = 25 L/U; returns the RMS
 /// deviation of u on the vertical centreline from Ghia's values, as a fraction of U, and the
 /// largest divergence after the last projection.
@@ -117,22 +99,7 @@ pub fn cavity(n: usize) -> (f64, f64) {
     let h = 1.0 / n as f64;
     let mid = n / 2;
     let profile: Vec<f64> = (0..n).map(|j| gas.velocity[0][g.face(0, mid, j, 0)]).collect();
-    let mut sum = 0.0;
-    for (y, u_ref) in GHIA_U {
-        // Linear interpolation between cell centres, the walls giving u = 0 and u = 1.
-        let s = y / h - 0.5;
-        let u = if s <= 0.0 {
-            profile[0] * (y / (0.5 * h))
-        } else if s >= (n - 1) as f64 {
-            let t = (y - (1.0 - 0.5 * h)) / (0.5 * h);
-            profile[n - 1] + t * (1.0 - profile[n - 1])
-        } else {
-            let j = s.floor() as usize;
-            profile[j] + (s - j as f64) * (profile[j + 1] - profile[j])
-        };
-        sum += (u - u_ref).powi(2);
-    }
-    ((sum / GHIA_U.len() as f64).sqrt(), gas.max_divergence())
+    (ghia_rms(&profile, h), gas.max_divergence())
 }
 
 /// F3 at CI size (32 × 32): within 2.5 % of the lid speed of Ghia; the 128-cell case
