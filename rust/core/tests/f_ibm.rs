@@ -29,6 +29,17 @@ const NO_PARTICLES: ParticleView<'static> = ParticleView {
     radii: &[],
 };
 
+/// Periodic along x and z, free slip on the box's y faces: a column across which immersed
+/// walls bound a channel or a plate.
+const FREE_SLIP_Y: [Boundary; 6] = [
+    Boundary::Periodic,
+    Boundary::Periodic,
+    Boundary::FreeSlip,
+    Boundary::FreeSlip,
+    Boundary::Periodic,
+    Boundary::Periodic,
+];
+
 /// A plane wall filling y < `y` (normal +y) or y > `y` (normal −y).
 fn plane_y(y: f64, below: bool) -> Wall {
     let n = if below { 1.0 } else { -1.0 };
@@ -41,14 +52,7 @@ fn plane_y(y: f64, below: bool) -> Wall {
 fn channel(n: usize, offset: f64, top_velocity: f64, g: f64, nu: f64, time: f64, forcing: Forcing) -> (GasSolver, f64) {
     let h = 1.0 / n as f64;
     let pad = 2;
-    let b = [
-        Boundary::Periodic,
-        Boundary::Periodic,
-        Boundary::FreeSlip,
-        Boundary::FreeSlip,
-        Boundary::Periodic,
-        Boundary::Periodic,
-    ];
+    let b = FREE_SLIP_Y;
     let grid = Grid::new([1, n + 2 * pad + 1, 1], h, [0.0; 3], b).unwrap();
     let mut gas = GasSolver::new(GasConfig {
         wall_forcing: forcing,
@@ -153,14 +157,7 @@ fn f2_couette_and_stokes_first_problem_with_a_moving_wall() {
     // Stokes: the plate y < y0 moves at U; the fluid above is deep (free slip far away).
     let h = 0.02;
     let cells = 80;
-    let b = [
-        Boundary::Periodic,
-        Boundary::Periodic,
-        Boundary::FreeSlip,
-        Boundary::FreeSlip,
-        Boundary::Periodic,
-        Boundary::Periodic,
-    ];
+    let b = FREE_SLIP_Y;
     let grid = Grid::new([1, cells, 1], h, [0.0; 3], b).unwrap();
     let mut gas = GasSolver::new(fluid(grid, 1.0, nu, Vec3::zeros())).unwrap();
     let y0 = 3.4 * h;
