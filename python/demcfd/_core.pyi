@@ -34,6 +34,7 @@ class DemSystem:
         threads: int | None = None,
         gas: tuple[Any, ...] | None = None,
         max_gas_step: float = 1e-4,
+        domain: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None,
     ) -> DemSystem: ...
     def step(self, steps: int) -> None:
         """Advance ``steps`` time steps with the GIL released (Ctrl-C checked ~every 0.1 s)."""
@@ -55,6 +56,12 @@ class DemSystem:
     def radii(self) -> npt.NDArray[np.float64]: ...
     @property
     def masses(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def ids(self) -> npt.NDArray[np.uint32]: ...
+    @property
+    def domain(self) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None: ...
+    def lost_particles(self) -> dict[str, npt.NDArray[Any]]:
+        """Records of the particles removed because they left the domain."""
     def gas_fields(
         self,
     ) -> (

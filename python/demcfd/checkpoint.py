@@ -32,7 +32,8 @@ FORMAT = "demcfd-checkpoint"
 
 def _scene(sim: Simulation) -> dict[str, Any]:
     return {
-        "particle_count": sim.particle_count,
+        # The scene's count: the particles in the run and those that have left the domain.
+        "particle_count": sim.particle_count + sim.diagnostics().particles_lost,
         "wall_count": len(sim.walls),
         "gas_cells": "none" if sim.gas is None else "x".join(str(c) for c in sim.gas.cells),
         "time_step": float(sim.time_step),

@@ -46,6 +46,9 @@ class RunReport:
     snapshots: list[str] = field(default_factory=list)
     stopped: str = ""
     """Empty for a run that reached its end; ``"interrupted"`` or ``"crash"`` otherwise."""
+    particles_lost: int = 0
+    """Particles that left the domain during this run (removed; see
+    :meth:`demcfd.Simulation.lost_particles`)."""
 
     @property
     def particle_steps_per_second(self) -> float:
@@ -56,6 +59,11 @@ class RunReport:
         return (
             f"run{how}: t = {self.start_time:.6g} → {self.end_time:.6g} s in {self.steps} steps, "
             f"{self.wall_seconds:.3f} s wall, {len(self.snapshots)} snapshot(s)"
+            + (
+                f", {self.particles_lost} particle(s) LEFT THE DOMAIN"
+                if self.particles_lost
+                else ""
+            )
         )
 
 
@@ -103,6 +111,7 @@ def run(
     bar = _progress(end - t0, show)
     started = time.perf_counter()
     steps0 = sim.steps
+    lost0 = sim.diagnostics().particles_lost
     if series is not None:
         report.snapshots.append(str(series.write(sim)))
     try:
@@ -138,6 +147,7 @@ def run(
         bar.close()
         report.end_time = float(sim.time)
         report.steps = sim.steps - steps0
+        report.particles_lost = sim.diagnostics().particles_lost - lost0
         report.wall_seconds = time.perf_counter() - started
     if checkpoint is not None:
         sim.save_checkpoint(checkpoint)

@@ -131,7 +131,7 @@ class XdmfSeries:
                 p["angular_velocity"] = sim.angular_velocities
                 p["force"] = sim.forces
                 p["radius"] = sim.radii
-                p["id"] = np.arange(sim.particle_count, dtype=np.int64)
+                p["id"] = sim.ids.astype(np.int64)
                 meta["particles"] = sim.particle_count
                 fields = sim.gas_fields()
                 if fields is not None and sim.gas is not None:

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
 from ._validate import FloatArray, as_float_array, as_vector, in_range, positive
@@ -34,6 +35,8 @@ class Diagnostics:
     pair_contacts: int
     wall_contacts: int
     particles_inside_walls: int
+    particles_lost: int = 0
+    mass_lost: float = 0.0
 
 
 def _material_tuple(
@@ -75,8 +78,15 @@ class Simulation:
             smaller radius of the contact, in [0, 1].
         threads: worker threads (default: one per core).
         gas: a :class:`demcfd.gas.Gas` (default none: DEM only, no grid work).
+        domain: ``(lower, upper)`` corners of the box that bounds the particle centres [m].
+            A particle leaving it is removed at that step and recorded (see
+            :meth:`lost_particles`); the count and mass lost are in the diagnostics and the
+            summary. Default: the gas box with a gas (a particle outside the grid has no cell
+            to couple to), unbounded without.
 
     Particles keep the order they were given in: every array read back is in that order.
+    Once particles have left the domain the arrays hold the remaining ones, still in that
+    order, and :attr:`ids` names them (their indices in the input).
     """
 
     def __init__(
@@ -98,6 +108,7 @@ class Simulation:
         max_initial_overlap: float = 0.05,
         threads: int | None = None,
         gas: Gas | None = None,
+        domain: tuple[Sequence[float], Sequence[float]] | None = None,
     ) -> None:
         pos = as_float_array("positions", positions, (None, 3))
         n = pos.shape[0]
@@ -174,6 +185,20 @@ class Simulation:
         ):
             raise InputError(f"invalid threads: {threads!r} (allowed: an integer >= 1)")
 
+        box = None
+        if domain is not None:
+            try:
+                lower, upper = domain
+            except (TypeError, ValueError):
+                raise InputError(
+                    "invalid domain: expected (lower, upper) corners (allowed: two 3-vectors)"
+                ) from None
+            box = (as_vector("domain.lower", lower), as_vector("domain.upper", upper))
+            if not all(a < b for a, b in zip(*box, strict=True)):
+                raise InputError(
+                    f"invalid domain: lower {box[0]}, upper {box[1]} "
+                    "(allowed: lower < upper on every axis)"
+                )
         if gas is not None and not isinstance(gas, Gas):
             raise InputError(f"invalid gas: {type(gas).__name__} is not a demcfd.gas.Gas")
         self._gas = gas
@@ -196,6 +221,7 @@ class Simulation:
             threads=threads,
             gas=None if gas is None else gas._spec(),
             max_gas_step=1e-4 if gas is None else gas.max_step,
+            domain=box,
         )
 
     # --- stepping -----------------------------------------------------------------------
@@ -272,8 +298,25 @@ class Simulation:
 
     @property
     def particle_count(self) -> int:
-        """Number of particles."""
+        """Number of particles in the simulation (those that left the domain excluded)."""
         return self._core.particle_count
+
+    @property
+    def ids(self) -> npt.NDArray[np.uint32]:
+        """Input indices of the particles in the simulation, ascending, shape (N,): row k of
+        every per-particle array belongs to input particle ``ids[k]``."""
+        return self._core.ids
+
+    @property
+    def domain(self) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
+        """``(lower, upper)`` of the box bounding the particle centres [m], or None."""
+        return self._core.domain
+
+    def lost_particles(self) -> dict[str, Any]:
+        """The particles removed because they left the domain, in removal order: arrays
+        ``id`` (M,), ``step`` (M,), ``time`` (M,) [s], ``position`` (M, 3) [m] and ``velocity``
+        (M, 3) [m/s] as they left, ``mass`` (M,) [kg]."""
+        return dict(self._core.lost_particles())
 
     @property
     def time(self) -> float:
@@ -398,6 +441,8 @@ class Simulation:
             pair_contacts=d["pair_contacts"],
             wall_contacts=d["wall_contacts"],
             particles_inside_walls=d["particles_inside_walls"],
+            particles_lost=d["particles_lost"],
+            mass_lost=d["mass_lost"],
         )
 
     def timers(self) -> dict[str, float]:
@@ -431,7 +476,12 @@ class Simulation:
             ),
             f"  particles: {self.particle_count}, contacts: {d.pair_contacts} pair + "
             f"{d.wall_contacts} wall, max overlap {d.max_relative_overlap:.3%} of radius"
-            + (f", {d.particles_inside_walls} INSIDE WALLS" if d.particles_inside_walls else ""),
+            + (f", {d.particles_inside_walls} INSIDE WALLS" if d.particles_inside_walls else "")
+            + (
+                f", {d.particles_lost} LEFT THE DOMAIN ({d.mass_lost:.4g} kg, removed)"
+                if d.particles_lost
+                else ""
+            ),
             f"  energy [J]: kinetic {d.kinetic_energy:.4e}, rotational {d.rotational_energy:.4e}, "
             f"elastic {d.elastic_energy:.4e}",
             f"  neighbour lists: {int(nl['builds'])} builds, {int(nl['pairs'])} pairs "

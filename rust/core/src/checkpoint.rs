@@ -4,11 +4,13 @@
 //! settings — the static description) and then restores the state: the particles in their
 //! current slot order, the neighbour lists with every contact history, the walls' placement
 //! at the last build, the held gas forces, the gas fields with the pressure solver's warm
-//! start, the clock and every counter. What is derived (transposed lists, chunk bounds, pair
+//! start, the clock and every counter, and the particles that have left the domain (the
+//! state holds only the remaining ones). What is derived (transposed lists, chunk bounds, pair
 //! dashpots, solid fractions of the walls) is derived again the same way, so the continued run
 //! gives the same bits as the uninterrupted one. Scratch arrays that every step recomputes
 //! before reading (predicted velocities, pair results) are not saved.
 
+use crate::domain::LostParticle;
 use crate::error::{DemError, Result};
 use crate::forces::pair_damping;
 use crate::gas::poisson::SolveReport;
@@ -184,6 +186,18 @@ impl Simulation {
                 .collect(),
         );
         s.put("gas_force", flat(&self.workspace.gas_force));
+        s.put_int("lost_id", self.lost.iter().map(|l| l.id as u64).collect());
+        s.put_int("lost_step", self.lost.iter().map(|l| l.step).collect());
+        s.put(
+            "lost_state",
+            self.lost
+                .iter()
+                .flat_map(|l| {
+                    let (x, v) = (l.position, l.velocity);
+                    [l.time, x.x, x.y, x.z, v.x, v.y, v.z, l.mass]
+                })
+                .collect(),
+        );
         if let Some(g) = &self.gas {
             let solver = &g.solver;
             s.put_int(
@@ -223,7 +237,16 @@ impl Simulation {
                 format!("version {STATE_VERSION} (written by this demcfd)"),
             ));
         }
-        let n = self.particles.len();
+        // The scene's particle count; the state may hold fewer (the rest left the domain).
+        let n_scene = self.particles.len();
+        let n = state.integer("particle_id", None)?.len();
+        if n == 0 || n > n_scene {
+            return Err(DemError::invalid(
+                "checkpoint",
+                format!("{n} particles where this scene has {n_scene}"),
+                "a checkpoint of this scene (1 to the scene's count of particles)",
+            ));
+        }
         let dt = state.scalar("time_step")?;
         if dt != self.time_step {
             return Err(DemError::invalid(
@@ -233,7 +256,33 @@ impl Simulation {
             ));
         }
         let walls = self.walls.len();
-        let ids = state.small("particle_id", Some(n), n as u64 - 1)?;
+        let ids = state.small("particle_id", Some(n), n_scene as u64 - 1)?;
+        let mut seen = vec![false; n_scene];
+        for &id in &ids {
+            if std::mem::replace(&mut seen[id as usize], true) {
+                return Err(damaged("particle_id", format!("id {id} twice")));
+            }
+        }
+        let lost_ids = state.small("lost_id", None, n_scene as u64 - 1).unwrap_or_default();
+        let lost_steps = match state.integer("lost_step", Some(lost_ids.len())) {
+            Ok(v) => v.to_vec(),
+            Err(_) if lost_ids.is_empty() => Vec::new(),
+            Err(e) => return Err(e),
+        };
+        let lost_state = match state.real("lost_state", Some(8 * lost_ids.len())) {
+            Ok(v) => v.to_vec(),
+            Err(_) if lost_ids.is_empty() => Vec::new(),
+            Err(e) => return Err(e),
+        };
+        if lost_ids.len() + n != n_scene {
+            return Err(damaged(
+                "lost_id",
+                format!(
+                    "{} lost and {n} remaining particles where the scene has {n_scene}",
+                    lost_ids.len()
+                ),
+            ));
+        }
         let materials = state.small("particle_material", Some(n), u16::MAX as u64)?;
         let vec3 = |name: &str| state.vectors(name, Some(n));
         let position = vec3("particle_position")?;
@@ -300,6 +349,19 @@ impl Simulation {
             ));
         }
 
+        self.lost = lost_ids
+            .iter()
+            .zip(&lost_steps)
+            .zip(lost_state.chunks_exact(8))
+            .map(|((&id, &step), c)| LostParticle {
+                id,
+                step,
+                time: c[0],
+                position: Vec3::new(c[1], c[2], c[3]),
+                velocity: Vec3::new(c[4], c[5], c[6]),
+                mass: c[7],
+            })
+            .collect();
         let p = &mut self.particles;
         p.id = ids;
         p.material = materials.iter().map(|&m| m as u16).collect();

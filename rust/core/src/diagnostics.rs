@@ -60,6 +60,10 @@ pub struct Diagnostics {
     /// Particles whose centre lies inside a wall (φ(x) > 0): escaped through it or placed
     /// inside; zero in a sound run.
     pub particles_inside_walls: usize,
+    /// Particles removed so far because they left the domain (see [`crate::domain`]).
+    pub particles_lost: usize,
+    /// Their total mass \[kg\].
+    pub mass_lost: f64,
 }
 
 impl Diagnostics {

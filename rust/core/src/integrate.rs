@@ -39,8 +39,9 @@ pub struct KickDrift<'a> {
     pub position_at_build: &'a [Vec3],
 }
 
-/// Largest values seen by [`kick_and_drift`] (maxima: independent of the thread count).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+/// Largest values seen by [`kick_and_drift`] (maxima and minima: independent of the thread
+/// count).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DriftBounds {
     /// Largest squared displacement since the last neighbour build \[m²\].
     pub max_displacement_squared: f64,
@@ -48,6 +49,22 @@ pub struct DriftBounds {
     pub max_speed_squared: f64,
     /// First slot whose position or velocity is not finite, if any.
     pub first_non_finite: Option<usize>,
+    /// Lower corner of the particle centres' bounding box after the drift \[m\].
+    pub lower: Vec3,
+    /// Upper corner of the particle centres' bounding box after the drift \[m\].
+    pub upper: Vec3,
+}
+
+impl Default for DriftBounds {
+    fn default() -> Self {
+        DriftBounds {
+            max_displacement_squared: 0.0,
+            max_speed_squared: 0.0,
+            first_non_finite: None,
+            lower: Vec3::repeat(f64::INFINITY),
+            upper: Vec3::repeat(f64::NEG_INFINITY),
+        }
+    }
 }
 
 /// First half kick and drift over all particles.
@@ -79,6 +96,8 @@ pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> DriftBounds {
                 if !(d2 + speed2 + pw[k].norm_squared()).is_finite() && bounds.first_non_finite.is_none() {
                     bounds.first_non_finite = Some(i);
                 }
+                bounds.lower = bounds.lower.inf(&x[k]);
+                bounds.upper = bounds.upper.sup(&x[k]);
             }
             bounds
         })
@@ -89,5 +108,7 @@ pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> DriftBounds {
                 (Some(x), Some(y)) => Some(x.min(y)),
                 (x, y) => x.or(y),
             },
+            lower: a.lower.inf(&b.lower),
+            upper: a.upper.sup(&b.upper),
         })
 }

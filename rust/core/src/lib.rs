@@ -11,6 +11,7 @@
 pub mod checkpoint;
 pub mod contact;
 pub mod diagnostics;
+pub mod domain;
 pub mod error;
 pub mod forces;
 pub mod gas;
@@ -29,6 +30,7 @@ pub mod walls;
 pub type Vec3 = nalgebra::Vector3<f64>;
 
 pub use checkpoint::State;
+pub use domain::{Domain, LostParticle};
 pub use error::{DemError, Result};
 pub use material::{ContactParameters, Material, PairLaw};
 pub use motion::{Motion, Pose};

@@ -148,13 +148,27 @@ impl Particles {
         apply(&mut self.material, order);
     }
 
-    /// Values of `field` arranged by stable id (`out[id] = field[slot]`).
-    pub fn by_id<T: Copy + Default>(&self, field: &[T]) -> Vec<T> {
-        let mut out = vec![T::default(); field.len()];
+    /// The slots in ascending order of stable id (ids have gaps once particles have left
+    /// the domain): `slots_by_id()[k]` is the slot of the k-th smallest id.
+    pub fn slots_by_id(&self) -> Vec<usize> {
+        let span = self.id.iter().map(|&i| i as usize + 1).max().unwrap_or(0);
+        let mut slot_of_id = vec![usize::MAX; span];
         for (slot, &id) in self.id.iter().enumerate() {
-            out[id as usize] = field[slot];
+            slot_of_id[id as usize] = slot;
         }
-        out
+        slot_of_id.retain(|&s| s != usize::MAX);
+        slot_of_id
+    }
+
+    /// The ids in ascending order.
+    pub fn ids_ascending(&self) -> Vec<u32> {
+        self.slots_by_id().iter().map(|&s| self.id[s]).collect()
+    }
+
+    /// Values of `field` in ascending order of stable id (`out[k] = field[slots_by_id()[k]]`;
+    /// while no particle has left, `out[id] = field[slot]`).
+    pub fn by_id<T: Copy>(&self, field: &[T]) -> Vec<T> {
+        self.slots_by_id().iter().map(|&s| field[s]).collect()
     }
 
     /// Lower and upper corners of the particle centres' bounding box \[m\].

@@ -3,6 +3,7 @@
 
 use crate::contact::effective_mass;
 use crate::diagnostics::{ordered_sum, ordered_sum3, Diagnostics};
+use crate::domain::{Domain, LostParticle};
 use crate::error::{require_finite3, require_positive, DemError, Result};
 use crate::forces::{
     gather_and_kick, pair_damping, pair_forces, wall_forces, GatherInputs, PairBuffers, WallInputs, WallResult,
@@ -50,6 +51,9 @@ pub struct SimulationConfig {
     /// Largest gas step \[s\]; the gas steps every whole number of DEM steps, as many as the
     /// gas's CFL and viscous limits allow up to this.
     pub max_gas_step: f64,
+    /// The box that bounds the particle centres; a particle leaving it is removed and
+    /// recorded (see [`crate::domain`]). `None`: the gas box with a gas, unbounded without.
+    pub domain: Option<Domain>,
 }
 
 impl Default for SimulationConfig {
@@ -65,6 +69,7 @@ impl Default for SimulationConfig {
             threads: None,
             gas: None,
             max_gas_step: 1e-4,
+            domain: None,
         }
     }
 }
@@ -183,6 +188,10 @@ pub struct Simulation {
     /// The gas and its coupling state.
     pub(crate) gas: Option<GasCoupling>,
     pub(crate) timers: StageTimers,
+    /// The box bounding the particle centres, if any.
+    pub(crate) domain: Option<Domain>,
+    /// The particles removed because they left the domain, in removal order.
+    pub(crate) lost: Vec<LostParticle>,
     pub(crate) pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
@@ -340,6 +349,29 @@ impl Simulation {
                 })
             }
         };
+        let domain = config.domain.or_else(|| {
+            gas.as_ref().map(|g| Domain {
+                lower: g.solver.config.grid.origin,
+                upper: g.solver.config.grid.upper(),
+            })
+        });
+        if let Some(d) = &domain {
+            Domain::new(d.lower.into(), d.upper.into())?;
+            if let Some(slot) = (0..particles.len()).find(|&s| !d.contains(&particles.position[s])) {
+                return Err(DemError::invalid(
+                    "positions",
+                    format!(
+                        "particle {} at {:?} lies outside the domain {:?}..{:?}{}",
+                        particles.id[slot],
+                        particles.position[slot].as_slice(),
+                        d.lower.as_slice(),
+                        d.upper.as_slice(),
+                        if config.domain.is_none() { " (the gas box)" } else { "" }
+                    ),
+                    "every particle centre inside the domain",
+                ));
+            }
+        }
         let placement = WallPlacement {
             now: config.walls.iter().map(|w| w.motion.pose(0.0)).collect(),
             any_moving: config.walls.iter().any(|w| !w.motion.is_static()),
@@ -372,6 +404,8 @@ impl Simulation {
                 gas_force: Vec::new(),
             },
             timers: StageTimers::default(),
+            domain,
+            lost: Vec::new(),
             pool,
         };
         let pool = sim.pool.clone();
@@ -446,7 +480,8 @@ impl Simulation {
     /// 1. half kick and drift (velocity Verlet), predicting v*(t+Δt); moving walls placed at
     ///    t+Δt;
     /// 2. neighbour rebuild with spatial re-sort, when the skin is used up (by the particles,
-    ///    or by a particle and a wall moving towards each other);
+    ///    or by a particle and a wall moving towards each other), or without the particles
+    ///    that have left the domain (removed and recorded, see [`crate::domain`]);
     /// 3. particle–particle contact forces;
     /// 4. particle–wall contact forces and the loads on the walls (walls only);
     /// 5. gather with gravity, then the second half kick.
@@ -461,7 +496,12 @@ impl Simulation {
         }
         let wall_travel = self.place_walls((self.steps + 1) as f64 * self.time_step);
         let particle_travel = bounds.max_displacement_squared.sqrt();
-        if self.neighbors.needs_rebuild(bounds.max_displacement_squared)
+        if self
+            .domain
+            .is_some_and(|d| !d.contains_box(&bounds.lower, &bounds.upper))
+        {
+            self.timed(Stage::Neighbors, Self::remove_particles_outside_domain)?;
+        } else if self.neighbors.needs_rebuild(bounds.max_displacement_squared)
             || particle_travel + wall_travel > self.neighbors.skin()
         {
             self.timed(Stage::Neighbors, Self::rebuild_neighbors);
@@ -552,14 +592,59 @@ impl Simulation {
         place(&self.walls, &self.placement.now)
     }
 
+    /// Removes the particles whose centre has left the domain (recording each, see
+    /// [`crate::domain`]) and rebuilds the lists without them.
+    fn remove_particles_outside_domain(&mut self) -> Result<()> {
+        let Some(domain) = self.domain else { return Ok(()) };
+        let p = &self.particles;
+        let (kept, gone): (Vec<u32>, Vec<u32>) =
+            (0..p.len() as u32).partition(|&s| domain.contains(&p.position[s as usize]));
+        if kept.is_empty() {
+            return Err(DemError::Unstable {
+                step: self.steps + 1,
+                stage: "kick and drift",
+                detail: format!(
+                    "every particle has left the domain {:?}..{:?}",
+                    domain.lower.as_slice(),
+                    domain.upper.as_slice()
+                ),
+            });
+        }
+        let time = (self.steps + 1) as f64 * self.time_step;
+        for s in gone.into_iter().map(|s| s as usize) {
+            self.lost.push(LostParticle {
+                id: p.id[s],
+                step: self.steps + 1,
+                time,
+                position: p.position[s],
+                velocity: self.workspace.predicted_velocity[s],
+                mass: p.mass[s],
+            });
+        }
+        self.rebuild_neighbors_keeping(Some(&kept));
+        Ok(())
+    }
+
     fn rebuild_neighbors(&mut self) {
-        let order = self
-            .neighbors
-            .spatial_order(&self.particles.position, self.particles.max_radius());
+        self.rebuild_neighbors_keeping(None);
+    }
+
+    /// Re-sorts the particles into cell order and rebuilds the lists; with `kept` (slots in
+    /// ascending order), only those particles remain.
+    fn rebuild_neighbors_keeping(&mut self, kept: Option<&[u32]>) {
+        let r_max = self.particles.max_radius();
+        let order = match kept {
+            None => self.neighbors.spatial_order(&self.particles.position, r_max),
+            Some(kept) => {
+                let x: Vec<Vec3> = kept.iter().map(|&s| self.particles.position[s as usize]).collect();
+                let sub = self.neighbors.spatial_order(&x, r_max);
+                sub.iter().map(|&k| kept[k as usize]).collect()
+            }
+        };
         self.particles.permute(&order);
         permute(&mut self.workspace.predicted_velocity, &order);
         permute(&mut self.workspace.predicted_angular_velocity, &order);
-        if self.workspace.gas_force.len() == order.len() {
+        if !self.workspace.gas_force.is_empty() {
             permute(&mut self.workspace.gas_force, &order);
         }
         let placed = place(&self.walls, &self.placement.now);
@@ -725,6 +810,8 @@ impl Simulation {
         }
         d.elastic_energy = elastic;
         d.particles_inside_walls = inside_walls;
+        d.particles_lost = self.lost.len();
+        d.mass_lost = self.lost.iter().map(|l| l.mass).sum();
         d
     }
 
@@ -846,20 +933,31 @@ impl Simulation {
         &mut self.particles
     }
 
-    /// Overwrites the velocities of every particle, by stable id \[m/s\] (for test setups).
+    /// Overwrites the velocities of every particle, in ascending order of stable id \[m/s\]
+    /// (the order of [`Particles::by_id`]).
     pub fn set_velocities_by_id(&mut self, velocities: &[[f64; 3]]) -> Result<()> {
         if velocities.len() != self.particles.len() {
             return Err(DemError::invalid(
                 "velocities",
                 format!("length {}", velocities.len()),
-                format!("length {}", self.particles.len()),
+                format!("length {} (one per particle in the simulation)", self.particles.len()),
             ));
         }
-        for (slot, &id) in self.particles.id.iter().enumerate() {
-            require_finite3(&format!("velocities[{id}]"), velocities[id as usize])?;
-            self.particles.velocity[slot] = Vec3::from(velocities[id as usize]);
+        for (k, slot) in self.particles.slots_by_id().into_iter().enumerate() {
+            require_finite3(&format!("velocities[{k}]"), velocities[k])?;
+            self.particles.velocity[slot] = Vec3::from(velocities[k]);
         }
         Ok(())
+    }
+
+    /// The particles removed because they left the domain, in removal order.
+    pub fn lost_particles(&self) -> &[LostParticle] {
+        &self.lost
+    }
+
+    /// The box bounding the particle centres, if any (see [`crate::domain`]).
+    pub fn domain(&self) -> Option<Domain> {
+        self.domain
     }
 }
 

@@ -6,7 +6,8 @@
 
 use demcfd_core::diagnostics::Diagnostics;
 use demcfd_core::{
-    ContactParameters, DemError, Material, ParticleInput, Simulation, SimulationConfig, Stage, TimeStep, Vec3, Wall,
+    ContactParameters, DemError, Domain, LostParticle, Material, ParticleInput, Simulation, SimulationConfig, Stage,
+    TimeStep, Vec3, Wall,
 };
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
@@ -116,7 +117,7 @@ impl PyDemSystem {
         positions, radii, materials, *, velocities=None, angular_velocities=None, material_index=None,
         pair_laws=Vec::new(), walls=Vec::new(), gravity=[0.0, 0.0, -9.81], time_step=None,
         time_step_fraction=0.05, skin=None, max_initial_overlap=0.05, threads=None, gas=None,
-        max_gas_step=1e-4
+        max_gas_step=1e-4, domain=None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -136,6 +137,7 @@ impl PyDemSystem {
         threads: Option<usize>,
         gas: Option<&Bound<'_, PyAny>>,
         max_gas_step: f64,
+        domain: Option<([f64; 3], [f64; 3])>,
     ) -> PyResult<Self> {
         let positions = vectors("positions", positions, None)?;
         let n = positions.len();
@@ -181,6 +183,10 @@ impl PyDemSystem {
             threads,
             gas: gas.map(gas::gas_from_py).transpose()?,
             max_gas_step,
+            domain: domain
+                .map(|(lower, upper)| Domain::new(lower, upper))
+                .transpose()
+                .map_err(to_py_err)?,
         };
         let sim = Simulation::new(&input, config).map_err(to_py_err)?;
         Ok(PyDemSystem { sim })
@@ -243,6 +249,44 @@ impl PyDemSystem {
     #[getter]
     fn torques<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         vectors_by_id(py, &self.sim, &self.sim.particles().torque)
+    }
+
+    /// Stable ids of the particles in the simulation, ascending, shape (N,) (the order of
+    /// every per-particle array; gaps where particles have left the domain).
+    #[getter]
+    fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
+        self.sim.particles().ids_ascending().into_pyarray(py)
+    }
+
+    /// The particles removed because they left the domain, in removal order, as a dict of
+    /// arrays: id (M,), step (M,), time (M,) \[s\], position (M, 3) \[m\], velocity (M, 3)
+    /// \[m/s\], mass (M,) \[kg\].
+    fn lost_particles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let lost = self.sim.lost_particles();
+        let m = lost.len();
+        let rows = |f: fn(&LostParticle) -> Vec3| {
+            let flat: Vec<f64> = lost
+                .iter()
+                .flat_map(|l| f(l).iter().copied().collect::<Vec<_>>())
+                .collect();
+            Array2::from_shape_vec((m, 3), flat)
+                .expect("3 per record")
+                .into_pyarray(py)
+        };
+        let out = PyDict::new(py);
+        out.set_item("id", lost.iter().map(|l| l.id).collect::<Vec<_>>().into_pyarray(py))?;
+        out.set_item("step", lost.iter().map(|l| l.step).collect::<Vec<_>>().into_pyarray(py))?;
+        out.set_item("time", lost.iter().map(|l| l.time).collect::<Vec<_>>().into_pyarray(py))?;
+        out.set_item("position", rows(|l| l.position))?;
+        out.set_item("velocity", rows(|l| l.velocity))?;
+        out.set_item("mass", lost.iter().map(|l| l.mass).collect::<Vec<_>>().into_pyarray(py))?;
+        Ok(out)
+    }
+
+    /// The box bounding the particle centres, `(lower, upper)` \[m\], or None.
+    #[getter]
+    fn domain(&self) -> Option<([f64; 3], [f64; 3])> {
+        self.sim.domain().map(|d| (d.lower.into(), d.upper.into()))
     }
 
     /// Radii by particle id, shape (N,) \[m\].
@@ -323,6 +367,8 @@ impl PyDemSystem {
         out.set_item("pair_contacts", d.pair_contacts)?;
         out.set_item("wall_contacts", d.wall_contacts)?;
         out.set_item("particles_inside_walls", d.particles_inside_walls)?;
+        out.set_item("particles_lost", d.particles_lost)?;
+        out.set_item("mass_lost", d.mass_lost)?;
         Ok(out)
     }
 
