@@ -950,6 +950,30 @@ impl Simulation {
         Ok(())
     }
 
+    /// Writes NaN into one value of a field, for tests of the instability checks:
+    /// `particle_velocity` (x of the particle in slot `index`), `gas_pressure` (cell `index`)
+    /// or `gas_velocity` (face `index` normal to z).
+    #[doc(hidden)]
+    pub fn inject_nan(&mut self, field: &str, index: usize) -> Result<()> {
+        let target = match (field, &mut self.gas) {
+            ("particle_velocity", _) => self.particles.velocity.get_mut(index).map(|v| &mut v.x),
+            ("gas_pressure", Some(g)) => g.solver.pressure.get_mut(index),
+            ("gas_velocity", Some(g)) => g.solver.velocity[2].get_mut(index),
+            _ => None,
+        };
+        match target {
+            Some(v) => {
+                *v = f64::NAN;
+                Ok(())
+            }
+            None => Err(DemError::invalid(
+                "inject_nan",
+                format!("{field}[{index}]"),
+                "particle_velocity, gas_pressure or gas_velocity (with a gas), an index in range",
+            )),
+        }
+    }
+
     /// The particles removed because they left the domain, in removal order.
     pub fn lost_particles(&self) -> &[LostParticle] {
         &self.lost

@@ -283,6 +283,11 @@ impl PyDemSystem {
         Ok(out)
     }
 
+    /// Writes NaN into one value of `field` (tests of the instability checks only).
+    fn _inject_nan(&mut self, field: &str, index: usize) -> PyResult<()> {
+        self.sim.inject_nan(field, index).map_err(to_py_err)
+    }
+
     /// The box bounding the particle centres, `(lower, upper)` \[m\], or None.
     #[getter]
     fn domain(&self) -> Option<([f64; 3], [f64; 3])> {

@@ -321,6 +321,9 @@ impl GasSolver {
         require_positive("gas time step", dt)?;
         let t0 = Instant::now();
         let g = self.config.grid.clone();
+        let step = self.steps + 1;
+        check_faces(&g, &self.velocity, step, "gas state", "velocity")?;
+        check_cells(&g, &self.pressure, step, "gas state", "pressure")?;
         let n = g.cell_count();
         if let Some(ibm) = &mut self.immersed {
             ibm.update(self.time + dt);
@@ -459,6 +462,7 @@ impl GasSolver {
             a_coef[a] = aa;
         }
         self.timers.momentum += t2.elapsed();
+        check_faces(&g, &u_star, step, "gas momentum", "predicted velocity")?;
 
         // 2. Pressure equation.
         let t3 = Instant::now();
@@ -542,6 +546,7 @@ impl GasSolver {
             other => other,
         })?;
         self.last_solve = report;
+        check_cells(&g, &phi, step, "gas pressure", "pressure correction")?;
         // 3. Correction.
         for a in 0..3 {
             let dims = g.face_dims(a);
@@ -598,15 +603,7 @@ impl GasSolver {
         self.timers.coupling += t4.elapsed();
         self.time += dt;
         self.steps += 1;
-        if let Some(a) = (0..3).find(|&a| self.velocity[a].iter().any(|v| !v.is_finite())) {
-            let f = self.velocity[a].iter().position(|v| !v.is_finite()).unwrap_or(0);
-            return Err(DemError::Unstable {
-                step: self.steps,
-                stage: "gas momentum",
-                detail: format!("non-finite velocity on face {f} normal to axis {a}"),
-            });
-        }
-        Ok(())
+        check_faces(&g, &self.velocity, step, "gas projection", "velocity")
     }
 
     /// max over the cells of |∇·(ε u)| \[1/s\] for the current fields: the continuity residual of
@@ -719,6 +716,54 @@ impl GasSolver {
     /// Cell-centred gas velocity (mean of the two faces per axis) \[m/s\].
     pub fn cell_velocities(&self) -> Vec<Vec3> {
         cell_velocities(&self.config.grid, &self.velocity)
+    }
+}
+
+/// (i, j, k) of linear index `index` on a lattice of `dims` nodes (x fastest).
+fn unflatten(index: usize, dims: [usize; 3]) -> [usize; 3] {
+    [
+        index % dims[0],
+        (index / dims[0]) % dims[1],
+        index / (dims[0] * dims[1]),
+    ]
+}
+
+/// The instability error of gas step `step` at `stage` if a face value of `u` (`what`) is
+/// not finite, naming the first such face: (i, j, k) of the face normal to the axis, which
+/// lies on the lower side of cell (i, j, k).
+fn check_faces(g: &Grid, u: &[Vec<f64>; 3], step: u64, stage: &'static str, what: &str) -> Result<()> {
+    for a in 0..3 {
+        if let Some(f) = u[a].iter().position(|v| !v.is_finite()) {
+            let axis = ["x", "y", "z"][a];
+            return Err(DemError::Unstable {
+                step,
+                stage,
+                detail: format!(
+                    "gas step {step}: non-finite {what} u_{axis} on face {:?} normal to {axis}",
+                    unflatten(f, g.face_dims(a))
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The instability error of gas step `step` at `stage` if a cell value (`what`) is not
+/// finite, naming the first such cell and its centre.
+fn check_cells(g: &Grid, values: &[f64], step: u64, stage: &'static str, what: &str) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(c) => {
+            let [i, j, k] = unflatten(c, g.cells);
+            Err(DemError::Unstable {
+                step,
+                stage,
+                detail: format!(
+                    "gas step {step}: non-finite {what} in cell ({i}, {j}, {k}) (centre {:?} m)",
+                    g.cell_centre(i, j, k).as_slice()
+                ),
+            })
+        }
     }
 }
 
