@@ -30,12 +30,14 @@ def time_series(
     ylabel: str,
     title: str = "",
     xlabel: str = "time [s]",
+    marker: str | None = None,
 ) -> Path:
-    """Plots each named series against ``time`` on one axis and saves ``path`` (PNG)."""
+    """Plots each named series against ``time`` on one axis and saves ``path`` (PNG);
+    ``marker`` (a matplotlib marker such as ``"o"``) marks the samples."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
     for label, values in series.items():
-        ax.plot(np.asarray(time), np.asarray(values), label=label)
+        ax.plot(np.asarray(time), np.asarray(values), label=label, marker=marker)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:
