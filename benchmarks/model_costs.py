@@ -23,9 +23,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.util
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -38,15 +36,7 @@ OUT = ROOT / "benchmarks" / "out"
 
 
 def reduced_scene(speed: float, particles: int, threads: int | None) -> scenes.DieFilling:
-    spec = importlib.util.spec_from_file_location(
-        "die_filling", ROOT / "examples" / "die_filling.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["die_filling"] = module
-    spec.loader.exec_module(module)
-    base: scenes.DieFilling = module.reduced(speed, particles)
-    return dataclasses.replace(base, threads=threads)
+    return scenes.reduced_die_filling(speed, particles, threads=threads)
 
 
 def variants(scene: scenes.DieFilling, bed: scenes.Bed) -> dict[str, demcfd.Simulation]:

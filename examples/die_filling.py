@@ -28,25 +28,6 @@ import demcfd
 from demcfd import output, plots, scenes
 
 
-def reduced(speed: float, particles: int) -> scenes.DieFilling:
-    """The reduced case: half the container, a 6 × 6 mm die (its edges on the 1 mm cells'
-    faces), particles of 2 × 250 µm on cells of 2 diameters; the punch travels 10 mm."""
-    return scenes.die_filling(
-        container_diameter=20e-3,
-        die_width=6e-3,
-        die_depth=6e-3,
-        die_offset=5e-3,
-        punch_height=10e-3,
-        stroke=10e-3,
-        punch_speed=speed,
-        particle_diameter=0.5e-3,
-        particles=particles,
-        cell_size=1e-3,
-        gas_height=12e-3,
-        end_time=10e-3 / speed + 0.02,
-    )
-
-
 def record(scene: scenes.DieFilling, bulk: float, log: dict[str, list[float]]) -> Any:
     """A callback appending the die fill, punch force, pressure under the punch and the
     fluxes through the die mouth to `log`."""
@@ -142,7 +123,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     base = (
         scenes.die_filling(punch_speed=args.speed, threads=args.threads)
         if args.full
-        else reduced(args.speed, args.particles)
+        else scenes.reduced_die_filling(args.speed, args.particles)
     )
     base = scenes.DieFilling(**{**base.__dict__, "threads": args.threads})
     bed_file = out / "bed.h5"

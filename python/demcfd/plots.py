@@ -52,6 +52,38 @@ def time_series(
     return out
 
 
+def error_against_cost(
+    path: str | os.PathLike[str],
+    seconds: Sequence[float],
+    errors: Sequence[float],
+    labels: Sequence[str],
+    *,
+    title: str = "",
+    ylabel: str = "error",
+) -> Path:
+    """Error against wall time on log-log axes, each point labelled with its knob setting
+    (a speed-against-error plot); saves ``path`` (PNG). Zero errors are drawn at the
+    smallest positive one / 10 (round-off)."""
+    plt = _pyplot()
+    err = np.asarray(errors, dtype=float)
+    floor = err[err > 0].min() / 10 if np.any(err > 0) else 1e-16
+    err = np.where(err > 0, err, floor)
+    fig, ax = plt.subplots(figsize=(5, 4), dpi=120)
+    ax.loglog(np.asarray(seconds), err, marker="o")
+    for x, y, label in zip(seconds, err, labels, strict=True):
+        ax.annotate(label, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    ax.set_xlabel("wall time [s]")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
 def gas_section(
     path: str | os.PathLike[str],
     fields: Mapping[str, Any],

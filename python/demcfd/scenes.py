@@ -325,6 +325,30 @@ class DieFilling:
         return mass, (mass / capacity if capacity > 0 else 0.0)
 
 
+def reduced_die_filling(
+    punch_speed: float = 0.3, particles: int = 8000, **parameters: Any
+) -> DieFilling:
+    """The reduced die-filling case, geometrically near the seed's: a 20 mm container, a
+    6 × 6 mm die 5 mm from the flat wall (its edges on the 1 mm cells' faces), a punch 10 mm
+    high travelling 10 mm, particles of 2 × 250 µm on cells of 2 diameters, run to 20 ms after
+    the punch stops; other parameters as keywords."""
+    base: dict[str, Any] = {
+        "container_diameter": 20e-3,
+        "die_width": 6e-3,
+        "die_depth": 6e-3,
+        "die_offset": 5e-3,
+        "punch_height": 10e-3,
+        "stroke": 10e-3,
+        "punch_speed": punch_speed,
+        "particle_diameter": 0.5e-3,
+        "particles": particles,
+        "cell_size": 1e-3,
+        "gas_height": 12e-3,
+        "end_time": 10e-3 / punch_speed + 0.02,
+    }
+    return die_filling(**{**base, **parameters})
+
+
 def die_filling(**parameters: Any) -> DieFilling:
     """The die-filling scene of SPEC §5; every parameter a keyword (see :class:`DieFilling`:
     container diameter 40 mm, die 10 × 10 mm at 10 mm from the flat wall, punch 10 × 10 ×
