@@ -81,44 +81,50 @@ def _timed(run: Callable[[float], float], value: float) -> dict[str, float]:
 
 
 # --- DEM ---------------------------------------------------------------------------------
+_PAIRS = 2000
+"""Independent copies of each DEM impact, far apart in one run, so that its wall time is
+measurable; every copy gives the same bits."""
+
+
 def normal_impact(fraction: float) -> float:
-    """D1: two seed particles head-on at 0.1 m/s each, meeting half-way through the third
-    step; relative error of e = 0.9."""
+    """D1: pairs of seed particles head-on at 0.1 m/s each, meeting half-way through the
+    third step; relative error of e = 0.9 (the worst pair)."""
     probe = Simulation([[0.0, 0.0, 0.0], [3 * R_SEED, 0.0, 0.0]], [R_SEED, R_SEED],
                        gravity=(0, 0, 0), time_step_fraction=fraction)  # fmt: skip
     gap = 2.5 * 0.2 * probe.time_step
-    sim = Simulation(
-        [[0.0, 0.0, 0.0], [2 * R_SEED + gap, 0.0, 0.0]],
-        [R_SEED, R_SEED],
-        velocities=[[0.1, 0, 0], [-0.1, 0, 0]],
-        gravity=(0, 0, 0),
-        time_step_fraction=fraction,
-    )
+    rows = np.arange(_PAIRS)[:, None] * np.array([0.0, 4 * R_SEED, 0.0])
+    x = np.concatenate([rows, rows + [2 * R_SEED + gap, 0.0, 0.0]])
+    v = np.concatenate([np.tile([0.1, 0, 0], (_PAIRS, 1)), np.tile([-0.1, 0, 0], (_PAIRS, 1))])
+    sim = Simulation(x, np.full(len(x), R_SEED), velocities=v, gravity=(0, 0, 0),
+                     time_step_fraction=fraction)  # fmt: skip
     sim.run_until(3 * sim.contact_time)
-    v = sim.velocities
-    return float((v[1, 0] - v[0, 0]) / 0.2) / 0.9 - 1.0
+    u = sim.velocities
+    e = (u[_PAIRS:, 0] - u[:_PAIRS, 0]) / 0.2
+    return float(np.max(np.abs(e / 0.9 - 1.0)))
 
 
 def oblique_impact(fraction: float) -> float:
-    """D6: a seed particle strikes a plane at 1 m/s, 75° from the normal (gross sliding),
+    """D6: seed particles strike a plane at 1 m/s, 75° from the normal (gross sliding),
     half-way through the third step; relative error of the exit tangential speed
-    v_t − μ (1+e) v_n."""
+    v_t − μ (1+e) v_n (the worst particle)."""
     theta = math.radians(75.0)
     vn, vt = math.cos(theta), math.sin(theta)
     floor = PlaneWall((0, 0, 0), (0, 0, 1))
     probe = Simulation([[0.0, 0.0, 2 * R_SEED]], [R_SEED], walls=[floor], gravity=(0, 0, 0),
                        time_step_fraction=fraction)  # fmt: skip
+    z = R_SEED + 2.5 * vn * probe.time_step
+    x = np.column_stack([np.zeros(_PAIRS), np.arange(_PAIRS) * 4 * R_SEED, np.full(_PAIRS, z)])
     sim = Simulation(
-        [[0.0, 0.0, R_SEED + 2.5 * vn * probe.time_step]],
-        [R_SEED],
-        velocities=[[vt, 0.0, -vn]],
+        x,
+        np.full(_PAIRS, R_SEED),
+        velocities=np.tile([vt, 0.0, -vn], (_PAIRS, 1)),
         walls=[floor],
         gravity=(0, 0, 0),
-        time_step_fraction=fraction,
+        time_step=probe.time_step,  # Δt/t_c of the wall contact (the copies never meet)
     )
     sim.run_until(3 * sim.contact_time)
     expected = vt - 0.3 * 1.9 * vn
-    return float(sim.velocities[0, 0]) / expected - 1.0
+    return float(np.max(np.abs(sim.velocities[:, 0] / expected - 1.0)))
 
 
 # --- coupled -----------------------------------------------------------------------------
@@ -449,12 +455,37 @@ def write(chosen: Sequence[Case], output: Path) -> None:
             title=f"{case.name}: {case.knob}",
             ylabel=case.error,
         )
+    plots.error_against_cost_panels(
+        output / "speed_vs_error.png",
+        [
+            (
+                f"{c.name}: {c.knob}",
+                [r["seconds"] for r in c.rows],
+                [r["error"] for r in c.rows],
+                [f"{r['value']:.3g}" for r in c.rows],
+                c.error,
+            )
+            for c in chosen
+        ],
+    )
     (output / "speed_vs_error.md").write_text("\n".join(lines))
     (output / "speed_vs_error.json").write_text(
         json.dumps(
             {c.name: {"knob": c.knob, "error": c.error, "rows": c.rows} for c in chosen}, indent=2
         )
     )
+
+
+def load(output: Path) -> list[Case]:
+    """The cases and rows of a finished report in `output` (to redraw its plots)."""
+    data = json.loads((output / "speed_vs_error.json").read_text())
+    known = {c.name: c for c in cases()}
+    chosen = []
+    for name, entry in data.items():
+        case = known[name]
+        case.rows = entry["rows"]
+        chosen.append(case)
+    return chosen
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -52,6 +52,20 @@ def time_series(
     return out
 
 
+def _decade_axes(ax: Any, x: np.ndarray, y: np.ndarray) -> None:
+    """Log axes spanning at least a decade around the data, labelled at powers of ten only."""
+    from matplotlib.ticker import NullFormatter
+
+    for values, set_lim in ((x, ax.set_xlim), (y, ax.set_ylim)):
+        lo, hi = float(values.min()), float(values.max())
+        if hi / lo < 10:
+            middle = np.sqrt(lo * hi)
+            lo, hi = middle / np.sqrt(10), middle * np.sqrt(10)
+        set_lim(lo / 1.5, hi * 1.5)
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.yaxis.set_minor_formatter(NullFormatter())
+
+
 def error_against_cost(
     path: str | os.PathLike[str],
     seconds: Sequence[float],
@@ -72,11 +86,46 @@ def error_against_cost(
     ax.loglog(np.asarray(seconds), err, marker="o")
     for x, y, label in zip(seconds, err, labels, strict=True):
         ax.annotate(label, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    _decade_axes(ax, np.asarray(seconds, dtype=float), err)
     ax.set_xlabel("wall time [s]")
     ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def error_against_cost_panels(
+    path: str | os.PathLike[str],
+    panels: Sequence[tuple[str, Sequence[float], Sequence[float], Sequence[str], str]],
+    *,
+    columns: int = 3,
+) -> Path:
+    """Several speed-against-error plots on one figure: each panel `(title, seconds,
+    errors, labels, ylabel)` as in :func:`error_against_cost`; saves ``path`` (PNG)."""
+    plt = _pyplot()
+    rows = max(1, -(-len(panels) // columns))
+    fig, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.4 * rows), dpi=110)
+    flat = np.atleast_1d(axes).ravel()
+    for ax, (title, seconds, errors, labels, ylabel) in zip(flat, panels, strict=False):
+        err = np.asarray(errors, dtype=float)
+        floor = err[err > 0].min() / 10 if np.any(err > 0) else 1e-16
+        err = np.where(err > 0, err, floor)
+        ax.loglog(np.asarray(seconds), err, marker="o")
+        for x, y, label in zip(seconds, err, labels, strict=True):
+            ax.annotate(label, (x, y), textcoords="offset points", xytext=(3, 3), fontsize=7)
+        _decade_axes(ax, np.asarray(seconds, dtype=float), err)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("wall time [s]", fontsize=8)
+        ax.set_ylabel(ylabel, fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3, which="both")
+    for ax in flat[len(panels) :]:
+        ax.set_visible(False)
     fig.tight_layout()
     out = Path(path)
     fig.savefig(out)
