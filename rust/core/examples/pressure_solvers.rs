@@ -6,7 +6,8 @@
 //! once, numeric factorisation + solve per call).
 //!
 //!     cargo run --release --example pressure_solvers -- 32 64 128   (cells per side; Cholesky
-//!     is skipped above 2e6 unknowns unless --cholesky-all)
+//!     is skipped above 2e6 unknowns unless --cholesky-all, and with --multigrid-only; the
+//!     warm solve is timed as the median of --repeat R solves, default 5)
 
 use demcfd_core::gas::poisson::{CholeskySolver, Level, Multigrid};
 use std::time::Instant;
@@ -44,7 +45,19 @@ fn level(n: usize) -> Level {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let all = args.iter().any(|a| a == "--cholesky-all");
-    let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    let multigrid_only = args.iter().any(|a| a == "--multigrid-only");
+    let repeat: usize = args
+        .iter()
+        .position(|a| a == "--repeat")
+        .and_then(|k| args.get(k + 1))
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(5);
+    let sizes: Vec<usize> = args
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| *k == 0 || args[k - 1] != "--repeat")
+        .filter_map(|(_, a)| a.parse().ok())
+        .collect();
     println!("threads: {}", rayon::current_num_threads());
     for n in sizes {
         let lv = level(n);
@@ -60,7 +73,15 @@ fn main() {
             .enumerate()
             .map(|(c, v)| v * (1.0 + 0.01 * ((c % 7) as f64 - 3.0) / 3.0))
             .collect();
-        let warm = mg.solve(&b2, &mut phi, 1e-8, 500).unwrap();
+        let start = phi.clone();
+        let mut warms: Vec<_> = (0..repeat.max(1))
+            .map(|_| {
+                phi.copy_from_slice(&start);
+                mg.solve(&b2, &mut phi, 1e-8, 500).unwrap()
+            })
+            .collect();
+        warms.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
+        let warm = warms[warms.len() / 2];
         println!(
             "{n}³ = {cells} cells, MG-PCG ({} levels): setup {:.1} ms, cold {:.1} ms ({} it), warm {:.1} ms ({} it)",
             mg.levels.len(),
@@ -70,7 +91,7 @@ fn main() {
             warm.seconds * 1e3,
             warm.iterations
         );
-        if cells <= 2_000_000 || all {
+        if !multigrid_only && (cells <= 2_000_000 || all) {
             let t = Instant::now();
             let chol = CholeskySolver::new(&lv).unwrap();
             let symbolic = t.elapsed().as_secs_f64();

@@ -35,6 +35,8 @@ pub struct Level {
     /// The diagonal of A: `diag` less the faces by which a one-cell periodic axis couples a
     /// cell to itself.
     diag_eff: Vec<f64>,
+    /// 1 / `diag_eff`, and 0 for the cells left out of the solve (diagonal 0).
+    inv_diag: Vec<f64>,
 }
 
 impl Level {
@@ -48,6 +50,7 @@ impl Level {
             k,
             diag: vec![0.0; dims.iter().product()],
             diag_eff: vec![0.0; dims.iter().product()],
+            inv_diag: vec![0.0; dims.iter().product()],
         };
         level.compute_diagonal();
         level
@@ -66,6 +69,11 @@ impl Level {
                     }
                     self.diag[c] = d;
                     self.diag_eff[c] = d - self.self_coupling(i, j, kk);
+                    self.inv_diag[c] = if self.diag_eff[c] > 0.0 {
+                        1.0 / self.diag_eff[c]
+                    } else {
+                        0.0
+                    };
                 }
             }
         }
@@ -180,6 +188,60 @@ impl Level {
         s
     }
 
+    /// Calls `cell(c, Σ_f k_f φ_nb)` for the cells i = `first`, `first` + `step`, … of row
+    /// (j, kk), φ read through `at`. The inner cells of an inner row (all six neighbours inside
+    /// the box) take running offsets and no boundary tests; the row's end cells and every cell
+    /// of a boundary row take [`Level::neighbour_sum_with`]. The sums have the same bits
+    /// either way.
+    #[inline(always)]
+    fn row_sums(
+        &self,
+        at: impl Fn(usize) -> f64 + Copy,
+        j: usize,
+        kk: usize,
+        first: usize,
+        step: usize,
+        mut cell: impl FnMut(usize, f64),
+    ) {
+        let [nx, ny, nz] = self.dims;
+        let c0 = nx * (j + ny * kk);
+        if !(j > 0 && j + 1 < ny && kk > 0 && kk + 1 < nz) {
+            for i in (first..nx).step_by(step) {
+                cell(c0 + i, self.neighbour_sum_with(at, i, j, kk));
+            }
+            return;
+        }
+        let plane = nx * ny;
+        let (kx, ky, kz) = (&self.k[0], &self.k[1], &self.k[2]);
+        let fx0 = (nx + 1) * (j + ny * kk);
+        let fy0 = nx * (j + (ny + 1) * kk);
+        let mut i = first;
+        if i == 0 {
+            cell(c0, self.neighbour_sum_with(at, 0, j, kk));
+            i += step;
+        }
+        while i + 1 < nx {
+            let (c, fx, fy) = (c0 + i, fx0 + i, fy0 + i);
+            debug_assert!(fx + 1 < kx.len() && fy + nx < ky.len() && c + plane < kz.len());
+            // SAFETY: 0 < i < nx − 1 in a row away from the y and z faces: c ± 1, c ± nx and
+            // c ± plane are cells, fx + 1 an x face of this row, fy + nx a y face and c + plane
+            // a z face (each face grid has one more layer along its axis).
+            let sum = unsafe {
+                kx.get_unchecked(fx) * at(c - 1)
+                    + kx.get_unchecked(fx + 1) * at(c + 1)
+                    + ky.get_unchecked(fy) * at(c - nx)
+                    + ky.get_unchecked(fy + nx) * at(c + nx)
+                    + kz.get_unchecked(c) * at(c - plane)
+                    + kz.get_unchecked(c + plane) * at(c + plane)
+            };
+            cell(c, sum);
+            i += step;
+        }
+        if i + 1 == nx && i > 0 {
+            cell(c0 + i, self.neighbour_sum_with(at, i, j, kk));
+        }
+    }
+
     /// A periodic axis of one cell couples a cell to itself: its k cancels in A.
     #[inline(always)]
     fn self_coupling(&self, i: usize, j: usize, kk: usize) -> f64 {
@@ -196,14 +258,47 @@ impl Level {
     /// out = A φ.
     pub fn apply(&self, phi: &[f64], out: &mut [f64]) {
         let [nx, ny, _] = self.dims;
+        assert!(phi.len() == self.len() && out.len() == self.len());
+        // SAFETY (the reads): `row_sums` reads only cells of this level, and phi has them all.
+        let read = |n: usize| unsafe { *phi.get_unchecked(n) };
+        let diag = &self.diag_eff[..];
         out.par_chunks_mut(nx * ny).enumerate().for_each(|(kk, plane)| {
+            let base = kk * nx * ny;
             for j in 0..ny {
-                for i in 0..nx {
-                    let c = i + nx * (j + ny * kk);
-                    plane[i + nx * j] = self.diag_eff[c] * phi[c] - self.neighbour_sum(phi, i, j, kk);
-                }
+                // SAFETY: `row_sums` visits cells c of plane kk only: base <= c < base + nx ny.
+                self.row_sums(read, j, kk, 0, 1, |c, sum| unsafe {
+                    *plane.get_unchecked_mut(c - base) = diag.get_unchecked(c) * read(c) - sum;
+                });
             }
         });
+    }
+
+    /// out = A φ, returning Σ φ·(A φ) summed as [`dot`] sums (the same bits).
+    pub fn apply_dot(&self, phi: &[f64], out: &mut [f64]) -> f64 {
+        let [nx, ny, _] = self.dims;
+        assert!(phi.len() == self.len() && out.len() == self.len());
+        // SAFETY (the reads): `row_sums` reads only cells of this level, and phi has them all.
+        let read = |n: usize| unsafe { *phi.get_unchecked(n) };
+        let diag = &self.diag_eff[..];
+        let partial: Vec<f64> = out
+            .par_chunks_mut(nx * ny)
+            .enumerate()
+            .map(|(kk, plane)| {
+                let base = kk * nx * ny;
+                for j in 0..ny {
+                    // SAFETY: `row_sums` visits cells c of plane kk only.
+                    self.row_sums(read, j, kk, 0, 1, |c, sum| unsafe {
+                        *plane.get_unchecked_mut(c - base) = diag.get_unchecked(c) * read(c) - sum;
+                    });
+                }
+                phi[base..base + plane.len()]
+                    .iter()
+                    .zip(&*plane)
+                    .map(|(p, q)| p * q)
+                    .sum::<f64>()
+            })
+            .collect();
+        partial.iter().sum()
     }
 
     /// Whether red–black colouring is consistent (no odd periodic axis longer than 1).
@@ -233,31 +328,60 @@ impl Level {
             return;
         }
         for pass in 0..2 {
-            let colour = if reverse { 1 - pass } else { pass };
-            // Cells of one colour depend only on the other colour: update them in place, in
-            // parallel over planes, through a raw view that never aliases a cell being read.
-            let view = SharedSlice::new(phi);
-            (0..self.dims[2]).into_par_iter().for_each(|kk| {
-                for j in 0..ny {
-                    let start = (colour + j + kk) % 2;
-                    for i in (start..nx).step_by(2) {
-                        let c = i + nx * (j + ny * kk);
-                        let d = self.diag_eff[c];
-                        if d > 0.0 {
-                            // SAFETY: cell c has this sweep's colour; every neighbour read has the
-                            // other colour, which no thread writes during this pass.
-                            let read = |n: usize| unsafe { view.read(n) };
-                            let sum = if self.is_interior(i, j, kk) {
-                                self.interior_sum(read, i, j, kk)
-                            } else {
-                                self.neighbour_sum_with(read, i, j, kk)
-                            };
-                            unsafe { view.write(c, (b[c] + sum) / d) };
-                        }
-                    }
-                }
-            });
+            self.colour_pass(phi, b, if reverse { 1 - pass } else { pass });
         }
+    }
+
+    /// The first sweep of [`Level::smooth`] from φ = 0 (red, then black): the red pass reads
+    /// only zero neighbours, so φ = b/d everywhere (the black values are overwritten next)
+    /// replaces the zeroing and the red pass. Needs a colourable level.
+    fn smooth_from_zero(&self, phi: &mut [f64], b: &[f64]) {
+        debug_assert!(self.colourable());
+        phi.par_iter_mut()
+            .zip(b.par_iter().zip(&self.inv_diag))
+            .for_each(|(x, (bc, inv))| *x = bc * inv);
+        self.colour_pass(phi, b, 1);
+    }
+
+    /// Gauss–Seidel on the cells of one colour ((i + j + k) mod 2 = `colour`).
+    fn colour_pass(&self, phi: &mut [f64], b: &[f64], colour: usize) {
+        let ny = self.dims[1];
+        assert!(phi.len() == self.len() && b.len() == self.len());
+        // Cells of one colour depend only on the other colour: update them in place, in
+        // parallel over planes, through a raw view that never aliases a cell being read.
+        let view = SharedSlice::new(phi);
+        // SAFETY: cells of this pass's colour are written, each by one thread; every
+        // neighbour read has the other colour, which no thread writes during this pass.
+        let read = |n: usize| unsafe { view.read(n) };
+        (0..self.dims[2]).into_par_iter().for_each(|kk| {
+            for j in 0..ny {
+                let start = (colour + j + kk) % 2;
+                // SAFETY: `row_sums` visits cells of this level only; b and the diagonal
+                // have one entry per cell (checked above). A cell left out of the solve has
+                // 1/d = 0 and stays 0.
+                self.row_sums(read, j, kk, start, 2, |c, sum| unsafe {
+                    view.write(c, (b.get_unchecked(c) + sum) * self.inv_diag.get_unchecked(c));
+                });
+            }
+        });
+    }
+
+    /// out = b − A φ.
+    fn residual(&self, phi: &[f64], b: &[f64], out: &mut [f64]) {
+        let [nx, ny, _] = self.dims;
+        assert!(phi.len() == self.len() && out.len() == self.len() && b.len() == self.len());
+        // SAFETY (the reads): `row_sums` reads only cells of this level, and phi has them all.
+        let read = |n: usize| unsafe { *phi.get_unchecked(n) };
+        let diag = &self.diag_eff[..];
+        out.par_chunks_mut(nx * ny).enumerate().for_each(|(kk, plane)| {
+            let base = kk * nx * ny;
+            for j in 0..ny {
+                // SAFETY: `row_sums` visits cells c of plane kk only.
+                self.row_sums(read, j, kk, 0, 1, |c, sum| unsafe {
+                    *plane.get_unchecked_mut(c - base) = b.get_unchecked(c) - (diag.get_unchecked(c) * read(c) - sum);
+                });
+            }
+        });
     }
 }
 
@@ -376,29 +500,35 @@ impl Multigrid {
     }
 
     /// z = M⁻¹ r: one V-cycle from zero.
-    fn precondition(&self, r: &[f64], z: &mut [f64], work: &mut Workspace) {
-        work.rhs[0].copy_from_slice(r);
+    fn precondition(&self, r: &mut Vec<f64>, z: &mut Vec<f64>, work: &mut Workspace) {
+        std::mem::swap(r, &mut work.rhs[0]);
         self.cycle(0, work);
-        z.copy_from_slice(&work.x[0]);
+        std::mem::swap(r, &mut work.rhs[0]);
+        std::mem::swap(z, &mut work.x[0]);
     }
 
     fn cycle(&self, l: usize, w: &mut Workspace) {
         let level = &self.levels[l];
-        w.x[l].iter_mut().for_each(|v| *v = 0.0);
-        if l + 1 == self.levels.len() {
+        let last = l + 1 == self.levels.len();
+        if last || !level.colourable() {
+            w.x[l].iter_mut().for_each(|v| *v = 0.0);
+        }
+        if last {
             for s in 0..COARSE_SWEEPS {
                 let (x, rhs, scratch) = (&mut w.x[l], &w.rhs[l], &mut w.scratch[l]);
                 level.smooth(x, rhs, s % 2 == 1, scratch);
             }
             return;
         }
-        for _ in 0..SWEEPS {
+        let mut sweeps = SWEEPS;
+        if level.colourable() {
+            level.smooth_from_zero(&mut w.x[l], &w.rhs[l]);
+            sweeps -= 1;
+        }
+        for _ in 0..sweeps {
             level.smooth(&mut w.x[l], &w.rhs[l], false, &mut w.scratch[l]);
         }
-        level.apply(&w.x[l], &mut w.scratch[l]);
-        for (s, b) in w.scratch[l].iter_mut().zip(&w.rhs[l]) {
-            *s = b - *s;
-        }
+        level.residual(&w.x[l], &w.rhs[l], &mut w.scratch[l]);
         let (fine_part, coarse_part) = w.rhs.split_at_mut(l + 1);
         restrict(&w.scratch[l], level.dims, self.halved[l + 1], &mut coarse_part[0]);
         let _ = fine_part;
@@ -444,8 +574,9 @@ impl Multigrid {
         let mut p = vec![0.0; n];
         let mut q = vec![0.0; n];
         let mut rz = 0.0;
+        let mut rr = dot(&r, &r, plane);
         for it in 0..=max_iterations {
-            let res = dot(&r, &r, plane).sqrt() / norm_b;
+            let res = rr.sqrt() / norm_b;
             if !res.is_finite() {
                 break;
             }
@@ -485,7 +616,7 @@ impl Multigrid {
                     ),
                 });
             }
-            self.precondition(&r, &mut z, &mut work);
+            self.precondition(&mut r, &mut z, &mut work);
             if self.singular {
                 inactive.remove_mean(&mut z, plane);
             } else {
@@ -499,10 +630,20 @@ impl Multigrid {
                 p.par_iter_mut().zip(&z).for_each(|(pi, zi)| *pi = zi + beta * *pi);
             }
             rz = rz_new;
-            fine.apply(&p, &mut q);
-            let alpha = rz / dot(&p, &q, plane);
+            let alpha = rz / fine.apply_dot(&p, &mut q);
             phi.par_iter_mut().zip(&p).for_each(|(x, pi)| *x += alpha * pi);
-            r.par_iter_mut().zip(&q).for_each(|(ri, qi)| *ri -= alpha * qi);
+            // r −= α q, with r·r for the next test summed as `dot` sums (the same bits).
+            let partial: Vec<f64> = r
+                .par_chunks_mut(plane)
+                .zip(q.par_chunks(plane))
+                .map(|(rs, qs)| {
+                    for (ri, qi) in rs.iter_mut().zip(qs) {
+                        *ri -= alpha * qi;
+                    }
+                    rs.iter().map(|v| v * v).sum::<f64>()
+                })
+                .collect();
+            rr = partial.iter().sum();
         }
         Err(DemError::Unstable {
             step: 0,
@@ -619,10 +760,20 @@ fn restrict(fine: &[f64], fd: [usize; 3], cut: [bool; 3], coarse: &mut [f64]) {
 fn prolong_add(coarse: &[f64], cd: [usize; 3], cut: [bool; 3], fine: &mut [f64]) {
     let f = [0, 1, 2].map(|a| if cut[a] { 2 } else { 1 });
     let fd = [cd[0] * f[0], cd[1] * f[1], cd[2] * f[2]];
+    // Parent index along an axis: i >> 1 where the axis was halved, i where it was not.
+    let shift = cut.map(usize::from);
     fine.par_chunks_mut(fd[0] * fd[1]).enumerate().for_each(|(kk, plane)| {
-        for j in 0..fd[1] {
-            for i in 0..fd[0] {
-                plane[i + fd[0] * j] += coarse[i / f[0] + cd[0] * (j / f[1] + cd[1] * (kk / f[2]))];
+        for (j, row) in plane.chunks_exact_mut(fd[0]).enumerate() {
+            let parents = &coarse[cd[0] * ((j >> shift[1]) + cd[1] * (kk >> shift[2]))..][..cd[0]];
+            if shift[0] == 1 {
+                for (pair, &p) in row.chunks_exact_mut(2).zip(parents) {
+                    pair[0] += p;
+                    pair[1] += p;
+                }
+            } else {
+                for (v, &p) in row.iter_mut().zip(parents) {
+                    *v += p;
+                }
             }
         }
     });
