@@ -252,7 +252,7 @@ fn f3_cavity_with_immersed_walls_coarse() {
 }
 
 #[test]
-#[ignore = "about an hour on one core: the 128-cell IBM cavity of VERIFICATION.md (< 1 %); 2026-12-13: 0.24 % of U, run before forced faces kept ∇p (32²: 0.50 → 0.55 % with it)"]
+#[ignore = "72 min on one core: the 128-cell IBM cavity of VERIFICATION.md (< 1 %); 2026-12-13: 0.24 % of U"]
 fn f3_cavity_with_immersed_walls_128() {
     let (rms, _) = immersed_cavity(128);
     println!("IBM cavity 128²: RMS deviation from Ghia {rms:.4} U");
