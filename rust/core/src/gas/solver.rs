@@ -468,35 +468,34 @@ impl GasSolver {
         let t3 = Instant::now();
         let eps = &self.void_fraction;
         let mut k_faces: [Vec<f64>; 3] = [vec![], vec![], vec![]];
-        let mut dirichlet = false;
+        let dirichlet = g
+            .boundaries
+            .iter()
+            .any(|b| matches!(b, Boundary::PressureOutlet { .. }));
         for a in 0..3 {
             let dims = g.face_dims(a);
             let mut kf = vec![0.0; g.face_count(a)];
-            for k in 0..dims[2] {
+            kf.par_chunks_mut(dims[0] * dims[1]).enumerate().for_each(|(k, plane)| {
                 for j in 0..dims[1] {
                     for i in 0..dims[0] {
                         let f = g.face(a, i, j, k);
-                        let boundary = g.box_face(a, [i, j, k]);
                         let (lo, hi) = face_cells(&g, a, [i, j, k]);
-                        let ef = face_eps_of(eps, lo, hi);
-                        let c = ef * a_coef[a][f] / (h * h);
-                        kf[f] = match boundary {
+                        let c = face_eps_of(eps, lo, hi) * a_coef[a][f] / (h * h);
+                        plane[i + dims[0] * j] = match g.box_face(a, [i, j, k]) {
                             None | Some(Boundary::Periodic) => c,
-                            Some(Boundary::PressureOutlet { .. }) => {
-                                dirichlet = true;
-                                2.0 * c
-                            }
+                            Some(Boundary::PressureOutlet { .. }) => 2.0 * c,
                             Some(_) => 0.0,
                         };
                     }
                 }
-            }
+            });
             k_faces[a] = kf;
         }
         let mut rhs = vec![0.0; n];
-        for k in 0..g.cells[2] {
-            for j in 0..g.cells[1] {
-                for i in 0..g.cells[0] {
+        let [nx, ny, _] = g.cells;
+        rhs.par_chunks_mut(nx * ny).enumerate().for_each(|(k, plane)| {
+            for j in 0..ny {
+                for i in 0..nx {
                     let c = g.cell(i, j, k);
                     let mut div = 0.0;
                     for a in 0..3 {
@@ -509,10 +508,10 @@ impl GasSolver {
                         let ehi = face_eps_of(eps, chi.0, chi.1);
                         div += (ehi * u_star[a][fhi] - elo * u_star[a][flo]) / h;
                     }
-                    rhs[c] = -(div + (eps[c] - eps_old[c]) / dt);
+                    plane[i + nx * j] = -(div + (eps[c] - eps_old[c]) / dt);
                 }
             }
-        }
+        });
         if let Some(ibm) = &self.immersed {
             for (r, &out) in rhs.iter_mut().zip(&ibm.excluded) {
                 if out {
@@ -550,25 +549,30 @@ impl GasSolver {
         // 3. Correction.
         for a in 0..3 {
             let dims = g.face_dims(a);
-            for k in 0..dims[2] {
-                for j in 0..dims[1] {
-                    for i in 0..dims[0] {
-                        let f = g.face(a, i, j, k);
-                        let b = g.box_face(a, [i, j, k]);
-                        let (lo, hi) = face_cells(&g, a, [i, j, k]);
-                        let grad = match b {
-                            None | Some(Boundary::Periodic) => (phi[hi.expect("cell")] - phi[lo.expect("cell")]) / h,
-                            Some(Boundary::PressureOutlet { .. }) => match (lo, hi) {
-                                (Some(c), None) => (0.0 - phi[c]) / (0.5 * h),
-                                (None, Some(c)) => (phi[c] - 0.0) / (0.5 * h),
-                                _ => 0.0,
-                            },
-                            Some(_) => continue,
-                        };
-                        u_star[a][f] -= a_coef[a][f] * grad;
+            let coef = &a_coef[a];
+            u_star[a]
+                .par_chunks_mut(dims[0] * dims[1])
+                .enumerate()
+                .for_each(|(k, plane)| {
+                    for j in 0..dims[1] {
+                        for i in 0..dims[0] {
+                            let f = g.face(a, i, j, k);
+                            let (lo, hi) = face_cells(&g, a, [i, j, k]);
+                            let grad = match g.box_face(a, [i, j, k]) {
+                                None | Some(Boundary::Periodic) => {
+                                    (phi[hi.expect("cell")] - phi[lo.expect("cell")]) / h
+                                }
+                                Some(Boundary::PressureOutlet { .. }) => match (lo, hi) {
+                                    (Some(c), None) => (0.0 - phi[c]) / (0.5 * h),
+                                    (None, Some(c)) => (phi[c] - 0.0) / (0.5 * h),
+                                    _ => 0.0,
+                                },
+                                Some(_) => continue,
+                            };
+                            plane[i + dims[0] * j] -= coef[f] * grad;
+                        }
                     }
-                }
-            }
+                });
         }
         for (p, d) in self.pressure.iter_mut().zip(&phi) {
             *p += d;
