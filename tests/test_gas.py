@@ -54,10 +54,7 @@ def test_fixed_bed_pressure_drop_is_ergun_at_the_codes_void_fraction() -> None:
         p = f["pressure"].mean(axis=(0, 1))
         eps = float(f["void_fraction"][:, :, 12:21].mean())
         grad = -(p[20] - p[12]) / (8 * 0.5e-3)
-        mu = 1.8e-5
-        slip = u_in / eps
-        beta = 150 * (1 - eps) ** 2 * mu / (eps * D**2) + 1.75 * (1 - eps) * slip / D
-        assert grad == pytest.approx(beta * u_in / eps**2, rel=1e-4)
+        assert grad == pytest.approx(gas.ergun_pressure_gradient(u_in, eps, D), rel=1e-4)
         stats = sim.gas_stats()
         assert stats is not None and stats["steps"] >= 20 and stats["interval"] == 1
         # The bed carries the drag: each particle is pushed up by about β U / ε² V / (1 − ε).
@@ -135,3 +132,9 @@ def test_a_box_must_be_divided_by_its_cells() -> None:
     assert tuple(g.cells) == (8, 4, 20) and g.viscosity == 2e-5
     with pytest.raises(demcfd.InputError, match="does not divide the box edge along y"):
         gas.Gas.box((0, 0, 0), (4e-3, 2.2e-3, 10e-3), 0.5e-3)
+
+
+def test_the_ergun_reference_gives_the_verification_numbers() -> None:
+    """VERIFICATION.md C1: the seed powder at ε = 0.4 in air."""
+    for u, expected in ((0.001, 243.1), (0.01, 2437), (0.1, 24956)):
+        assert gas.ergun_pressure_gradient(u, 0.4, D) == pytest.approx(expected, rel=5e-4)

@@ -76,8 +76,7 @@ def test_dense_bed_in_light_gas_at_large_gas_steps() -> None:
         # Between cells 4 and 8, wholly inside the bed (cells 2-9), where ε is uniform.
         drop = float(p[4] - p[8]) - rho * 9.81 * 4 * 2 * D
         e = float(eps[4:9].mean())
-        beta = 150 * (1 - e) ** 2 * mu / (e * D**2) + 1.75 * (1 - e) * rho * (u / e) / D
-        ergun = beta * u / e**2 * 4 * 2 * D
+        ergun = gas.ergun_pressure_gradient(u, e, D, mu, rho) * 4 * 2 * D
         drops.append(drop)
         step = stats["interval"] * sim.time_step
         print(
@@ -155,29 +154,14 @@ def test_particles_that_start_with_twenty_percent_overlaps() -> None:
     print(f"20 % overlaps: peak kinetic {peak_kinetic / e0:.3f} of the initial elastic energy")
 
 
-def _small_die(speed: float) -> scenes.DieFilling:
-    return scenes.die_filling(
-        container_diameter=8e-3,
-        die_width=2e-3,
-        die_depth=2e-3,
-        die_offset=2.5e-3,
-        punch_height=4e-3,
-        stroke=4e-3,
-        particles=400,
-        particle_diameter=0.5e-3,
-        cell_size=0.5e-3,
-        gas_height=10e-3,  # above the loose lattice the test starts from
-        punch_speed=speed,
-    )
-
-
 def test_the_punch_at_one_metre_per_second() -> None:
     """The small die scene with the punch at 1 m/s (twelve times the seed's speed) under a
     loose bed: the run stays stable, no particle enters a wall or is lost, the die never
     holds more than it can, and the gas flux through the die mouth is the punch's swept
     volume rate within 1e-6 at every sampled gas step while it moves, and zero once it has
     stopped (the forcing conserves mass)."""
-    s = _small_die(1.0)
+    # 400 particles, air up to 10 mm: above the loose lattice the test starts from.
+    s = scenes.small_die_filling(particles=400, gas_height=10e-3, punch_speed=1.0)
     sim = s.simulation(s.lattice())
     area = s.die_width * s.die_depth
     h = s.cell_size

@@ -44,18 +44,7 @@ def test_geometry_follows_the_spec() -> None:
 
 
 def test_small_bed_settles_and_the_run_starts_from_it(tmp_path: Path) -> None:
-    s = scenes.die_filling(
-        container_diameter=8e-3,
-        die_width=2e-3,
-        die_depth=2e-3,
-        die_offset=2.5e-3,
-        punch_height=4e-3,
-        stroke=4e-3,
-        particles=800,
-        particle_diameter=0.5e-3,
-        cell_size=0.5e-3,
-        gas_height=4e-3,
-    )
+    s = scenes.small_die_filling()
     bed = s.prepare_bed(path=tmp_path / "bed.h5")
     assert bed.positions.shape == (800, 3)
     # At rest on the floor, inside the D, in a random packing.

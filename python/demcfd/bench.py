@@ -151,9 +151,7 @@ def ergun_bed(tolerance: float) -> float:
     p = f["pressure"].mean(axis=(0, 1))
     eps = float(f["void_fraction"][:, :, 12:21].mean())
     grad = -(p[20] - p[12]) / (8 * 0.5e-3)
-    mu = 1.8e-5
-    beta = 150 * (1 - eps) ** 2 * mu / (eps * d**2) + 1.75 * (1 - eps) * (u / eps) / d
-    return float(grad / (beta * u / eps**2)) - 1.0
+    return float(grad / gas.ergun_pressure_gradient(u, eps, d)) - 1.0
 
 
 def fluidised_plateau(gas_step: float, particles: int = 2000) -> float:
@@ -284,28 +282,11 @@ def cavity(cells: float) -> float:
     return float(np.sqrt(np.mean((np.interp(ghia[:, 0], y, profile) - ghia[:, 1]) ** 2)))
 
 
-def _small_die(**overrides: Any) -> scenes.DieFilling:
-    base: dict[str, Any] = {
-        "container_diameter": 8e-3,
-        "die_width": 2e-3,
-        "die_depth": 2e-3,
-        "die_offset": 2.5e-3,
-        "punch_height": 4e-3,
-        "stroke": 4e-3,
-        "particles": 400,
-        "particle_diameter": 0.5e-3,
-        "cell_size": 0.5e-3,
-        "gas_height": 4e-3,
-        "punch_speed": 0.083,
-    }
-    return scenes.die_filling(**{**base, **overrides})
-
-
 def empty_die(tolerance: float) -> float:
     """F4: the small die (2 × 2 mm, 0.5 mm cells) with the punch at 0.083 m/s and no powder
     (one tracer particle); worst relative error of the die-mouth flux against punch area ×
     speed over ten samples while the punch moves."""
-    s = _small_die()
+    s = scenes.small_die_filling(particles=400, punch_speed=0.083)
     air = s.gas()
     assert air is not None
     import dataclasses
@@ -346,7 +327,7 @@ def _die_scene_and_bed() -> tuple[scenes.DieFilling, scenes.Bed]:
     """The die-filling case of `die_fill` with its settled bed (prepared once, cached)."""
     quick = bool(_STATE["quick"])
     scene = (
-        _small_die(particles=800, punch_speed=0.3, gas_height=6e-3)
+        scenes.small_die_filling(punch_speed=0.3, gas_height=6e-3)
         if quick
         else scenes.reduced_die_filling(0.3, 8000)
     )

@@ -26,6 +26,26 @@ from .errors import InputError
 FACES = ("x-", "x+", "y-", "y+", "z-", "z+")
 
 
+def ergun_pressure_gradient(
+    superficial_velocity: float,
+    void_fraction: Any,
+    diameter: float,
+    viscosity: float = 1.8e-5,
+    density: float = 1.0,
+) -> Any:
+    """Ergun's pressure gradient through a fixed bed [Pa/m]:
+
+        −dp/dz = 150 (1−ε)² μ U / (ε³ d²) + 1.75 (1−ε) ρ U² / (ε³ d),
+
+    U the superficial velocity [m/s], ε the void fraction (a number or an array), d the
+    particle diameter [m], μ [Pa s], ρ [kg/m³]. It equals β U/ε² for the drag's β with the
+    interstitial slip U/ε (VERIFICATION.md C1): what a fixed bed must give."""
+    u, e = superficial_velocity, void_fraction
+    return 150 * (1 - e) ** 2 * viscosity * u / (e**3 * diameter**2) + 1.75 * (
+        1 - e
+    ) * density * u * u / (e**3 * diameter)
+
+
 @dataclass(frozen=True)
 class Wall:
     """A no-slip wall, moving tangentially at ``velocity`` [m/s] (a cavity lid)."""

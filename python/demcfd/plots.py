@@ -78,25 +78,7 @@ def error_against_cost(
     """Error against wall time on log-log axes, each point labelled with its knob setting
     (a speed-against-error plot); saves ``path`` (PNG). Zero errors are drawn at the
     smallest positive one / 10 (round-off)."""
-    plt = _pyplot()
-    err = np.asarray(errors, dtype=float)
-    floor = err[err > 0].min() / 10 if np.any(err > 0) else 1e-16
-    err = np.where(err > 0, err, floor)
-    fig, ax = plt.subplots(figsize=(5, 4), dpi=120)
-    ax.loglog(np.asarray(seconds), err, marker="o")
-    for x, y, label in zip(seconds, err, labels, strict=True):
-        ax.annotate(label, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
-    _decade_axes(ax, np.asarray(seconds, dtype=float), err)
-    ax.set_xlabel("wall time [s]")
-    ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title)
-    ax.grid(alpha=0.3, which="both")
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return error_against_cost_panels(path, [(title, seconds, errors, labels, ylabel)], columns=1)
 
 
 def error_against_cost_panels(

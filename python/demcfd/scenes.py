@@ -325,6 +325,26 @@ class DieFilling:
         return mass, (mass / capacity if capacity > 0 else 0.0)
 
 
+def small_die_filling(**parameters: Any) -> DieFilling:
+    """The smallest die-filling scene that still has every part — an 8 mm container, a
+    2 × 2 mm die 2.5 mm from the flat wall, a 4 mm punch travelling 4 mm, 800 particles of
+    0.5 mm on 0.5 mm cells, air 4 mm above the floor — for tests and quick checks; other
+    parameters as keywords."""
+    base: dict[str, Any] = {
+        "container_diameter": 8e-3,
+        "die_width": 2e-3,
+        "die_depth": 2e-3,
+        "die_offset": 2.5e-3,
+        "punch_height": 4e-3,
+        "stroke": 4e-3,
+        "particles": 800,
+        "particle_diameter": 0.5e-3,
+        "cell_size": 0.5e-3,
+        "gas_height": 4e-3,
+    }
+    return die_filling(**{**base, **parameters})
+
+
 def reduced_die_filling(
     punch_speed: float = 0.3, particles: int = 8000, **parameters: Any
 ) -> DieFilling:

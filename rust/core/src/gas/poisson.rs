@@ -257,24 +257,18 @@ impl Level {
 
     /// out = A φ.
     pub fn apply(&self, phi: &[f64], out: &mut [f64]) {
-        let [nx, ny, _] = self.dims;
-        assert!(phi.len() == self.len() && out.len() == self.len());
-        // SAFETY (the reads): `row_sums` reads only cells of this level, and phi has them all.
-        let read = |n: usize| unsafe { *phi.get_unchecked(n) };
-        let diag = &self.diag_eff[..];
-        out.par_chunks_mut(nx * ny).enumerate().for_each(|(kk, plane)| {
-            let base = kk * nx * ny;
-            for j in 0..ny {
-                // SAFETY: `row_sums` visits cells c of plane kk only: base <= c < base + nx ny.
-                self.row_sums(read, j, kk, 0, 1, |c, sum| unsafe {
-                    *plane.get_unchecked_mut(c - base) = diag.get_unchecked(c) * read(c) - sum;
-                });
-            }
-        });
+        self.map_operator(phi, out, |_, a_phi| a_phi, false);
     }
 
-    /// out = A φ, returning Σ φ·(A φ) summed as [`dot`] sums (the same bits).
-    pub fn apply_dot(&self, phi: &[f64], out: &mut [f64]) -> f64 {
+    /// out[c] = `value`(c, (A φ)_c) for every cell, over planes in parallel; returns
+    /// Σ φ·out summed as [`dot`] sums when `with_dot` (else 0).
+    fn map_operator(
+        &self,
+        phi: &[f64],
+        out: &mut [f64],
+        value: impl Fn(usize, f64) -> f64 + Sync,
+        with_dot: bool,
+    ) -> f64 {
         let [nx, ny, _] = self.dims;
         assert!(phi.len() == self.len() && out.len() == self.len());
         // SAFETY (the reads): `row_sums` reads only cells of this level, and phi has them all.
@@ -288,17 +282,26 @@ impl Level {
                 for j in 0..ny {
                     // SAFETY: `row_sums` visits cells c of plane kk only.
                     self.row_sums(read, j, kk, 0, 1, |c, sum| unsafe {
-                        *plane.get_unchecked_mut(c - base) = diag.get_unchecked(c) * read(c) - sum;
+                        *plane.get_unchecked_mut(c - base) = value(c, diag.get_unchecked(c) * read(c) - sum);
                     });
                 }
-                phi[base..base + plane.len()]
-                    .iter()
-                    .zip(&*plane)
-                    .map(|(p, q)| p * q)
-                    .sum::<f64>()
+                if with_dot {
+                    phi[base..base + plane.len()]
+                        .iter()
+                        .zip(&*plane)
+                        .map(|(p, q)| p * q)
+                        .sum::<f64>()
+                } else {
+                    0.0
+                }
             })
             .collect();
         partial.iter().sum()
+    }
+
+    /// out = A φ, returning Σ φ·(A φ) summed as [`dot`] sums (the same bits).
+    pub fn apply_dot(&self, phi: &[f64], out: &mut [f64]) -> f64 {
+        self.map_operator(phi, out, |_, a_phi| a_phi, true)
     }
 
     /// Whether red–black colouring is consistent (no odd periodic axis longer than 1).
@@ -368,20 +371,8 @@ impl Level {
 
     /// out = b − A φ.
     fn residual(&self, phi: &[f64], b: &[f64], out: &mut [f64]) {
-        let [nx, ny, _] = self.dims;
-        assert!(phi.len() == self.len() && out.len() == self.len() && b.len() == self.len());
-        // SAFETY (the reads): `row_sums` reads only cells of this level, and phi has them all.
-        let read = |n: usize| unsafe { *phi.get_unchecked(n) };
-        let diag = &self.diag_eff[..];
-        out.par_chunks_mut(nx * ny).enumerate().for_each(|(kk, plane)| {
-            let base = kk * nx * ny;
-            for j in 0..ny {
-                // SAFETY: `row_sums` visits cells c of plane kk only.
-                self.row_sums(read, j, kk, 0, 1, |c, sum| unsafe {
-                    *plane.get_unchecked_mut(c - base) = b.get_unchecked(c) - (diag.get_unchecked(c) * read(c) - sum);
-                });
-            }
-        });
+        assert_eq!(b.len(), self.len());
+        self.map_operator(phi, out, |c, a_phi| b[c] - a_phi, false);
     }
 }
 
