@@ -194,6 +194,28 @@ pub fn dashpot_window_weight<T: Real>(overlap: T, normal_velocity: T, time_step:
     )
 }
 
+/// The dashpot's share w of the first force evaluation of a run, at t = 0: it kicks only the
+/// first half step [0, Δt/2] (velocity Verlet's first half kick), so with the overlap linear
+/// in time, δ(t') ≈ δ − v_n t', the share of that half window spent in contact is
+///
+///   approaching (v_n < 0): w = clamp(1 + 2δ / (|v_n| Δt), 0, 1),
+///   separating (v_n ≥ 0): w = clamp(2δ / (|v_n| Δt), 0, 1),
+///
+/// (a contact met within the first step then gets the dashpot impulse it would get later).
+/// Arguments as [`dashpot_window_weight`].
+#[inline(always)]
+pub fn dashpot_window_weight_at_start<T: Real>(overlap: T, normal_velocity: T, time_step: T) -> T {
+    let (zero, one) = (T::splat(0.0), T::splat(1.0));
+    let half_sweep = T::splat(0.5) * normal_velocity.abs() * time_step;
+    let approaching = zero.gt(normal_velocity);
+    let start = T::select(approaching, one, zero);
+    // δ / (½ |v_n| Δt), infinite-safe: a contact at rest is in (δ > 0) or out.
+    let ratio = T::select(half_sweep.gt(zero), overlap / half_sweep.max(T::splat(1e-300)), zero);
+    let ramp = (start + ratio).max(zero);
+    let w = T::select(ramp.ge(one), one, ramp);
+    T::select(half_sweep.gt(zero), w, T::select(overlap.gt(zero), one, zero))
+}
+
 /// Effective mass m* = m_i m_j / (m_i + m_j) \[kg\] from the inverse masses \[1/kg\].
 #[inline(always)]
 pub fn effective_mass(inverse_mass_i: f64, inverse_mass_j: f64) -> f64 {
@@ -239,6 +261,14 @@ mod tests {
         assert!((dashpot_window_weight(0.05e-6, -0.2, 1e-6) - 0.75).abs() < 1e-12);
         assert!((dashpot_window_weight(-0.05e-6, 0.2, 1e-6) - 0.25).abs() < 1e-12);
         assert_eq!(dashpot_window_weight(-0.2e-6, 0.2, 1e-6), 0.0);
+        // At the start the window is [0, Δt/2]: a gap closed at Δt/4 leaves half of it.
+        let (v, dt) = (0.2, 1e-6);
+        assert!((dashpot_window_weight_at_start(-0.25 * v * dt, -v, dt) - 0.5).abs() < 1e-12);
+        assert_eq!(dashpot_window_weight_at_start(-0.6 * v * dt, -v, dt), 0.0);
+        assert_eq!(dashpot_window_weight_at_start(1e-9, -v, dt), 1.0);
+        assert!((dashpot_window_weight_at_start(0.25 * v * dt, v, dt) - 0.5).abs() < 1e-12);
+        assert_eq!(dashpot_window_weight_at_start(1e-9, 0.0, dt), 1.0);
+        assert_eq!(dashpot_window_weight_at_start(-1e-9, 0.0, dt), 0.0);
     }
 
     #[test]

@@ -3,7 +3,9 @@
 //! pair forces, adds gravity and its wall contacts, and takes the second half kick. Fixed
 //! chunks and a fixed gather order make the result bit-identical for any thread count.
 
-use crate::contact::{dashpot_window_weight, effective_mass, normal_damping, spring_dashpot_contact};
+use crate::contact::{
+    dashpot_window_weight, dashpot_window_weight_at_start, effective_mass, normal_damping, spring_dashpot_contact,
+};
 use crate::contact::{spring_dashpot, LawLanes};
 use crate::lanes::{lane, pack, Real, V3};
 use crate::material::PairTable;
@@ -60,7 +62,9 @@ pub fn pair_damping(particles: &Particles, neighbors: &NeighborList, laws: &Pair
 /// updates the pair histories. A pair that does not overlap has its history erased (end of
 /// contact) and gets zero force, except within half a step of touching, where the dashpot acts
 /// with its window weight ([`dashpot_window_weight`]). `max_speed` \[m/s\] bounds |v*| of every
-/// particle, so pairs farther apart than Δt · `max_speed` skip that test.
+/// particle, so pairs farther apart than Δt · `max_speed` skip that test. `at_start`: the
+/// evaluation at t = 0, whose window is the first half step only
+/// ([`dashpot_window_weight_at_start`]).
 #[allow(clippy::too_many_arguments)]
 pub fn pair_forces(
     particles: &Particles,
@@ -70,6 +74,7 @@ pub fn pair_forces(
     laws: &PairTable,
     time_step: f64,
     max_speed: f64,
+    at_start: bool,
     buffers: &mut PairBuffers,
 ) {
     debug_assert_eq!(buffers.results.len(), neighbors.pair_count());
@@ -86,6 +91,7 @@ pub fn pair_forces(
         laws,
         time_step,
         window: time_step * max_speed,
+        at_start,
     };
     histories
         .into_par_iter()
@@ -107,6 +113,7 @@ struct PairChunkInputs<'a> {
     laws: &'a PairTable,
     time_step: f64,
     window: f64,
+    at_start: bool,
 }
 
 /// Contacts gathered before they are evaluated four at a time.
@@ -198,7 +205,11 @@ fn contact_batch(
         let overlap = ri + rj - dist;
         let normal = sep.scale(f64x4::splat(1.0) / dist);
         let v_rel = dv - spin.cross(normal);
-        let weight = dashpot_window_weight(overlap, v_rel.dot(normal), dt);
+        let weight = if a.at_start {
+            dashpot_window_weight_at_start(overlap, v_rel.dot(normal), dt)
+        } else {
+            dashpot_window_weight(overlap, v_rel.dot(normal), dt)
+        };
         // Out of contact (only the dashpot's window share acts): no history.
         let mut h = V3::select(overlap.gt(zero), h0, V3::zero());
         let (force, lever, _) = spring_dashpot(&law, normal, overlap, v_rel, weight * eta0, dt, &mut h);
@@ -236,6 +247,8 @@ pub struct WallInputs<'a> {
     pub time_step: f64,
     /// Bound on |v*| of the particles \[m/s\] (see [`pair_forces`]).
     pub max_speed: f64,
+    /// The evaluation at t = 0 (see [`pair_forces`]).
+    pub at_start: bool,
 }
 
 /// Evaluates every particle–wall entry of the near-wall list, visiting only the particles
@@ -366,7 +379,11 @@ fn wall_chunk(
             let v_rel = w.predicted_velocity[i]
                 - wall.velocity_at(&contact_point)
                 - (w.predicted_angular_velocity[i] * ri).cross(&normal);
-            let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), w.time_step);
+            let weight = if w.at_start {
+                dashpot_window_weight_at_start(overlap, v_rel.dot(&normal), w.time_step)
+            } else {
+                dashpot_window_weight(overlap, v_rel.dot(&normal), w.time_step)
+            };
             if overlap <= 0.0 && weight == 0.0 {
                 continue;
             }

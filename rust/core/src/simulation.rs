@@ -441,8 +441,11 @@ impl Simulation {
             });
             self.step_gas()?;
         }
-        self.compute_pair_forces();
-        self.compute_wall_forces();
+        // The first evaluation sees the dashpot window of contacts about to begin, over the
+        // first half step (the only one its forces kick).
+        self.max_speed = self.particles.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        self.compute_pair_forces(true);
+        self.compute_wall_forces(true);
         self.gather_forces(false)
     }
 
@@ -506,9 +509,9 @@ impl Simulation {
         {
             self.timed(Stage::Neighbors, Self::rebuild_neighbors);
         }
-        self.timed(Stage::PairForces, Self::compute_pair_forces);
+        self.timed(Stage::PairForces, |s| s.compute_pair_forces(false));
         if !self.walls.is_empty() {
-            self.timed(Stage::WallContacts, Self::compute_wall_forces);
+            self.timed(Stage::WallContacts, |s| s.compute_wall_forces(false));
         }
         self.timed(Stage::GatherKick, |s| s.gather_forces(true))?;
         self.steps += 1;
@@ -670,7 +673,8 @@ impl Simulation {
         pair_damping(&self.particles, &self.neighbors, &self.laws, &mut self.workspace.pairs);
     }
 
-    fn compute_pair_forces(&mut self) {
+    /// The pair stage; `at_start`: the evaluation at t = 0 (see [`pair_forces`]).
+    fn compute_pair_forces(&mut self, at_start: bool) {
         pair_forces(
             &self.particles,
             &self.workspace.predicted_velocity,
@@ -679,11 +683,13 @@ impl Simulation {
             &self.laws,
             self.time_step,
             self.max_speed,
+            at_start,
             &mut self.workspace.pairs,
         );
     }
 
-    fn compute_wall_forces(&mut self) {
+    /// The wall stage; `at_start` as for [`Simulation::compute_pair_forces`].
+    fn compute_wall_forces(&mut self, at_start: bool) {
         let placed = place(&self.walls, &self.placement.now);
         wall_forces(
             &self.particles,
@@ -695,6 +701,7 @@ impl Simulation {
                 laws: &self.laws,
                 time_step: self.time_step,
                 max_speed: self.max_speed,
+                at_start,
             },
             &mut self.workspace.wall_results,
             &mut self.workspace.wall_loads,

@@ -11,13 +11,18 @@ type OverlapProbe = Box<dyn Fn(&demcfd_core::Simulation) -> f64>;
 /// Measured (restitution, contact time) of one impact at Δt = t_c/`steps_per_contact`.
 /// Contact start and end are the zero crossings of the overlap, linearly interpolated.
 fn impact(restitution: f64, wall: bool, steps_per_contact: f64, phase: f64) -> (f64, f64, f64) {
+    impact_after(restitution, wall, steps_per_contact, 2.0 + phase)
+}
+
+/// [`impact`] with contact after `lead` steps of free flight (its fraction: the phase).
+fn impact_after(restitution: f64, wall: bool, steps_per_contact: f64, lead: f64) -> (f64, f64, f64) {
     let m = seed_mass();
     let law = PairLaw::new(&material(restitution, 0.3).contact);
     let m_eff = if wall { m } else { m / 2.0 };
     let tc = law.contact_time(m_eff);
     let dt = tc / steps_per_contact;
     let v0 = 0.2;
-    let gap = (2.0 + phase) * v0 * dt; // two steps of free flight, then contact at `phase` of a step
+    let gap = lead * v0 * dt; // free flight, then contact part-way through a step
     let (mut sim, overlap): (_, OverlapProbe) = if wall {
         let cfg = config(
             material(restitution, 0.3),
@@ -126,4 +131,26 @@ fn wall_e05() {
 #[test]
 fn wall_e03() {
     check(0.3, true);
+}
+
+/// A contact that begins within the very first step: the first force evaluation (t = 0)
+/// kicks only the first half step, and its dashpot window is that half step
+/// (`dashpot_window_weight_at_start`), so the restitution is that of a contact met later.
+#[test]
+fn a_contact_beginning_in_the_first_step_keeps_its_restitution() {
+    for wall in [false, true] {
+        for phase in [0.1, 0.3, 0.5, 0.7, 0.9] {
+            let (e_first, _, _) = impact_after(0.9, wall, 50.0, phase);
+            let (e_later, _, _) = impact_after(0.9, wall, 50.0, 2.0 + phase);
+            println!("wall {wall}, phase {phase}: e {e_first:.7} from the first step, {e_later:.7} later");
+            assert!(
+                (e_first / 0.9 - 1.0).abs() < 1e-3,
+                "wall {wall}, phase {phase}: e {e_first}"
+            );
+            assert!(
+                (e_first - e_later).abs() < 1e-5,
+                "wall {wall}, phase {phase}: {e_first} vs {e_later}"
+            );
+        }
+    }
 }
