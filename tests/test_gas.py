@@ -138,3 +138,7 @@ def test_the_ergun_reference_gives_the_verification_numbers() -> None:
     """VERIFICATION.md C1: the seed powder at ε = 0.4 in air."""
     for u, expected in ((0.001, 243.1), (0.01, 2437), (0.1, 24956)):
         assert gas.ergun_pressure_gradient(u, 0.4, D) == pytest.approx(expected, rel=5e-4)
+    with pytest.raises(demcfd.InputError, match="void_fraction"):
+        gas.ergun_pressure_gradient(0.01, 0.0, D)
+    with pytest.raises(demcfd.InputError, match="diameter"):
+        gas.ergun_pressure_gradient(0.01, 0.4, -D)

@@ -20,6 +20,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from ._validate import as_vector, positive, real
 from .errors import InputError
 
@@ -40,7 +42,13 @@ def ergun_pressure_gradient(
     U the superficial velocity [m/s], ε the void fraction (a number or an array), d the
     particle diameter [m], μ [Pa s], ρ [kg/m³]. It equals β U/ε² for the drag's β with the
     interstitial slip U/ε (VERIFICATION.md C1): what a fixed bed must give."""
-    u, e = superficial_velocity, void_fraction
+    for name, value in (("diameter", diameter), ("viscosity", viscosity), ("density", density)):
+        positive(name, value)
+    u = real("superficial_velocity", superficial_velocity)
+    values = np.asarray(void_fraction, dtype=float)
+    if not np.all((values > 0.0) & (values <= 1.0)):
+        raise InputError(f"invalid void_fraction: {void_fraction} (allowed: 0 < ε <= 1)")
+    e: Any = float(values) if values.ndim == 0 else values
     return 150 * (1 - e) ** 2 * viscosity * u / (e**3 * diameter**2) + 1.75 * (
         1 - e
     ) * density * u * u / (e**3 * diameter)
