@@ -1,7 +1,7 @@
 """Speed against error: the verification cases, each at several settings of its resolution
 knob, with the error against the analytic or published value and the wall time it took.
 
-    python -m demcfd.bench speed-vs-error                  # every case, ~15 minutes here
+    python -m demcfd.bench speed-vs-error                  # every case, ~12 minutes here
     python -m demcfd.bench speed-vs-error --quick          # fewer settings, smaller cases
     python -m demcfd.bench speed-vs-error --cases normal_impact ergun_bed
 
@@ -21,10 +21,10 @@ poiseuille          cells across the channel      G y (H − y)/(2 μ) (F1, grid
 cavity              cells across the cavity       Ghia et al. 1982, Re = 100 (F3)
 empty_die           pressure tolerance            punch area × speed (F4, immersed walls)
 die_fill            DEM step Δt / t_c             the fill curve at Δt = t_c/40 (reduced die)
+==================  ============================  ============================================
 
 Each wall time is one run's, its set-up included; ``die_fill`` settles its bed once (cached
 in the output directory) and makes its reference run before the timed ones.
-==================  ============================  ============================================
 """
 
 from __future__ import annotations
