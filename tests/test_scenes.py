@@ -41,6 +41,8 @@ def test_geometry_follows_the_spec() -> None:
         scenes.die_filling(die_offset=19e-3)
     with pytest.raises(demcfd.InputError, match="unknown|allowed"):
         scenes.die_filling(speed=1.0)
+    with pytest.raises(demcfd.InputError, match="punch_speed"):
+        scenes.reduced_die_filling(punch_speed=0.0)
 
 
 def test_small_bed_settles_and_the_run_starts_from_it(tmp_path: Path) -> None:

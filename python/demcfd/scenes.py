@@ -352,6 +352,7 @@ def reduced_die_filling(
     6 × 6 mm die 5 mm from the flat wall (its edges on the 1 mm cells' faces), a punch 10 mm
     high travelling 10 mm, particles of 2 × 250 µm on cells of 2 diameters, run to 20 ms after
     the punch stops; other parameters as keywords."""
+    positive("punch_speed", punch_speed)
     base: dict[str, Any] = {
         "container_diameter": 20e-3,
         "die_width": 6e-3,
