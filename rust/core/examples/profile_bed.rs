@@ -46,8 +46,36 @@ fn main() {
         threads: Some(threads),
         ..Default::default()
     };
+    // The settled bed is cached (positions and velocities, raw f64) so that repeated
+    // profiling runs skip the settle; a restart from the cache starts without contact
+    // histories, which the warm-up steps rebuild.
+    let cache = std::path::PathBuf::from(format!("target/profile_bed_{n}_{settle}.f64"));
+    if let Ok(bytes) = std::fs::read(&cache) {
+        let v: Vec<f64> = bytes
+            .chunks_exact(8)
+            .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
+            .collect();
+        input.positions = v[..3 * n].chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        input.velocities = v[3 * n..].chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    }
+    let cached = cache.exists();
     let mut sim = Simulation::new(&input, config).unwrap();
-    sim.step_n(settle as u64).unwrap();
+    if cached {
+        sim.step_n(200).unwrap();
+    } else {
+        sim.step_n(settle as u64).unwrap();
+        let p = sim.particles();
+        let order = p.slots_by_id();
+        let mut bytes = Vec::new();
+        for field in [&p.position, &p.velocity] {
+            for &slot in &order {
+                for c in field[slot].iter() {
+                    bytes.extend_from_slice(&c.to_le_bytes());
+                }
+            }
+        }
+        let _ = std::fs::write(&cache, bytes);
+    }
 
     let before = sim.timers().clone();
     let builds = sim.neighbors().builds;
