@@ -32,6 +32,81 @@ pub struct PairBuffers {
     pub results: Vec<PairResult>,
     /// Normal dashpot η = 2ζ sqrt(m* k) of each pair \[N s/m\], set by [`pair_damping`].
     pub damping: Vec<f64>,
+    /// The one law of every pair when all particles share a material (set by
+    /// [`pair_damping`]): the kernel then splats it instead of looking it up per contact.
+    pub single_law: Option<crate::material::PairLaw>,
+    /// Per-particle inputs of the contact kernel, one 32-byte row each, refilled at the start
+    /// of every pair stage.
+    pub inputs: ContactInputs,
+}
+
+/// What the contact kernel reads of each particle, as rows of four lanes (32-byte aligned)
+/// so that four contacts are loaded with one load per particle and row and transposed into
+/// lanes, instead of twelve scalar loads per row.
+#[derive(Debug, Clone, Default)]
+pub struct ContactInputs {
+    /// (x, y, z, r) \[m\].
+    pub position_radius: Vec<f64x4>,
+    /// (v*_x, v*_y, v*_z, 0) \[m/s\].
+    pub velocity: Vec<f64x4>,
+    /// r ω* as (x, y, z, 0) \[m/s\].
+    pub surface_spin: Vec<f64x4>,
+}
+
+impl ContactInputs {
+    /// Sizes the rows for `n` particles (their values are then to be filled).
+    pub fn resize(&mut self, n: usize) {
+        let zero = f64x4::splat(0.0);
+        for rows in [&mut self.position_radius, &mut self.velocity, &mut self.surface_spin] {
+            rows.resize(n, zero);
+        }
+    }
+
+    /// Fills the rows from the particles and the predicted velocities, in parallel chunks.
+    /// The half kick and drift writes them every step ([`crate::integrate::kick_and_drift`]);
+    /// this is for the force evaluations that follow something else: a re-sort, the start.
+    pub fn fill(&mut self, particles: &Particles, velocity: &[Vec3], angular_velocity: &[Vec3]) {
+        self.resize(particles.len());
+        let (x, r) = (&particles.position, &particles.radius);
+        self.position_radius
+            .par_chunks_mut(CHUNK)
+            .zip(self.velocity.par_chunks_mut(CHUNK))
+            .zip(self.surface_spin.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, ((xr, v), s))| {
+                for k in 0..xr.len() {
+                    let i = c * CHUNK + k;
+                    let (xi, vi, wi) = (x[i], velocity[i], angular_velocity[i] * r[i]);
+                    xr[k] = f64x4::new([xi.x, xi.y, xi.z, r[i]]);
+                    v[k] = f64x4::new([vi.x, vi.y, vi.z, 0.0]);
+                    s[k] = f64x4::new([wi.x, wi.y, wi.z, 0.0]);
+                }
+            });
+    }
+}
+
+/// The 4 × 4 transpose: lane l of row k becomes lane k of row l.
+#[inline(always)]
+fn transpose(rows: [f64x4; 4]) -> [f64x4; 4] {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    // SAFETY: with AVX enabled at compile time, f64x4 is a transparent wrapper of __m256d
+    // (same size and alignment), and these shuffles only move lanes.
+    unsafe {
+        use std::arch::x86_64::*;
+        let [r0, r1, r2, r3]: [__m256d; 4] = std::mem::transmute(rows);
+        let t0 = _mm256_unpacklo_pd(r0, r1);
+        let t1 = _mm256_unpackhi_pd(r0, r1);
+        let t2 = _mm256_unpacklo_pd(r2, r3);
+        let t3 = _mm256_unpackhi_pd(r2, r3);
+        std::mem::transmute::<[__m256d; 4], [f64x4; 4]>([
+            _mm256_permute2f128_pd::<0x20>(t0, t2),
+            _mm256_permute2f128_pd::<0x20>(t1, t3),
+            _mm256_permute2f128_pd::<0x31>(t0, t2),
+            _mm256_permute2f128_pd::<0x31>(t1, t3),
+        ])
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    f64x4::transpose(rows)
 }
 
 /// Computes the normal dashpot η of every pair of the lists (after each rebuild): it depends
@@ -55,6 +130,11 @@ pub fn pair_damping(particles: &Particles, neighbors: &NeighborList, laws: &Pair
                 }
             }
         });
+    let first = mat.first().copied().unwrap_or(0);
+    buffers.single_law = mat
+        .iter()
+        .all(|&m| m == first)
+        .then(|| *laws.get(first as usize, first as usize));
 }
 
 /// Evaluates the linear spring–dashpot law (see [`spring_dashpot_contact`]) for every pair of
@@ -78,17 +158,23 @@ pub fn pair_forces(
     buffers: &mut PairBuffers,
 ) {
     debug_assert_eq!(buffers.results.len(), neighbors.pair_count());
+    if at_start {
+        buffers
+            .inputs
+            .fill(particles, predicted_velocity, predicted_angular_velocity);
+    }
+    debug_assert_eq!(buffers.inputs.position_radius.len(), particles.len());
     let bounds = &neighbors.pair_chunk_bounds;
     let histories = split_at_bounds(&mut neighbors.pair_history, bounds);
     let results = split_at_bounds(&mut buffers.results, bounds);
     let damping = &buffers.damping;
     let chunk = PairChunkInputs {
         particles,
-        predicted_velocity,
-        predicted_angular_velocity,
+        inputs: &buffers.inputs,
         start: &neighbors.pair_start,
         partner: &neighbors.pair_partner,
         laws,
+        single_law: buffers.single_law.as_ref().map(LawLanes::from),
         time_step,
         window: time_step * max_speed,
         at_start,
@@ -106,11 +192,11 @@ pub fn pair_forces(
 /// Read-only inputs of [`pair_chunk`].
 struct PairChunkInputs<'a> {
     particles: &'a Particles,
-    predicted_velocity: &'a [Vec3],
-    predicted_angular_velocity: &'a [Vec3],
+    inputs: &'a ContactInputs,
     start: &'a [u32],
     partner: &'a [u32],
     laws: &'a PairTable,
+    single_law: Option<LawLanes<f64>>,
     time_step: f64,
     window: f64,
     at_start: bool,
@@ -126,39 +212,57 @@ const BATCH: usize = 64;
 /// ([`spring_dashpot`]), which gives each pair the same bits as a one-at-a-time evaluation.
 #[inline(never)]
 fn pair_chunk(a: &PairChunkInputs<'_>, first: usize, damping: &[f64], hist: &mut [Vec3], out: &mut [PairResult]) {
-    let p = a.particles;
-    let (x, r) = (&p.position, &p.radius);
-    let n = p.len();
+    let xr = &a.inputs.position_radius;
+    let n = xr.len();
     let offset = a.start[first] as usize;
     let last = (first + CHUNK).min(n);
+    // Whether a pair is within reach is a coin toss in a dense bed, so the test sorts pairs
+    // into the two batches without a branch (a mispredicted branch costs more than the test).
     let mut batch = [(0u32, 0u32, 0u32); BATCH];
     let mut len = 0;
+    let mut far = [0u32; BATCH];
+    let mut far_len = 0;
     let mut q = 0;
     for i in first..last {
-        let (xi, ri) = (x[i], r[i]);
+        let [xi, yi, zi, ri] = xr[i].to_array();
         let end = a.start[i + 1] as usize - offset;
         while q < end {
             let j = a.partner[q + offset] as usize;
-            let reach = ri + r[j] + a.window;
-            if (xi - x[j]).norm_squared() >= reach * reach {
-                hist[q] = Vec3::zeros();
-                out[q] = PairResult::default();
-            } else {
-                batch[len] = (i as u32, j as u32, q as u32);
-                len += 1;
-                if len == BATCH {
-                    contact_batch(a, &batch[..len], damping, hist, out);
-                    len = 0;
-                }
+            let [xj, yj, zj, rj] = xr[j].to_array();
+            let reach = ri + rj + a.window;
+            let (dx, dy, dz) = (xi - xj, yi - yj, zi - zj);
+            let within = dx * dx + dy * dy + dz * dz < reach * reach;
+            batch[len] = (i as u32, j as u32, q as u32);
+            far[far_len] = q as u32;
+            len += usize::from(within);
+            far_len += usize::from(!within);
+            if len == BATCH {
+                contact_batch(a, &batch[..len], damping, hist, out);
+                len = 0;
+            }
+            if far_len == BATCH {
+                out_of_reach(&far[..far_len], hist, out);
+                far_len = 0;
             }
             q += 1;
         }
     }
     contact_batch(a, &batch[..len], damping, hist, out);
+    out_of_reach(&far[..far_len], hist, out);
 }
 
-/// Evaluates the contacts `(i, j, pair)` of `batch` four at a time (the last group padded by
-/// repeating its last contact, whose copies are not stored).
+/// Pairs out of reach: no force, and their contact (if any) has ended, so its history is erased.
+#[inline(always)]
+fn out_of_reach(pairs: &[u32], hist: &mut [Vec3], out: &mut [PairResult]) {
+    for &q in pairs {
+        hist[q as usize] = Vec3::zeros();
+        out[q as usize] = PairResult::default();
+    }
+}
+
+/// Evaluates the contacts `(i, j, pair)` of `batch` four at a time, their rows loaded and
+/// transposed into lanes (the last group padded by repeating its last contact, whose copies
+/// are not stored).
 ///
 /// Indices come from the neighbour list, whose build guarantees `i, j < N` and pair indices
 /// within this chunk's slices; they are checked in debug builds and read unchecked here (the
@@ -171,13 +275,24 @@ fn contact_batch(
     hist: &mut [Vec3],
     out: &mut [PairResult],
 ) {
-    let p = a.particles;
-    let (x, r, mat) = (&p.position[..], &p.radius[..], &p.material[..]);
-    let (pv, pw) = (a.predicted_velocity, a.predicted_angular_velocity);
-    let n = x.len();
-    debug_assert!(r.len() == n && mat.len() == n && pv.len() == n && pw.len() == n);
+    let mat = &a.particles.material[..];
+    let ContactInputs {
+        position_radius: xr,
+        velocity: pv,
+        surface_spin: ps,
+    } = a.inputs;
+    let n = xr.len();
+    debug_assert!(mat.len() == n && pv.len() == n && ps.len() == n);
     let dt = f64x4::splat(a.time_step);
     let zero = f64x4::splat(0.0);
+    // Lane 3 of a separation row: the sum of the radii, the other lanes the difference.
+    let radius_lane = f64x4::new([0.0, 0.0, 0.0, 1.0]).simd_gt(zero);
+    let single_law = a.single_law.map(|l| LawLanes {
+        stiffness: f64x4::splat(l.stiffness),
+        tangential_stiffness: f64x4::splat(l.tangential_stiffness),
+        tangential_damping_ratio: f64x4::splat(l.tangential_damping_ratio),
+        friction: f64x4::splat(l.friction),
+    });
     for group in batch.chunks(4) {
         let idx: [(usize, usize, usize); 4] = std::array::from_fn(|l| {
             let (i, j, k) = group[l.min(group.len() - 1)];
@@ -186,23 +301,30 @@ fn contact_batch(
         });
         // SAFETY: every index was checked against the array lengths above (debug) and is
         // guaranteed in range by the neighbour-list build; hist, out and damping share length.
-        let (sep, dv, spin, h0, ri, rj, eta0, law) = unsafe {
-            let at = |v: &[Vec3], m: usize| *v.get_unchecked(m);
-            let sep = pack(idx.map(|(i, j, _)| at(x, i) - at(x, j)));
-            let dv = pack(idx.map(|(i, j, _)| at(pv, i) - at(pv, j)));
-            let spin = pack(idx.map(|(i, j, _)| at(pw, i) * *r.get_unchecked(i) + at(pw, j) * *r.get_unchecked(j)));
-            let h0 = pack(idx.map(|(_, _, k)| at(hist, k)));
-            let ri = f64x4::new(idx.map(|(i, _, _)| *r.get_unchecked(i)));
-            let rj = f64x4::new(idx.map(|(_, j, _)| *r.get_unchecked(j)));
+        let (sep, radius_sum, dv, spin, h0, eta0, law) = unsafe {
+            // Rows of the four contacts transposed into (x, y, z, w) lanes.
+            let rows = |f: &dyn Fn(usize, usize) -> f64x4| {
+                let [x, y, z, w] = transpose(idx.map(|(i, j, _)| f(i, j)));
+                (V3 { x, y, z }, w)
+            };
+            let (sep, radius_sum) = rows(&|i, j| {
+                let (a, b) = (*xr.get_unchecked(i), *xr.get_unchecked(j));
+                radius_lane.select(a + b, a - b)
+            });
+            let (dv, _) = rows(&|i, j| *pv.get_unchecked(i) - *pv.get_unchecked(j));
+            let (spin, _) = rows(&|i, j| *ps.get_unchecked(i) + *ps.get_unchecked(j));
+            let h0 = pack(idx.map(|(_, _, k)| *hist.get_unchecked(k)));
             let eta0 = f64x4::new(idx.map(|(_, _, k)| *damping.get_unchecked(k)));
-            let law = LawLanes::pack(idx.map(|(i, j, _)| {
-                a.laws
-                    .get(*mat.get_unchecked(i) as usize, *mat.get_unchecked(j) as usize)
-            }));
-            (sep, dv, spin, h0, ri, rj, eta0, law)
+            let law = single_law.unwrap_or_else(|| {
+                LawLanes::pack(idx.map(|(i, j, _)| {
+                    a.laws
+                        .get(*mat.get_unchecked(i) as usize, *mat.get_unchecked(j) as usize)
+                }))
+            });
+            (sep, radius_sum, dv, spin, h0, eta0, law)
         };
         let dist = sep.norm_squared().sqrt();
-        let overlap = ri + rj - dist;
+        let overlap = radius_sum - dist;
         let normal = sep.scale(f64x4::splat(1.0) / dist);
         let v_rel = dv - spin.cross(normal);
         let weight = if a.at_start {
@@ -497,4 +619,132 @@ pub fn gather_and_kick(particles: &mut Particles, neighbors: &NeighborList, g: G
             bad
         })
         .min()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::{ContactParameters, Material};
+    use crate::{ParticleInput, Simulation, SimulationConfig};
+
+    #[test]
+    fn transpose_moves_lane_l_of_row_k_to_lane_k_of_row_l() {
+        let rows: [f64x4; 4] = std::array::from_fn(|k| f64x4::new(std::array::from_fn(|l| (10 * k + l) as f64)));
+        let t = transpose(rows);
+        for (l, row) in t.iter().enumerate() {
+            for (k, &value) in row.as_array().iter().enumerate() {
+                assert_eq!(value, (10 * k + l) as f64);
+            }
+        }
+        assert_eq!(transpose(t), rows);
+    }
+
+    /// A jostling cloud of `n` particles of two sizes, half of them of material `1` when
+    /// `two_materials`, stepped a few times so that histories are built up.
+    fn jostled_cloud(two_materials: bool) -> Simulation {
+        let mut input = ParticleInput::default();
+        let mut s = 7u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let d = 250e-6;
+        for k in 0..6 {
+            for j in 0..6 {
+                for i in 0..6 {
+                    let c = |m: usize, r: f64| (m as f64) * 0.97 * d + 0.03 * d * r;
+                    input.positions.push([c(i, rnd()), c(j, rnd()), c(k, rnd())]);
+                    input.velocities.push([0.05 * rnd(), 0.05 * rnd(), 0.05 * rnd()]);
+                    input
+                        .angular_velocities
+                        .push([300.0 * rnd(), 300.0 * rnd(), 300.0 * rnd()]);
+                    input.radii.push(d / 2.0 * (1.0 + 0.1 * rnd()));
+                    input
+                        .material_index
+                        .push(u16::from(two_materials && (i + j + k) % 2 == 0));
+                }
+            }
+        }
+        let other = Material {
+            density: 2500.0,
+            contact: ContactParameters {
+                stiffness: 80.0,
+                restitution: 0.5,
+                friction: 0.1,
+                ..ContactParameters::seed()
+            },
+        };
+        let config = SimulationConfig {
+            materials: vec![Material::seed(), other],
+            max_initial_overlap: 0.2,
+            threads: Some(1),
+            ..Default::default()
+        };
+        let mut sim = Simulation::new(&input, config).unwrap();
+        sim.step_n(40).unwrap();
+        sim
+    }
+
+    /// The lane kernel (rows transposed into lanes, the law splatted or looked up per lane)
+    /// gives every pair the bits of the one-contact law evaluated on its own.
+    fn pair_stage_matches_the_scalar_law(two_materials: bool) {
+        let mut sim = jostled_cloud(two_materials);
+        assert_eq!(sim.workspace.pairs.single_law.is_some(), !two_materials);
+        let history_before = sim.neighbors.pair_history.clone();
+        sim.compute_pair_forces(false);
+        let p = &sim.particles;
+        let (pv, pw) = (
+            &sim.workspace.predicted_velocity,
+            &sim.workspace.predicted_angular_velocity,
+        );
+        let (dt, window) = (sim.time_step, sim.time_step * sim.max_speed);
+        let nl = &sim.neighbors;
+        let (mut contacts, mut with_history) = (0, 0);
+        for i in 0..p.len() {
+            for q in nl.pair_start[i] as usize..nl.pair_start[i + 1] as usize {
+                let j = nl.pair_partner[q] as usize;
+                let sep = p.position[i] - p.position[j];
+                let reach = p.radius[i] + p.radius[j] + window;
+                let got = (sim.workspace.pairs.results[q], nl.pair_history[q]);
+                if sep.norm_squared() >= reach * reach {
+                    assert_eq!(got, (PairResult::default(), Vec3::zeros()));
+                    continue;
+                }
+                let dist = sep.norm();
+                let overlap = p.radius[i] + p.radius[j] - dist;
+                let normal = sep * (1.0 / dist);
+                let v_rel = (pv[i] - pv[j]) - (pw[i] * p.radius[i] + pw[j] * p.radius[j]).cross(&normal);
+                let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), dt);
+                let mut h = if overlap > 0.0 {
+                    history_before[q]
+                } else {
+                    Vec3::zeros()
+                };
+                with_history += usize::from(h != Vec3::zeros());
+                let law = sim.laws.get(p.material[i] as usize, p.material[j] as usize);
+                let damping = weight * sim.workspace.pairs.damping[q];
+                let fc = spring_dashpot_contact(law, normal, overlap, v_rel, damping, dt, &mut h);
+                let want = PairResult {
+                    force: fc.force,
+                    normal_cross_tangential: fc.normal_cross_tangential,
+                };
+                assert_eq!(got, (want, h), "pair {q} ({i}, {j})");
+                contacts += usize::from(overlap > 0.0);
+            }
+        }
+        assert!(
+            contacts > 40 && with_history > 40,
+            "{contacts} contacts, {with_history} with history"
+        );
+    }
+
+    #[test]
+    fn pair_stage_matches_the_scalar_law_with_one_material() {
+        pair_stage_matches_the_scalar_law(false);
+    }
+
+    #[test]
+    fn pair_stage_matches_the_scalar_law_with_two_materials() {
+        pair_stage_matches_the_scalar_law(true);
+    }
 }

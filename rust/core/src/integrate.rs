@@ -11,9 +11,11 @@
 //! order in Δt (a half-step lag would make it first order). Reference: Allen & Tildesley,
 //! Computer Simulation of Liquids, 2nd ed., §3.2.
 
+use crate::forces::ContactInputs;
 use crate::neighbor::CHUNK;
 use crate::Vec3;
 use rayon::prelude::*;
+use wide::f64x4;
 
 /// The arrays the first half kick and the drift touch.
 pub struct KickDrift<'a> {
@@ -37,6 +39,10 @@ pub struct KickDrift<'a> {
     pub inverse_inertia: &'a [f64],
     /// Positions at the last neighbour build \[m\].
     pub position_at_build: &'a [Vec3],
+    /// r \[m\].
+    pub radius: &'a [f64],
+    /// Output: the contact kernel's rows of x(t+Δt), r, v*, r ω* (see [`ContactInputs`]).
+    pub contact_rows: &'a mut ContactInputs,
 }
 
 /// Largest values seen by [`kick_and_drift`] (maxima and minima: independent of the thread
@@ -70,14 +76,20 @@ impl Default for DriftBounds {
 /// First half kick and drift over all particles.
 pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> DriftBounds {
     let half = 0.5 * time_step;
+    let n = a.position.len();
+    let rows = a.contact_rows;
+    rows.resize(n);
     a.position
         .par_chunks_mut(CHUNK)
         .zip(a.velocity.par_chunks_mut(CHUNK))
         .zip(a.angular_velocity.par_chunks_mut(CHUNK))
         .zip(a.predicted_velocity.par_chunks_mut(CHUNK))
         .zip(a.predicted_angular_velocity.par_chunks_mut(CHUNK))
+        .zip(rows.position_radius.par_chunks_mut(CHUNK))
+        .zip(rows.velocity.par_chunks_mut(CHUNK))
+        .zip(rows.surface_spin.par_chunks_mut(CHUNK))
         .enumerate()
-        .map(|(c, ((((x, v), w), pv), pw))| {
+        .map(|(c, (((((((x, v), w), pv), pw), xr_row), v_row), s_row))| {
             let base = c * CHUNK;
             let mut bounds = DriftBounds::default();
             for k in 0..x.len() {
@@ -89,6 +101,10 @@ pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> DriftBounds {
                 x[k] += v[k] * time_step;
                 pv[k] = v[k] + dv;
                 pw[k] = w[k] + dw;
+                let (ri, spin) = (a.radius[i], pw[k] * a.radius[i]);
+                xr_row[k] = f64x4::new([x[k].x, x[k].y, x[k].z, ri]);
+                v_row[k] = f64x4::new([pv[k].x, pv[k].y, pv[k].z, 0.0]);
+                s_row[k] = f64x4::new([spin.x, spin.y, spin.z, 0.0]);
                 let d2 = (x[k] - a.position_at_build[i]).norm_squared();
                 bounds.max_displacement_squared = bounds.max_displacement_squared.max(d2);
                 let speed2 = pv[k].norm_squared();

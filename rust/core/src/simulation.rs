@@ -563,6 +563,8 @@ impl Simulation {
                 inverse_mass: &p.inverse_mass,
                 inverse_inertia: &p.inverse_inertia,
                 position_at_build: &self.neighbors.position_at_build,
+                radius: &p.radius,
+                contact_rows: &mut self.workspace.pairs.inputs,
             },
             self.time_step,
         )
@@ -671,10 +673,14 @@ impl Simulation {
                 .collect();
         }
         pair_damping(&self.particles, &self.neighbors, &self.laws, &mut self.workspace.pairs);
+        let w = &mut self.workspace;
+        w.pairs
+            .inputs
+            .fill(&self.particles, &w.predicted_velocity, &w.predicted_angular_velocity);
     }
 
     /// The pair stage; `at_start`: the evaluation at t = 0 (see [`pair_forces`]).
-    fn compute_pair_forces(&mut self, at_start: bool) {
+    pub(crate) fn compute_pair_forces(&mut self, at_start: bool) {
         pair_forces(
             &self.particles,
             &self.workspace.predicted_velocity,
