@@ -117,7 +117,8 @@ fn cells_smaller_than_the_radius_are_refused() {
 /// N V_s (ρ_s − ρ_f) g / A — the model-A consistency check (missing −V∇p on the particles
 /// would make it ~1/ε too high). 2,000 seed particles in a 2 × 2 mm column (walls for both
 /// phases), air at 0.15 m/s ≈ 5 U_mf (U_mf = 0.031 m/s) through the floor; Δp averaged over
-/// 0.05 s after 0.1 s. At 2 U_mf this narrow column (8 diameters) does not fluidise: the
+/// 0.1 s after 0.1 s (the bed bubbles: a 0.05 s mean scatters by ±2 %, a 0.1 s mean by well
+/// under 1 %, 0.15 s gave +0.03 %). At 2 U_mf this narrow column (8 diameters) does not fluidise: the
 /// looser packing along its walls (ε 0.48 against 0.37 in the core) lets the air bypass, Δp
 /// stays at half the weight and the walls hold the rest.
 #[test]
@@ -186,7 +187,7 @@ fn c2_fluidised_bed_carries_its_weight() {
     sim.step_n((0.1 / sim.time_step()) as u64).unwrap();
     let mut sum = 0.0;
     let mut walls = 0.0;
-    let samples = 50;
+    let samples = 100;
     for _ in 0..samples {
         sim.step_n((0.001 / sim.time_step()) as u64).unwrap();
         sum += drop(&sim);
