@@ -1,7 +1,9 @@
-//! Force stages: every pair of the Verlet list is evaluated once (in parallel over fixed
-//! chunks of first particles) into per-pair buffers; each particle then gathers its own
-//! pair forces, adds gravity and its wall contacts, and takes the second half kick. Fixed
-//! chunks and a fixed gather order make the result bit-identical for any thread count.
+//! Force stages: every pair of the Verlet list is evaluated once, in parallel over fixed
+//! blocks of first particles ([`crate::neighbor::block_size`]); a block sums its pairs'
+//! forces into its own particles one pair after the other and leaves the results of pairs
+//! whose partner lies in a later block in a per-pair buffer. Each particle then gathers those,
+//! adds gravity and its wall contacts, and takes the second half kick. Fixed blocks and
+//! fixed orders make the result bit-identical for any thread count.
 
 use crate::contact::{
     dashpot_window_weight, dashpot_window_weight_at_start, effective_mass, normal_damping, spring_dashpot_contact,
@@ -9,7 +11,7 @@ use crate::contact::{
 use crate::contact::{spring_dashpot, LawLanes};
 use crate::lanes::{lane, pack, Real, V3};
 use crate::material::PairTable;
-use crate::neighbor::{split_at_bounds, NeighborList, CHUNK, WALL_CHUNK};
+use crate::neighbor::{block_size, split_at_bounds, NeighborList, CHUNK, WALL_CHUNK};
 use crate::particles::Particles;
 use crate::walls::{PlacedWall, WallLoad};
 use crate::Vec3;
@@ -28,8 +30,12 @@ pub struct PairResult {
 /// Per-pair scratch of the force stages (never saved; rebuilt with the lists).
 #[derive(Debug, Clone, Default)]
 pub struct PairBuffers {
-    /// This step's result of each pair.
+    /// This step's result of each pair whose partner lies in a later block (the others are
+    /// summed in place, into `sums`).
     pub results: Vec<PairResult>,
+    /// Per slot: Σ ±F over the pairs of its own block \[N\] (`force`) and Σ n × F_t
+    /// (`normal_cross_tangential`).
+    pub sums: Vec<PairResult>,
     /// Normal dashpot η = 2ζ sqrt(m* k) of each pair \[N s/m\], set by [`pair_damping`].
     pub damping: Vec<f64>,
     /// The one law of every pair when all particles share a material (set by
@@ -164,7 +170,10 @@ pub fn pair_forces(
             .fill(particles, predicted_velocity, predicted_angular_velocity);
     }
     debug_assert_eq!(buffers.inputs.position_radius.len(), particles.len());
-    let bounds = &neighbors.pair_chunk_bounds;
+    let n = particles.len();
+    let block = block_size(n);
+    buffers.sums.resize(n, PairResult::default());
+    let bounds = &neighbors.pair_block_bounds;
     let histories = split_at_bounds(&mut neighbors.pair_history, bounds);
     let results = split_at_bounds(&mut buffers.results, bounds);
     let damping = &buffers.damping;
@@ -182,14 +191,16 @@ pub fn pair_forces(
     histories
         .into_par_iter()
         .zip(results)
+        .zip(buffers.sums.par_chunks_mut(block))
         .enumerate()
-        .for_each(|(c, (hist, out))| {
-            let offset = bounds[c];
-            pair_chunk(&chunk, c * CHUNK, &damping[offset..offset + hist.len()], hist, out)
+        .for_each(|(b, ((hist, out), sums))| {
+            let offset = bounds[b];
+            let damping = &damping[offset..offset + hist.len()];
+            pair_block(&chunk, b * block, damping, hist, out, sums)
         });
 }
 
-/// Read-only inputs of [`pair_chunk`].
+/// Read-only inputs of [`pair_block`].
 struct PairChunkInputs<'a> {
     particles: &'a Particles,
     inputs: &'a ContactInputs,
@@ -205,22 +216,32 @@ struct PairChunkInputs<'a> {
 /// Contacts gathered before they are evaluated four at a time.
 const BATCH: usize = 64;
 
-/// The pairs of particles `first..first + CHUNK`; the slices hold exactly their pairs.
+/// The pairs of the block of particles `first..first + sums.len()`; the slices hold exactly
+/// its pairs. Forces are summed into `sums` pair after pair (partners in the block get theirs
+/// there too); a pair whose partner lies beyond the block leaves its result in `out`.
 ///
 /// A first pass tests distances (scalar, cheap) and erases pairs that are out of reach; pairs
 /// within reach are collected and evaluated four at a time by the lane kernel
 /// ([`spring_dashpot`]), which gives each pair the same bits as a one-at-a-time evaluation.
 #[inline(never)]
-fn pair_chunk(a: &PairChunkInputs<'_>, first: usize, damping: &[f64], hist: &mut [Vec3], out: &mut [PairResult]) {
+fn pair_block(
+    a: &PairChunkInputs<'_>,
+    first: usize,
+    damping: &[f64],
+    hist: &mut [Vec3],
+    out: &mut [PairResult],
+    sums: &mut [PairResult],
+) {
     let xr = &a.inputs.position_radius;
-    let n = xr.len();
     let offset = a.start[first] as usize;
-    let last = (first + CHUNK).min(n);
+    let last = first + sums.len();
+    sums.fill(PairResult::default());
+    let mut block = BlockOutput { first, hist, out, sums };
     // Whether a pair is within reach is a coin toss in a dense bed, so the test sorts pairs
     // into the two batches without a branch (a mispredicted branch costs more than the test).
     let mut batch = [(0u32, 0u32, 0u32); BATCH];
     let mut len = 0;
-    let mut far = [0u32; BATCH];
+    let mut far = [(0u32, 0u32); BATCH];
     let mut far_len = 0;
     let mut q = 0;
     for i in first..last {
@@ -233,30 +254,64 @@ fn pair_chunk(a: &PairChunkInputs<'_>, first: usize, damping: &[f64], hist: &mut
             let (dx, dy, dz) = (xi - xj, yi - yj, zi - zj);
             let within = dx * dx + dy * dy + dz * dz < reach * reach;
             batch[len] = (i as u32, j as u32, q as u32);
-            far[far_len] = q as u32;
+            far[far_len] = (j as u32, q as u32);
             len += usize::from(within);
             far_len += usize::from(!within);
             if len == BATCH {
-                contact_batch(a, &batch[..len], damping, hist, out);
+                contact_batch(a, &batch[..len], damping, &mut block);
                 len = 0;
             }
             if far_len == BATCH {
-                out_of_reach(&far[..far_len], hist, out);
+                block.out_of_reach(&far[..far_len]);
                 far_len = 0;
             }
             q += 1;
         }
     }
-    contact_batch(a, &batch[..len], damping, hist, out);
-    out_of_reach(&far[..far_len], hist, out);
+    contact_batch(a, &batch[..len], damping, &mut block);
+    block.out_of_reach(&far[..far_len]);
 }
 
-/// Pairs out of reach: no force, and their contact (if any) has ended, so its history is erased.
-#[inline(always)]
-fn out_of_reach(pairs: &[u32], hist: &mut [Vec3], out: &mut [PairResult]) {
-    for &q in pairs {
-        hist[q as usize] = Vec3::zeros();
-        out[q as usize] = PairResult::default();
+/// Where [`pair_block`] puts its results.
+struct BlockOutput<'a> {
+    /// The block's first slot.
+    first: usize,
+    /// The block's pair histories.
+    hist: &'a mut [Vec3],
+    /// The block's pair results (read for cross-block pairs only).
+    out: &'a mut [PairResult],
+    /// The block's per-slot sums.
+    sums: &'a mut [PairResult],
+}
+
+impl BlockOutput<'_> {
+    /// Stores the result of pair `q` = (i, j): summed into i, and into j when j is in this
+    /// block, else left in `out` for j's block.
+    #[inline(always)]
+    fn store(&mut self, i: usize, j: usize, q: usize, result: PairResult) {
+        let si = &mut self.sums[i - self.first];
+        si.force += result.force;
+        si.normal_cross_tangential += result.normal_cross_tangential;
+        match self.sums.get_mut(j - self.first) {
+            Some(sj) => {
+                sj.force -= result.force;
+                sj.normal_cross_tangential += result.normal_cross_tangential;
+            }
+            None => self.out[q] = result,
+        }
+    }
+
+    /// Pairs `(j, q)` out of reach: no force, and their contact (if any) has ended, so the
+    /// history is erased.
+    #[inline(always)]
+    fn out_of_reach(&mut self, pairs: &[(u32, u32)]) {
+        let end = self.first + self.sums.len();
+        for &(j, q) in pairs {
+            self.hist[q as usize] = Vec3::zeros();
+            if j as usize >= end {
+                self.out[q as usize] = PairResult::default();
+            }
+        }
     }
 }
 
@@ -268,13 +323,7 @@ fn out_of_reach(pairs: &[u32], hist: &mut [Vec3], out: &mut [PairResult]) {
 /// within this chunk's slices; they are checked in debug builds and read unchecked here (the
 /// loads of this loop are a third of its instructions otherwise).
 #[inline(always)]
-fn contact_batch(
-    a: &PairChunkInputs<'_>,
-    batch: &[(u32, u32, u32)],
-    damping: &[f64],
-    hist: &mut [Vec3],
-    out: &mut [PairResult],
-) {
+fn contact_batch(a: &PairChunkInputs<'_>, batch: &[(u32, u32, u32)], damping: &[f64], block: &mut BlockOutput<'_>) {
     let mat = &a.particles.material[..];
     let ContactInputs {
         position_radius: xr,
@@ -296,7 +345,7 @@ fn contact_batch(
     for group in batch.chunks(4) {
         let idx: [(usize, usize, usize); 4] = std::array::from_fn(|l| {
             let (i, j, k) = group[l.min(group.len() - 1)];
-            debug_assert!((i as usize) < n && (j as usize) < n && (k as usize) < hist.len());
+            debug_assert!((i as usize) < n && (j as usize) < n && (k as usize) < block.hist.len());
             (i as usize, j as usize, k as usize)
         });
         // SAFETY: every index was checked against the array lengths above (debug) and is
@@ -313,7 +362,7 @@ fn contact_batch(
             });
             let (dv, _) = rows(&|i, j| *pv.get_unchecked(i) - *pv.get_unchecked(j));
             let (spin, _) = rows(&|i, j| *ps.get_unchecked(i) + *ps.get_unchecked(j));
-            let h0 = pack(idx.map(|(_, _, k)| *hist.get_unchecked(k)));
+            let h0 = pack(idx.map(|(_, _, k)| *block.hist.get_unchecked(k)));
             let eta0 = f64x4::new(idx.map(|(_, _, k)| *damping.get_unchecked(k)));
             let law = single_law.unwrap_or_else(|| {
                 LawLanes::pack(idx.map(|(i, j, _)| {
@@ -335,13 +384,13 @@ fn contact_batch(
         // Out of contact (only the dashpot's window share acts): no history.
         let mut h = V3::select(overlap.gt(zero), h0, V3::zero());
         let (force, lever, _) = spring_dashpot(&law, normal, overlap, v_rel, weight * eta0, dt, &mut h);
-        for (l, &(_, _, k)) in group.iter().enumerate() {
-            let k = k as usize;
-            hist[k] = lane(&h, l);
-            out[k] = PairResult {
+        for (l, &(i, j, k)) in group.iter().enumerate() {
+            block.hist[k as usize] = lane(&h, l);
+            let result = PairResult {
                 force: lane(&force, l),
                 normal_cross_tangential: lane(&lever, l),
             };
+            block.store(i as usize, j as usize, k as usize, result);
         }
     }
 }
@@ -547,16 +596,16 @@ pub struct GatherInputs<'a> {
     pub kick: bool,
 }
 
-/// Sums for each particle F = m g + Σ_pairs ± F_pair + Σ_walls F_wall and
+/// Sums for each particle F = m g + Σ_pairs ± F_pair + Σ_walls F_wall (the pairs of its own
+/// block already summed by the pair stage, those of earlier blocks from their results) and
 /// T = −r Σ (n × F_t) + Σ_walls T_wall, stores them, and takes the second half kick
 /// v(t+Δt) = v(t+Δt/2) + Δt/2 F/m, ω(t+Δt) = ω(t+Δt/2) + Δt/2 T/I.
 ///
 /// Returns the first slot whose force or velocity is not finite, if any.
 pub fn gather_and_kick(particles: &mut Particles, neighbors: &NeighborList, g: GatherInputs<'_>) -> Option<usize> {
     let NeighborList {
-        pair_start,
-        incoming_start,
-        incoming_pair,
+        cross_start,
+        cross_pair,
         wall_start,
         ..
     } = neighbors;
@@ -572,7 +621,7 @@ pub fn gather_and_kick(particles: &mut Particles, neighbors: &NeighborList, g: G
         ..
     } = particles;
     let half = 0.5 * g.time_step;
-    let results = &g.buffers.results;
+    let (results, sums) = (&g.buffers.results, &g.buffers.sums);
     velocity
         .par_chunks_mut(CHUNK)
         .zip(angular_velocity.par_chunks_mut(CHUNK))
@@ -584,13 +633,9 @@ pub fn gather_and_kick(particles: &mut Particles, neighbors: &NeighborList, g: G
             let mut bad = None;
             for k in 0..v.len() {
                 let i = first + k;
-                let mut fi = g.gravity * mass[i];
-                let mut lever = Vec3::zeros();
-                for res in &results[pair_start[i] as usize..pair_start[i + 1] as usize] {
-                    fi += res.force;
-                    lever += res.normal_cross_tangential;
-                }
-                for &q in &incoming_pair[incoming_start[i] as usize..incoming_start[i + 1] as usize] {
+                let mut fi = g.gravity * mass[i] + sums[i].force;
+                let mut lever = sums[i].normal_cross_tangential;
+                for &q in &cross_pair[cross_start[i] as usize..cross_start[i + 1] as usize] {
                     let res = &results[q as usize];
                     fi -= res.force;
                     lever += res.normal_cross_tangential;
@@ -639,7 +684,8 @@ mod tests {
         assert_eq!(transpose(t), rows);
     }
 
-    /// A jostling cloud of `n` particles of two sizes, half of them of material `1` when
+    /// A jostling cloud of 1,728 particles (two blocks) of scattered sizes, half of them of
+    /// material `1` when
     /// `two_materials`, stepped a few times so that histories are built up.
     fn jostled_cloud(two_materials: bool) -> Simulation {
         let mut input = ParticleInput::default();
@@ -649,9 +695,9 @@ mod tests {
             (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         let d = 250e-6;
-        for k in 0..6 {
-            for j in 0..6 {
-                for i in 0..6 {
+        for k in 0..12 {
+            for j in 0..12 {
+                for i in 0..12 {
                     let c = |m: usize, r: f64| (m as f64) * 0.97 * d + 0.03 * d * r;
                     input.positions.push([c(i, rnd()), c(j, rnd()), c(k, rnd())]);
                     input.velocities.push([0.05 * rnd(), 0.05 * rnd(), 0.05 * rnd()]);
@@ -686,9 +732,12 @@ mod tests {
     }
 
     /// The lane kernel (rows transposed into lanes, the law splatted or looked up per lane)
-    /// gives every pair the bits of the one-contact law evaluated on its own.
+    /// gives every pair the bits of the one-contact law evaluated on its own, and each block
+    /// sums them in pair order; pairs across blocks leave their results.
     fn pair_stage_matches_the_scalar_law(two_materials: bool) {
         let mut sim = jostled_cloud(two_materials);
+        let block = block_size(sim.particles.len());
+        assert!(sim.particles.len() > block);
         assert_eq!(sim.workspace.pairs.single_law.is_some(), !two_materials);
         let history_before = sim.neighbors.pair_history.clone();
         sim.compute_pair_forces(false);
@@ -699,15 +748,20 @@ mod tests {
         );
         let (dt, window) = (sim.time_step, sim.time_step * sim.max_speed);
         let nl = &sim.neighbors;
-        let (mut contacts, mut with_history) = (0, 0);
+        let (mut contacts, mut with_history, mut across) = (0, 0, 0);
+        let mut sums = vec![PairResult::default(); p.len()];
         for i in 0..p.len() {
             for q in nl.pair_start[i] as usize..nl.pair_start[i + 1] as usize {
                 let j = nl.pair_partner[q] as usize;
                 let sep = p.position[i] - p.position[j];
                 let reach = p.radius[i] + p.radius[j] + window;
-                let got = (sim.workspace.pairs.results[q], nl.pair_history[q]);
+                let cross = i / block != j / block;
+                let stored = sim.workspace.pairs.results[q];
                 if sep.norm_squared() >= reach * reach {
-                    assert_eq!(got, (PairResult::default(), Vec3::zeros()));
+                    assert_eq!(nl.pair_history[q], Vec3::zeros());
+                    if cross {
+                        assert_eq!(stored, PairResult::default());
+                    }
                     continue;
                 }
                 let dist = sep.norm();
@@ -728,13 +782,23 @@ mod tests {
                     force: fc.force,
                     normal_cross_tangential: fc.normal_cross_tangential,
                 };
-                assert_eq!(got, (want, h), "pair {q} ({i}, {j})");
+                assert_eq!(nl.pair_history[q], h, "pair {q} ({i}, {j})");
+                sums[i].force += want.force;
+                sums[i].normal_cross_tangential += want.normal_cross_tangential;
+                if cross {
+                    assert_eq!(stored, want, "pair {q} ({i}, {j})");
+                    across += 1;
+                } else {
+                    sums[j].force -= want.force;
+                    sums[j].normal_cross_tangential += want.normal_cross_tangential;
+                }
                 contacts += usize::from(overlap > 0.0);
             }
         }
+        assert_eq!(sums, sim.workspace.pairs.sums);
         assert!(
-            contacts > 40 && with_history > 40,
-            "{contacts} contacts, {with_history} with history"
+            contacts > 400 && with_history > 400 && across > 10,
+            "{contacts} contacts, {with_history} with history, {across} across blocks"
         );
     }
 

@@ -7,9 +7,12 @@
 //! carried across rebuilds and re-sorts through the stable slot permutation.
 //!
 //! Layout (CSR): pairs of slot i are `pair_start[i]..pair_start[i+1]`, partner `pair_partner`,
-//! history `pair_history`. The transpose, `incoming_start`/`incoming_pair`, lists for each j
-//! the pairs in which j is the partner, so that forces can be gathered per particle in a
-//! fixed order (deterministic for any thread count) without atomics.
+//! history `pair_history`. The force stage works on fixed blocks of slots ([`block_size`]):
+//! a block sums the forces of its pairs into its own slots one pair after the other, and a pair
+//! whose partner lies in a later block leaves its result for that block to gather. The
+//! transpose of those cross-block pairs, `cross_start`/`cross_pair`, lists for each j the
+//! pairs of earlier blocks in which j is the partner. Fixed blocks and fixed orders make the
+//! forces the same bits for any thread count, without atomics.
 
 use crate::particles::Particles;
 use crate::walls::PlacedWall;
@@ -18,6 +21,13 @@ use rayon::prelude::*;
 
 /// Particles per parallel work item. Fixed, so that results never depend on the thread count.
 pub const CHUNK: usize = 1024;
+
+/// Slots per block of the pair stage for `n` particles: a whole number of [`CHUNK`]s, about a
+/// sixteenth of the particles (work for any thread count; a block's pairs whose partner lies
+/// beyond it — about one cell layer's worth — are gathered afterwards). Depends on `n` only.
+pub fn block_size(n: usize) -> usize {
+    n.div_ceil(CHUNK).div_ceil(16).max(1) * CHUNK
+}
 
 /// A uniform cell grid over the particles' bounding box, with its axes ordered from the
 /// longest (slowest index) to the shortest (fastest index).
@@ -67,10 +77,11 @@ pub struct NeighborList {
     pub pair_partner: Vec<u32>,
     /// Tangential history δ_t of each pair, from the first slot's side \[m\].
     pub pair_history: Vec<Vec3>,
-    /// Pairs where slot j is the partner: `incoming_pair[incoming_start[j]..incoming_start[j+1]]`.
-    pub incoming_start: Vec<u32>,
-    /// Pair indices, see `incoming_start`.
-    pub incoming_pair: Vec<u32>,
+    /// Pairs of earlier blocks ([`block_size`]) in which slot j is the partner:
+    /// `cross_pair[cross_start[j]..cross_start[j+1]]`, ascending.
+    pub cross_start: Vec<u32>,
+    /// Pair indices, see `cross_start`.
+    pub cross_pair: Vec<u32>,
     /// Wall entries of slot i: `wall_start[i]..wall_start[i+1]` (len n+1).
     pub wall_start: Vec<u32>,
     /// Wall index of each entry.
@@ -83,6 +94,8 @@ pub struct NeighborList {
     pub builds: u64,
     grid: CellGrid,
     pub(crate) pair_chunk_bounds: Vec<usize>,
+    /// Pair offsets at every [`block_size`]-th slot (and the end).
+    pub(crate) pair_block_bounds: Vec<usize>,
     pub(crate) wall_chunk_bounds: Vec<usize>,
     /// Slots that have at least one wall entry, ascending: the wall stage visits only these.
     pub wall_particles: Vec<u32>,
@@ -377,34 +390,43 @@ impl NeighborList {
     /// The transposed pair list, the chunk bounds and the near-wall slots, from the lists.
     fn derive(&mut self) {
         let n = self.pair_start.len() - 1;
-        let pair_partner = &self.pair_partner;
-        // Transpose: pairs in which each slot is the partner, in ascending pair order.
-        let mut incoming_start = vec![0u32; n + 1];
-        for &j in pair_partner {
-            incoming_start[j as usize + 1] += 1;
+        let block = block_size(n);
+        // Transpose of the cross-block pairs: for each slot, the pairs of earlier blocks in
+        // which it is the partner, in ascending pair order.
+        let (start, partner) = (&self.pair_start, &self.pair_partner);
+        let cross: Vec<(u32, u32)> = (0..n)
+            .flat_map(|i| {
+                (start[i] as usize..start[i + 1] as usize)
+                    .filter(move |&q| partner[q] as usize / block != i / block)
+                    .map(|q| (partner[q], q as u32))
+            })
+            .collect();
+        let mut cross_start = vec![0u32; n + 1];
+        for &(j, _) in &cross {
+            cross_start[j as usize + 1] += 1;
         }
         for i in 0..n {
-            incoming_start[i + 1] += incoming_start[i];
+            cross_start[i + 1] += cross_start[i];
         }
-        let mut fill = incoming_start.clone();
-        let mut incoming_pair = vec![0u32; pair_partner.len()];
-        for (p, &j) in pair_partner.iter().enumerate() {
+        let mut fill = cross_start.clone();
+        let mut cross_pair = vec![0u32; cross.len()];
+        for &(j, q) in &cross {
             let slot = &mut fill[j as usize];
-            incoming_pair[*slot as usize] = p as u32;
+            cross_pair[*slot as usize] = q;
             *slot += 1;
         }
-
-        self.incoming_start = incoming_start;
-        self.incoming_pair = incoming_pair;
-        let chunk_bounds = |start: &[u32]| -> Vec<usize> {
+        self.cross_start = cross_start;
+        self.cross_pair = cross_pair;
+        let bounds_every = |start: &[u32], step: usize| -> Vec<usize> {
             (0..n)
-                .step_by(CHUNK)
+                .step_by(step)
                 .chain(std::iter::once(n))
                 .map(|i| start[i] as usize)
                 .collect()
         };
-        self.pair_chunk_bounds = chunk_bounds(&self.pair_start);
-        self.wall_chunk_bounds = chunk_bounds(&self.wall_start);
+        self.pair_chunk_bounds = bounds_every(&self.pair_start, CHUNK);
+        self.pair_block_bounds = bounds_every(&self.pair_start, block);
+        self.wall_chunk_bounds = bounds_every(&self.wall_start, CHUNK);
         self.wall_particles = (0..n as u32)
             .filter(|&i| self.wall_start[i as usize + 1] > self.wall_start[i as usize])
             .collect();
@@ -495,11 +517,21 @@ mod tests {
         brute.sort();
         assert_eq!(found, brute);
         assert!(!found.is_empty());
-        // The transpose lists every pair once, under its partner.
+        // The transpose lists every cross-block pair once, under its partner.
+        let block = block_size(p.len());
+        let cross = (0..p.len())
+            .flat_map(|i| (list.pair_start[i]..list.pair_start[i + 1]).map(move |q| (i, q as usize)))
+            .filter(|&(i, q)| list.pair_partner[q] as usize / block != i / block)
+            .count();
         let total: usize = (0..p.len())
-            .map(|j| (list.incoming_start[j + 1] - list.incoming_start[j]) as usize)
+            .map(|j| (list.cross_start[j + 1] - list.cross_start[j]) as usize)
             .sum();
-        assert_eq!(total, list.pair_count());
+        assert_eq!(total, cross);
+        assert!(
+            cross > 0 && cross < list.pair_count(),
+            "{cross} of {}",
+            list.pair_count()
+        );
     }
 
     /// Histories survive a rebuild with a re-sort that changes every slot (and flips pair
