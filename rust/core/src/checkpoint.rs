@@ -393,8 +393,7 @@ impl Simulation {
             })
             .collect();
         self.workspace.gas_force = gas_force;
-        self.workspace.predicted_velocity = self.particles.velocity.clone();
-        self.workspace.predicted_angular_velocity = self.particles.angular_velocity.clone();
+        self.workspace.pairs.inputs.fill(&self.particles);
         pair_damping(&self.particles, &self.neighbors, &self.laws, &mut self.workspace.pairs);
         Ok(())
     }

@@ -30,8 +30,8 @@ pub struct PairResult {
 /// Per-pair scratch of the force stages (never saved; rebuilt with the lists).
 #[derive(Debug, Clone, Default)]
 pub struct PairBuffers {
-    /// This step's result of each pair whose partner lies in a later block (the others are
-    /// summed in place, into `sums`).
+    /// This step's result of each pair whose partner lies in a later block, by its cross
+    /// slot ([`NeighborList::cross_slot`]); the others are summed in place, into `sums`.
     pub results: Vec<PairResult>,
     /// Per slot: Σ ±F over the pairs of its own block \[N\] (`force`) and Σ n × F_t
     /// (`normal_cross_tangential`).
@@ -60,6 +60,30 @@ pub struct ContactInputs {
 }
 
 impl ContactInputs {
+    /// Predicted v* of slot `i` \[m/s\].
+    #[inline(always)]
+    pub fn velocity_of(&self, i: usize) -> Vec3 {
+        let [x, y, z, _] = self.velocity[i].to_array();
+        Vec3::new(x, y, z)
+    }
+
+    /// r ω* of slot `i` \[m/s\].
+    #[inline(always)]
+    pub fn surface_spin_of(&self, i: usize) -> Vec3 {
+        let [x, y, z, _] = self.surface_spin[i].to_array();
+        Vec3::new(x, y, z)
+    }
+
+    /// Reorders the rows as the particles: new slot k takes old slot `order[k]` (nothing to
+    /// do before the rows are first filled).
+    pub fn permute(&mut self, order: &[u32]) {
+        for rows in [&mut self.position_radius, &mut self.velocity, &mut self.surface_spin] {
+            if !rows.is_empty() {
+                *rows = order.iter().map(|&o| rows[o as usize]).collect();
+            }
+        }
+    }
+
     /// Sizes the rows for `n` particles (their values are then to be filled).
     pub fn resize(&mut self, n: usize) {
         let zero = f64x4::splat(0.0);
@@ -68,11 +92,12 @@ impl ContactInputs {
         }
     }
 
-    /// Fills the rows from the particles and the predicted velocities, in parallel chunks.
-    /// The half kick and drift writes them every step ([`crate::integrate::kick_and_drift`]);
-    /// this is for the force evaluations that follow something else: a re-sort, the start.
-    pub fn fill(&mut self, particles: &Particles, velocity: &[Vec3], angular_velocity: &[Vec3]) {
+    /// Fills the rows from the particles, with their velocities as the predicted ones (the
+    /// state at the start, or restored from a checkpoint). The half kick and drift writes the
+    /// rows every step ([`crate::integrate::kick_and_drift`]).
+    pub fn fill(&mut self, particles: &Particles) {
         self.resize(particles.len());
+        let (velocity, angular_velocity) = (&particles.velocity, &particles.angular_velocity);
         let (x, r) = (&particles.position, &particles.radius);
         self.position_radius
             .par_chunks_mut(CHUNK)
@@ -121,7 +146,10 @@ pub fn pair_damping(particles: &Particles, neighbors: &NeighborList, laws: &Pair
     let n = particles.len();
     let (inv_m, mat) = (&particles.inverse_mass, &particles.material);
     buffers.damping.resize(neighbors.pair_count(), 0.0);
-    buffers.results.resize(neighbors.pair_count(), PairResult::default());
+    buffers.results.clear();
+    buffers
+        .results
+        .resize(neighbors.cross_pair.len(), PairResult::default());
     let bounds = &neighbors.pair_chunk_bounds;
     split_at_bounds(&mut buffers.damping, bounds)
         .into_par_iter()
@@ -144,7 +172,8 @@ pub fn pair_damping(particles: &Particles, neighbors: &NeighborList, laws: &Pair
 }
 
 /// Evaluates the linear spring–dashpot law (see [`spring_dashpot_contact`]) for every pair of
-/// the list at positions x(t+Δt) \[m\] and predicted velocities v*, ω* \[m/s, rad/s\], and
+/// the list at positions x(t+Δt) \[m\] and predicted velocities v*, ω* \[m/s, rad/s\] (the
+/// rows of `buffers.inputs`), and
 /// updates the pair histories. A pair that does not overlap has its history erased (end of
 /// contact) and gets zero force, except within half a step of touching, where the dashpot acts
 /// with its window weight ([`dashpot_window_weight`]). `max_speed` \[m/s\] bounds |v*| of every
@@ -154,8 +183,6 @@ pub fn pair_damping(particles: &Particles, neighbors: &NeighborList, laws: &Pair
 #[allow(clippy::too_many_arguments)]
 pub fn pair_forces(
     particles: &Particles,
-    predicted_velocity: &[Vec3],
-    predicted_angular_velocity: &[Vec3],
     neighbors: &mut NeighborList,
     laws: &PairTable,
     time_step: f64,
@@ -163,19 +190,16 @@ pub fn pair_forces(
     at_start: bool,
     buffers: &mut PairBuffers,
 ) {
-    debug_assert_eq!(buffers.results.len(), neighbors.pair_count());
-    if at_start {
-        buffers
-            .inputs
-            .fill(particles, predicted_velocity, predicted_angular_velocity);
-    }
+    debug_assert_eq!(buffers.results.len(), neighbors.cross_pair.len());
     debug_assert_eq!(buffers.inputs.position_radius.len(), particles.len());
     let n = particles.len();
     let block = block_size(n);
     buffers.sums.resize(n, PairResult::default());
     let bounds = &neighbors.pair_block_bounds;
     let histories = split_at_bounds(&mut neighbors.pair_history, bounds);
-    let results = split_at_bounds(&mut buffers.results, bounds);
+    let results = split_at_bounds(&mut buffers.results, &neighbors.cross_block_bounds);
+    let cross_slot = &neighbors.cross_slot;
+    let cross_bounds = &neighbors.cross_block_bounds;
     let damping = &buffers.damping;
     let chunk = PairChunkInputs {
         particles,
@@ -196,7 +220,15 @@ pub fn pair_forces(
         .for_each(|(b, ((hist, out), sums))| {
             let offset = bounds[b];
             let damping = &damping[offset..offset + hist.len()];
-            pair_block(&chunk, b * block, damping, hist, out, sums)
+            let block = BlockOutput {
+                first: b * block,
+                hist,
+                cross_slot: &cross_slot[offset..offset + damping.len()],
+                cross_offset: cross_bounds[b],
+                out,
+                sums,
+            };
+            pair_block(&chunk, damping, block)
         });
 }
 
@@ -216,27 +248,21 @@ struct PairChunkInputs<'a> {
 /// Contacts gathered before they are evaluated four at a time.
 const BATCH: usize = 64;
 
-/// The pairs of the block of particles `first..first + sums.len()`; the slices hold exactly
-/// its pairs. Forces are summed into `sums` pair after pair (partners in the block get theirs
-/// there too); a pair whose partner lies beyond the block leaves its result in `out`.
+/// The pairs of the block of particles `first..first + sums.len()` of `block`, whose slices
+/// hold exactly its pairs. Forces are summed into `sums` pair after pair (partners in the
+/// block get theirs there too); a pair whose partner lies beyond the block leaves its result
+/// in `out`, at its cross slot.
 ///
 /// A first pass tests distances (scalar, cheap) and erases pairs that are out of reach; pairs
 /// within reach are collected and evaluated four at a time by the lane kernel
 /// ([`spring_dashpot`]), which gives each pair the same bits as a one-at-a-time evaluation.
 #[inline(never)]
-fn pair_block(
-    a: &PairChunkInputs<'_>,
-    first: usize,
-    damping: &[f64],
-    hist: &mut [Vec3],
-    out: &mut [PairResult],
-    sums: &mut [PairResult],
-) {
+fn pair_block(a: &PairChunkInputs<'_>, damping: &[f64], mut block: BlockOutput<'_>) {
     let xr = &a.inputs.position_radius;
+    let first = block.first;
     let offset = a.start[first] as usize;
-    let last = first + sums.len();
-    sums.fill(PairResult::default());
-    let mut block = BlockOutput { first, hist, out, sums };
+    let last = first + block.sums.len();
+    block.sums.fill(PairResult::default());
     // Whether a pair is within reach is a coin toss in a dense bed, so the test sorts pairs
     // into the two batches without a branch (a mispredicted branch costs more than the test).
     let mut batch = [(0u32, 0u32, 0u32); BATCH];
@@ -278,7 +304,11 @@ struct BlockOutput<'a> {
     first: usize,
     /// The block's pair histories.
     hist: &'a mut [Vec3],
-    /// The block's pair results (read for cross-block pairs only).
+    /// The cross slot of each of the block's pairs ([`NeighborList::cross_slot`]).
+    cross_slot: &'a [u32],
+    /// The block's first cross slot.
+    cross_offset: usize,
+    /// The results of the block's cross-block pairs, by cross slot from `cross_offset`.
     out: &'a mut [PairResult],
     /// The block's per-slot sums.
     sums: &'a mut [PairResult],
@@ -297,7 +327,7 @@ impl BlockOutput<'_> {
                 sj.force -= result.force;
                 sj.normal_cross_tangential += result.normal_cross_tangential;
             }
-            None => self.out[q] = result,
+            None => self.out[self.cross_slot[q] as usize - self.cross_offset] = result,
         }
     }
 
@@ -309,7 +339,7 @@ impl BlockOutput<'_> {
         for &(j, q) in pairs {
             self.hist[q as usize] = Vec3::zeros();
             if j as usize >= end {
-                self.out[q as usize] = PairResult::default();
+                self.out[self.cross_slot[q as usize] as usize - self.cross_offset] = PairResult::default();
             }
         }
     }
@@ -406,10 +436,8 @@ pub struct WallResult {
 
 /// Inputs of [`wall_forces`] besides the particles and lists.
 pub struct WallInputs<'a> {
-    /// Predicted v* \[m/s\].
-    pub predicted_velocity: &'a [Vec3],
-    /// Predicted ω* \[rad/s\].
-    pub predicted_angular_velocity: &'a [Vec3],
+    /// Predicted v* and r ω* \[m/s\].
+    pub predicted: &'a ContactInputs,
     /// Walls at their poses of this force evaluation.
     pub walls: &'a [PlacedWall<'a>],
     /// Contact laws.
@@ -519,8 +547,8 @@ fn wall_chunk(
         if let Some(&ahead) = slots.get(n + PREFETCH_AHEAD) {
             let a = ahead as usize;
             prefetch(&p.position[a]);
-            prefetch(&w.predicted_velocity[a]);
-            prefetch(&w.predicted_angular_velocity[a]);
+            prefetch(&w.predicted.velocity[a]);
+            prefetch(&w.predicted.surface_spin[a]);
             prefetch(&p.radius[a]);
             prefetch(&p.mass[a]);
         }
@@ -547,9 +575,9 @@ fn wall_chunk(
             let grad_len = sdf.gradient.norm();
             let normal = -sdf.gradient / grad_len;
             let contact_point = xi - normal * ri;
-            let v_rel = w.predicted_velocity[i]
+            let v_rel = w.predicted.velocity_of(i)
                 - wall.velocity_at(&contact_point)
-                - (w.predicted_angular_velocity[i] * ri).cross(&normal);
+                - w.predicted.surface_spin_of(i).cross(&normal);
             let weight = if w.at_start {
                 dashpot_window_weight_at_start(overlap, v_rel.dot(&normal), w.time_step)
             } else {
@@ -742,10 +770,7 @@ mod tests {
         let history_before = sim.neighbors.pair_history.clone();
         sim.compute_pair_forces(false);
         let p = &sim.particles;
-        let (pv, pw) = (
-            &sim.workspace.predicted_velocity,
-            &sim.workspace.predicted_angular_velocity,
-        );
+        let rows = &sim.workspace.pairs.inputs;
         let (dt, window) = (sim.time_step, sim.time_step * sim.max_speed);
         let nl = &sim.neighbors;
         let (mut contacts, mut with_history, mut across) = (0, 0, 0);
@@ -756,7 +781,15 @@ mod tests {
                 let sep = p.position[i] - p.position[j];
                 let reach = p.radius[i] + p.radius[j] + window;
                 let cross = i / block != j / block;
-                let stored = sim.workspace.pairs.results[q];
+                let slot = nl.cross_slot[q];
+                assert_eq!(cross, slot != u32::MAX);
+                let stored = sim
+                    .workspace
+                    .pairs
+                    .results
+                    .get(slot as usize)
+                    .copied()
+                    .unwrap_or_default();
                 if sep.norm_squared() >= reach * reach {
                     assert_eq!(nl.pair_history[q], Vec3::zeros());
                     if cross {
@@ -767,7 +800,8 @@ mod tests {
                 let dist = sep.norm();
                 let overlap = p.radius[i] + p.radius[j] - dist;
                 let normal = sep * (1.0 / dist);
-                let v_rel = (pv[i] - pv[j]) - (pw[i] * p.radius[i] + pw[j] * p.radius[j]).cross(&normal);
+                let spin = rows.surface_spin_of(i) + rows.surface_spin_of(j);
+                let v_rel = (rows.velocity_of(i) - rows.velocity_of(j)) - spin.cross(&normal);
                 let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), dt);
                 let mut h = if overlap > 0.0 {
                     history_before[q]

@@ -3,7 +3,8 @@
 //!
 //!   v(t+Δt/2) = v(t) + Δt/2 · F(t)/m          ω(t+Δt/2) = ω(t) + Δt/2 · T(t)/I
 //!   x(t+Δt)   = x(t) + Δt · v(t+Δt/2)
-//!   F(t+Δt), T(t+Δt) from x(t+Δt) and the predicted v*(t+Δt) = v(t+Δt/2) + Δt/2 · F(t)/m
+//!   F(t+Δt), T(t+Δt) from x(t+Δt) and the predicted v*(t+Δt) = v(t+Δt/2) + Δt/2 · F(t)/m,
+//!                ω*(t+Δt) likewise
 //!   v(t+Δt)   = v(t+Δt/2) + Δt/2 · F(t+Δt)/m  ω(t+Δt) = ω(t+Δt/2) + Δt/2 · T(t+Δt)/I
 //!
 //! The dashpots and the tangential spring depend on velocity; evaluating them with the
@@ -25,10 +26,6 @@ pub struct KickDrift<'a> {
     pub velocity: &'a mut [Vec3],
     /// ω \[rad/s\], advanced by half a step in place.
     pub angular_velocity: &'a mut [Vec3],
-    /// Output: predicted v*(t+Δt) \[m/s\].
-    pub predicted_velocity: &'a mut [Vec3],
-    /// Output: predicted ω*(t+Δt) \[rad/s\].
-    pub predicted_angular_velocity: &'a mut [Vec3],
     /// F(t) \[N\].
     pub force: &'a [Vec3],
     /// T(t) \[N m\].
@@ -41,7 +38,8 @@ pub struct KickDrift<'a> {
     pub position_at_build: &'a [Vec3],
     /// r \[m\].
     pub radius: &'a [f64],
-    /// Output: the contact kernel's rows of x(t+Δt), r, v*, r ω* (see [`ContactInputs`]).
+    /// Output: the contact kernel's rows of x(t+Δt), r, the predicted v*(t+Δt) and r ω*(t+Δt)
+    /// (see [`ContactInputs`]).
     pub contact_rows: &'a mut ContactInputs,
 }
 
@@ -83,13 +81,11 @@ pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> DriftBounds {
         .par_chunks_mut(CHUNK)
         .zip(a.velocity.par_chunks_mut(CHUNK))
         .zip(a.angular_velocity.par_chunks_mut(CHUNK))
-        .zip(a.predicted_velocity.par_chunks_mut(CHUNK))
-        .zip(a.predicted_angular_velocity.par_chunks_mut(CHUNK))
         .zip(rows.position_radius.par_chunks_mut(CHUNK))
         .zip(rows.velocity.par_chunks_mut(CHUNK))
         .zip(rows.surface_spin.par_chunks_mut(CHUNK))
         .enumerate()
-        .map(|(c, (((((((x, v), w), pv), pw), xr_row), v_row), s_row))| {
+        .map(|(c, (((((x, v), w), xr_row), v_row), s_row))| {
             let base = c * CHUNK;
             let mut bounds = DriftBounds::default();
             for k in 0..x.len() {
@@ -99,17 +95,17 @@ pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> DriftBounds {
                 v[k] += dv;
                 w[k] += dw;
                 x[k] += v[k] * time_step;
-                pv[k] = v[k] + dv;
-                pw[k] = w[k] + dw;
-                let (ri, spin) = (a.radius[i], pw[k] * a.radius[i]);
+                let pv = v[k] + dv;
+                let pw = w[k] + dw;
+                let (ri, spin) = (a.radius[i], pw * a.radius[i]);
                 xr_row[k] = f64x4::new([x[k].x, x[k].y, x[k].z, ri]);
-                v_row[k] = f64x4::new([pv[k].x, pv[k].y, pv[k].z, 0.0]);
+                v_row[k] = f64x4::new([pv.x, pv.y, pv.z, 0.0]);
                 s_row[k] = f64x4::new([spin.x, spin.y, spin.z, 0.0]);
                 let d2 = (x[k] - a.position_at_build[i]).norm_squared();
                 bounds.max_displacement_squared = bounds.max_displacement_squared.max(d2);
-                let speed2 = pv[k].norm_squared();
+                let speed2 = pv.norm_squared();
                 bounds.max_speed_squared = bounds.max_speed_squared.max(speed2);
-                if !(d2 + speed2 + pw[k].norm_squared()).is_finite() && bounds.first_non_finite.is_none() {
+                if !(d2 + speed2 + pw.norm_squared()).is_finite() && bounds.first_non_finite.is_none() {
                     bounds.first_non_finite = Some(i);
                 }
                 bounds.lower = bounds.lower.inf(&x[k]);

@@ -80,8 +80,11 @@ pub struct NeighborList {
     /// Pairs of earlier blocks ([`block_size`]) in which slot j is the partner:
     /// `cross_pair[cross_start[j]..cross_start[j+1]]`, ascending.
     pub cross_start: Vec<u32>,
-    /// Pair indices, see `cross_start`.
+    /// Cross-block slots (see `cross_slot`) of those pairs, see `cross_start`.
     pub cross_pair: Vec<u32>,
+    /// For each pair, its index among the cross-block pairs in pair order (where its result
+    /// is left for the partner's block), or `u32::MAX` for a pair within one block.
+    pub cross_slot: Vec<u32>,
     /// Wall entries of slot i: `wall_start[i]..wall_start[i+1]` (len n+1).
     pub wall_start: Vec<u32>,
     /// Wall index of each entry.
@@ -96,6 +99,8 @@ pub struct NeighborList {
     pub(crate) pair_chunk_bounds: Vec<usize>,
     /// Pair offsets at every [`block_size`]-th slot (and the end).
     pub(crate) pair_block_bounds: Vec<usize>,
+    /// Cross-block slot offsets at every [`block_size`]-th slot (and the end).
+    pub(crate) cross_block_bounds: Vec<usize>,
     pub(crate) wall_chunk_bounds: Vec<usize>,
     /// Slots that have at least one wall entry, ascending: the wall stage visits only these.
     pub wall_particles: Vec<u32>,
@@ -401,6 +406,16 @@ impl NeighborList {
                     .map(|q| (partner[q], q as u32))
             })
             .collect();
+        let mut cross_slot = vec![u32::MAX; partner.len()];
+        for (c, &(_, q)) in cross.iter().enumerate() {
+            cross_slot[q as usize] = c as u32;
+        }
+        // Cross slots are numbered in pair order, so each block's are one contiguous range.
+        let mut cross_block_bounds = vec![0usize];
+        for b in (0..n).step_by(block).skip(1).chain(std::iter::once(n)) {
+            let first_pair = start[b] as usize;
+            cross_block_bounds.push(cross.partition_point(|&(_, q)| (q as usize) < first_pair));
+        }
         let mut cross_start = vec![0u32; n + 1];
         for &(j, _) in &cross {
             cross_start[j as usize + 1] += 1;
@@ -410,13 +425,15 @@ impl NeighborList {
         }
         let mut fill = cross_start.clone();
         let mut cross_pair = vec![0u32; cross.len()];
-        for &(j, q) in &cross {
+        for (c, &(j, _)) in cross.iter().enumerate() {
             let slot = &mut fill[j as usize];
-            cross_pair[*slot as usize] = q;
+            cross_pair[*slot as usize] = c as u32;
             *slot += 1;
         }
         self.cross_start = cross_start;
         self.cross_pair = cross_pair;
+        self.cross_slot = cross_slot;
+        self.cross_block_bounds = cross_block_bounds;
         let bounds_every = |start: &[u32], step: usize| -> Vec<usize> {
             (0..n)
                 .step_by(step)

@@ -126,8 +126,6 @@ pub struct StageTimers {
 /// except when a rebuild changes the number of pairs).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Workspace {
-    pub(crate) predicted_velocity: Vec<Vec3>,
-    pub(crate) predicted_angular_velocity: Vec<Vec3>,
     pub(crate) pairs: PairBuffers,
     /// Gas force (drag and −V∇p) on each particle, held between gas steps \[N\].
     pub(crate) gas_force: Vec<Vec3>,
@@ -320,7 +318,6 @@ impl Simulation {
             });
         }
 
-        let n = particles.len();
         let gas = match config.gas {
             None => None,
             Some(g) => {
@@ -396,8 +393,6 @@ impl Simulation {
             max_speed: 0.0,
             gas,
             workspace: Workspace {
-                predicted_velocity: vec![Vec3::zeros(); n],
-                predicted_angular_velocity: vec![Vec3::zeros(); n],
                 pairs: PairBuffers::default(),
                 wall_results: Vec::new(),
                 wall_loads: Vec::new(),
@@ -427,12 +422,7 @@ impl Simulation {
                 format!("overlaps <= max_initial_overlap = {}", self.max_initial_overlap),
             ));
         }
-        self.workspace
-            .predicted_velocity
-            .copy_from_slice(&self.particles.velocity);
-        self.workspace
-            .predicted_angular_velocity
-            .copy_from_slice(&self.particles.angular_velocity);
+        self.workspace.pairs.inputs.fill(&self.particles);
         if let Some(gas) = &mut self.gas {
             gas.solver.start(&ParticleView {
                 positions: &self.particles.position,
@@ -556,8 +546,6 @@ impl Simulation {
                 position: &mut p.position,
                 velocity: &mut p.velocity,
                 angular_velocity: &mut p.angular_velocity,
-                predicted_velocity: &mut self.workspace.predicted_velocity,
-                predicted_angular_velocity: &mut self.workspace.predicted_angular_velocity,
                 force: &p.force,
                 torque: &p.torque,
                 inverse_mass: &p.inverse_mass,
@@ -622,7 +610,7 @@ impl Simulation {
                 step: self.steps + 1,
                 time,
                 position: p.position[s],
-                velocity: self.workspace.predicted_velocity[s],
+                velocity: self.workspace.pairs.inputs.velocity_of(s),
                 mass: p.mass[s],
             });
         }
@@ -647,8 +635,7 @@ impl Simulation {
             }
         };
         self.particles.permute(&order);
-        permute(&mut self.workspace.predicted_velocity, &order);
-        permute(&mut self.workspace.predicted_angular_velocity, &order);
+        self.workspace.pairs.inputs.permute(&order);
         if !self.workspace.gas_force.is_empty() {
             permute(&mut self.workspace.gas_force, &order);
         }
@@ -673,18 +660,12 @@ impl Simulation {
                 .collect();
         }
         pair_damping(&self.particles, &self.neighbors, &self.laws, &mut self.workspace.pairs);
-        let w = &mut self.workspace;
-        w.pairs
-            .inputs
-            .fill(&self.particles, &w.predicted_velocity, &w.predicted_angular_velocity);
     }
 
     /// The pair stage; `at_start`: the evaluation at t = 0 (see [`pair_forces`]).
     pub(crate) fn compute_pair_forces(&mut self, at_start: bool) {
         pair_forces(
             &self.particles,
-            &self.workspace.predicted_velocity,
-            &self.workspace.predicted_angular_velocity,
             &mut self.neighbors,
             &self.laws,
             self.time_step,
@@ -701,8 +682,7 @@ impl Simulation {
             &self.particles,
             &mut self.neighbors,
             WallInputs {
-                predicted_velocity: &self.workspace.predicted_velocity,
-                predicted_angular_velocity: &self.workspace.predicted_angular_velocity,
+                predicted: &self.workspace.pairs.inputs,
                 walls: &placed,
                 laws: &self.laws,
                 time_step: self.time_step,
@@ -737,7 +717,8 @@ impl Simulation {
     /// The error of a run whose fastest particle crosses more than half the smallest radius
     /// in a step (energy running away: contacts are no longer resolved).
     fn runaway(&self) -> DemError {
-        let v = &self.workspace.predicted_velocity;
+        let rows = &self.workspace.pairs.inputs;
+        let v: Vec<Vec3> = (0..rows.velocity.len()).map(|i| rows.velocity_of(i)).collect();
         let slot = (0..v.len())
             .max_by(|&a, &b| v[a].norm_squared().total_cmp(&v[b].norm_squared()))
             .unwrap_or(0);
