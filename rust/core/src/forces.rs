@@ -27,7 +27,7 @@ pub struct PairResult {
     pub normal_cross_tangential: Vec3,
 }
 
-/// Per-pair scratch of the force stages (never saved; rebuilt with the lists).
+/// Scratch of the force stages (never saved; rebuilt with the lists and every step).
 #[derive(Debug, Clone, Default)]
 pub struct PairBuffers {
     /// This step's result of each pair whose partner lies in a later block, by its cross
@@ -41,8 +41,8 @@ pub struct PairBuffers {
     /// The one law of every pair when all particles share a material (set by
     /// [`pair_damping`]): the kernel then splats it instead of looking it up per contact.
     pub single_law: Option<crate::material::PairLaw>,
-    /// Per-particle inputs of the contact kernel, one 32-byte row each, refilled at the start
-    /// of every pair stage.
+    /// Per-particle inputs of the contact kernel (three 32-byte rows each), written by every
+    /// half kick and drift: the one copy of the predicted velocities.
     pub inputs: ContactInputs,
 }
 
