@@ -392,40 +392,63 @@ impl GasSolver {
                 eps: &self.void_fraction,
             };
             let ibm = self.immersed.as_ref();
-            let rows: Vec<(Vec<f64>, Vec<f64>)> = (0..dims[2])
+            // Slabs of planes in parallel; within a slab each control-volume flux is evaluated
+            // once and carried to the next face along x, y and z (the slab size changes no bit).
+            let slabs: Vec<Vec<(Vec<f64>, Vec<f64>)>> = (0..dims[2])
                 .into_par_iter()
-                .map(|k| {
-                    let mut row_u = vec![0.0; dims[0] * dims[1]];
-                    let mut row_a = vec![0.0; dims[0] * dims[1]];
-                    for j in 0..dims[1] {
-                        for i in 0..dims[0] {
-                            let idx = [i, j, k];
-                            let (lo, hi) = field.face_cells(a, idx);
-                            let ef1 = field.face_eps(field.eps, lo, hi);
-                            let kf = 0.5 * (lo.map_or(0.0, |c| k_cell[c]) + hi.map_or(0.0, |c| k_cell[c]));
-                            let diag = ef1 * rho / dt + kf;
-                            row_a[i + dims[0] * j] = ef1 / diag;
-                            // Faces inside walls take the wall's velocity afterwards.
-                            if !field.solved(a, idx) || ibm.is_some_and(|b| b.is_solid_face(a, g.face(a, i, j, k))) {
-                                continue;
+                .step_by(PREDICTOR_SLAB)
+                .map(|k0| {
+                    let plane = dims[0] * dims[1];
+                    let mut carry_z = vec![None; plane];
+                    let mut carry_y = vec![None; dims[0]];
+                    (k0..(k0 + PREDICTOR_SLAB).min(dims[2]))
+                        .map(|k| {
+                            let mut row_u = vec![0.0; plane];
+                            let mut row_a = vec![0.0; plane];
+                            carry_y.fill(None);
+                            for j in 0..dims[1] {
+                                let mut carry_x = None;
+                                for i in 0..dims[0] {
+                                    let idx = [i, j, k];
+                                    let (lo, hi) = field.face_cells(a, idx);
+                                    let ef1 = field.face_eps(field.eps, lo, hi);
+                                    let kf = 0.5 * (lo.map_or(0.0, |c| k_cell[c]) + hi.map_or(0.0, |c| k_cell[c]));
+                                    let diag = ef1 * rho / dt + kf;
+                                    let at = i + dims[0] * j;
+                                    row_a[at] = ef1 / diag;
+                                    // Faces inside walls take the wall's velocity afterwards.
+                                    if !field.solved(a, idx)
+                                        || ibm.is_some_and(|b| b.is_solid_face(a, g.face(a, i, j, k)))
+                                    {
+                                        (carry_x, carry_y[i], carry_z[at]) = (None, None, None);
+                                        continue;
+                                    }
+                                    let (advection, highs) =
+                                        field.advection_carrying(a, idx, [carry_x, carry_y[i], carry_z[at]]);
+                                    (carry_x, carry_y[i], carry_z[at]) =
+                                        (Some(highs[0]), Some(highs[1]), Some(highs[2]));
+                                    let ef0 = field.face_eps(field.eps_old, lo, hi);
+                                    let kv =
+                                        0.5 * (lo.map_or(0.0, |c| kv_cell[c][a]) + hi.map_or(0.0, |c| kv_cell[c][a]));
+                                    let dpdx = (self.pressure[hi.expect("solved face")]
+                                        - self.pressure[lo.expect("solved face")])
+                                        / h;
+                                    let u0 = field.u[a][g.face(a, i, j, k)];
+                                    let rhs = ef0 * rho * u0 / dt - rho * advection
+                                        + mu * field.diffusion(a, idx)
+                                        + ef1 * rho * self.config.gravity[a]
+                                        - ef1 * dpdx
+                                        + kv;
+                                    row_u[at] = rhs / diag;
+                                }
                             }
-                            let ef0 = field.face_eps(field.eps_old, lo, hi);
-                            let kv = 0.5 * (lo.map_or(0.0, |c| kv_cell[c][a]) + hi.map_or(0.0, |c| kv_cell[c][a]));
-                            let dpdx =
-                                (self.pressure[hi.expect("solved face")] - self.pressure[lo.expect("solved face")]) / h;
-                            let u0 = field.u[a][g.face(a, i, j, k)];
-                            let rhs = ef0 * rho * u0 / dt - rho * field.advection(a, idx)
-                                + mu * field.diffusion(a, idx)
-                                + ef1 * rho * self.config.gravity[a]
-                                - ef1 * dpdx
-                                + kv;
-                            row_u[i + dims[0] * j] = rhs / diag;
-                        }
-                    }
-                    (row_u, row_a)
+                            (row_u, row_a)
+                        })
+                        .collect()
                 })
                 .collect();
-            for (k, (ru, ra)) in rows.into_iter().enumerate() {
+            let rows = slabs.into_iter().flatten();
+            for (k, (ru, ra)) in rows.enumerate() {
                 for j in 0..dims[1] {
                     for i in 0..dims[0] {
                         let f = g.face(a, i, j, k);
@@ -992,6 +1015,10 @@ fn gather_vector(s: &Stencil, field: &[Vec3]) -> Vec3 {
         .fold(Vec3::zeros(), |acc, (&c, &w)| acc + field[c as usize] * w)
 }
 
+/// Planes of faces per parallel work item of the momentum predictor (fluxes are carried
+/// from plane to plane within one; the results do not depend on it).
+const PREDICTOR_SLAB: usize = 4;
+
 /// Read access to the fields of a predictor, with the ghost values of the boundaries.
 struct Fields<'a> {
     grid: &'a Grid,
@@ -1122,7 +1149,9 @@ impl Fields<'_> {
         self.eps[self.grid.cell(x[0] as usize, x[1] as usize, x[2] as usize)]
     }
 
-    /// ∇·(ε u u_a) at face `idx` normal to `a`.
+    /// ∇·(ε u u_a) at face `idx` normal to `a`, face by face (the predictor carries the
+    /// fluxes instead, [`Fields::advection_carrying`]; this is its reference in the tests).
+    #[cfg(test)]
     fn advection(&self, a: usize, idx: [usize; 3]) -> f64 {
         if self.deep_inside(a, idx) {
             return self.advection_with(a, idx, |c, x| self.u_direct(c, x), |x| self.eps_direct(x));
@@ -1141,7 +1170,9 @@ impl Fields<'_> {
     /// The advection term, reading u and ε through the given accessors (ghost-aware, or
     /// direct for faces whose whole stencil lies inside).
     ///
-    /// ρ⁻¹-free advection term ∇·(ε u u_a) at face `idx` normal to `a` (flux form, van Leer).
+    /// ρ⁻¹-free advection term ∇·(ε u u_a) at face `idx` normal to `a` (flux form, van Leer):
+    /// Σ_b (F_b⁺ − F_b⁻)/h over the control volume's faces ([`Fields::cv_flux_with`]).
+    #[cfg(test)]
     fn advection_with(
         &self,
         a: usize,
@@ -1150,55 +1181,91 @@ impl Fields<'_> {
         eps_cell: impl Fn([isize; 3]) -> f64,
     ) -> f64 {
         let h = self.grid.spacing;
-        let f = idx.map(|v| v as isize);
         let mut total = 0.0;
         for b in 0..3 {
-            let e = |d: isize| {
-                let mut x = f;
-                x[b] += d;
-                x
-            };
-            // Mass fluxes ε u_b through the two control-volume faces normal to b.
-            let flux = |side: isize| -> f64 {
-                if b == a {
-                    // CV face at the centre of the cell between faces (f, f+1) for side = 1 and
-                    // (f−1, f) for side = 0: that cell has the lower face's index.
-                    let (p, q) = if side == 1 { (e(0), e(1)) } else { (e(-1), e(0)) };
-                    let eps = eps_cell(p);
-                    eps * 0.5 * (u_at(a, p) + u_at(a, q))
-                } else {
-                    // CV edge between cells a−1 and a, at b-face index f_b + side.
-                    let mut lo = f;
-                    lo[a] -= 1;
-                    lo[b] += side;
-                    let mut hi = f;
-                    hi[b] += side;
-                    let mut cl = lo;
-                    cl[b] -= 1;
-                    let mut ch = hi;
-                    ch[b] -= 1;
-                    let el = 0.5 * (eps_cell(lo) + eps_cell(cl));
-                    let eh = 0.5 * (eps_cell(hi) + eps_cell(ch));
-                    0.5 * (el * u_at(b, lo) + eh * u_at(b, hi))
-                }
-            };
-            let value = |side: isize, mass: f64| -> f64 {
-                // Reconstruct u_a at the CV face between e(side − 1) and e(side).
-                let (w, p, q) = if mass >= 0.0 {
-                    (e(side - 2), e(side - 1), e(side))
-                } else {
-                    (e(side + 1), e(side), e(side - 1))
-                };
-                let (uw, up, uq) = (u_at(a, w), u_at(a, p), u_at(a, q));
-                let denom = uq - up;
-                let ratio = if denom.abs() > 1e-300 { (up - uw) / denom } else { 0.0 };
-                let limiter = (ratio + ratio.abs()) / (1.0 + ratio.abs());
-                up + 0.5 * limiter * (uq - up)
-            };
-            let (m_hi, m_lo) = (flux(1), flux(0));
-            total += (m_hi * value(1, m_hi) - m_lo * value(0, m_lo)) / h;
+            let high = self.cv_flux_with(a, b, idx, 1, &u_at, &eps_cell);
+            let low = self.cv_flux_with(a, b, idx, 0, &u_at, &eps_cell);
+            total += (high - low) / h;
         }
         total
+    }
+
+    /// [`Fields::advection`] with the low control-volume fluxes already known (`lows[b]`, the
+    /// high flux of the previous face along b: the same face of the same control-volume
+    /// edge, so the same bits), returning also this face's high fluxes. The predictor carries
+    /// them along each axis, evaluating every flux once instead of twice.
+    fn advection_carrying(&self, a: usize, idx: [usize; 3], lows: [Option<f64>; 3]) -> (f64, [f64; 3]) {
+        let h = self.grid.spacing;
+        let deep = self.deep_inside(a, idx);
+        let flux = |b: usize, side: isize| {
+            if deep {
+                self.cv_flux_with(a, b, idx, side, &|c, x| self.u_direct(c, x), &|x| self.eps_direct(x))
+            } else {
+                self.cv_flux_with(a, b, idx, side, &|c, x| self.u_at(c, x), &|x| self.eps_cell(x))
+            }
+        };
+        let mut total = 0.0;
+        let mut highs = [0.0; 3];
+        for b in 0..3 {
+            highs[b] = flux(b, 1);
+            let low = lows[b].unwrap_or_else(|| flux(b, 0));
+            total += (highs[b] - low) / h;
+        }
+        (total, highs)
+    }
+
+    /// The advective flux F = m û_a through one face of the control volume of face `idx`
+    /// normal to `a`: the face normal to `b` on the high (`side` 1) or low (`side` 0) side,
+    /// with m = ε u_b the mass flux there \[m/s\] and û_a the van Leer reconstruction of u_a
+    /// \[m/s\] from upwind (van Leer, J. Comput. Phys. 14, 1974).
+    fn cv_flux_with(
+        &self,
+        a: usize,
+        b: usize,
+        idx: [usize; 3],
+        side: isize,
+        u_at: &impl Fn(usize, [isize; 3]) -> f64,
+        eps_cell: &impl Fn([isize; 3]) -> f64,
+    ) -> f64 {
+        let f = idx.map(|v| v as isize);
+        let e = |d: isize| {
+            let mut x = f;
+            x[b] += d;
+            x
+        };
+        // Mass flux ε u_b through the control-volume face.
+        let mass = if b == a {
+            // CV face at the centre of the cell between faces (f, f+1) for side = 1 and
+            // (f−1, f) for side = 0: that cell has the lower face's index.
+            let (p, q) = if side == 1 { (e(0), e(1)) } else { (e(-1), e(0)) };
+            let eps = eps_cell(p);
+            eps * 0.5 * (u_at(a, p) + u_at(a, q))
+        } else {
+            // CV edge between cells a−1 and a, at b-face index f_b + side.
+            let mut lo = f;
+            lo[a] -= 1;
+            lo[b] += side;
+            let mut hi = f;
+            hi[b] += side;
+            let mut cl = lo;
+            cl[b] -= 1;
+            let mut ch = hi;
+            ch[b] -= 1;
+            let el = 0.5 * (eps_cell(lo) + eps_cell(cl));
+            let eh = 0.5 * (eps_cell(hi) + eps_cell(ch));
+            0.5 * (el * u_at(b, lo) + eh * u_at(b, hi))
+        };
+        // Reconstruct u_a at the CV face between e(side − 1) and e(side).
+        let (w, p, q) = if mass >= 0.0 {
+            (e(side - 2), e(side - 1), e(side))
+        } else {
+            (e(side + 1), e(side), e(side - 1))
+        };
+        let (uw, up, uq) = (u_at(a, w), u_at(a, p), u_at(a, q));
+        let denom = uq - up;
+        let ratio = if denom.abs() > 1e-300 { (up - uw) / denom } else { 0.0 };
+        let limiter = (ratio + ratio.abs()) / (1.0 + ratio.abs());
+        mass * (up + 0.5 * limiter * (uq - up))
     }
 
     /// ∇·(ε ∇u_a) at face `idx` normal to `a` (times μ by the caller).
@@ -1285,5 +1352,59 @@ mod tests {
             }
         }
         assert!(deep > 20);
+    }
+
+    /// Carrying each control-volume flux to the next face along x, y and z, as the predictor
+    /// does (with faces skipped as walls would), gives every face the bits of the
+    /// face-by-face advection term, near every kind of boundary.
+    #[test]
+    fn carried_fluxes_give_the_bits_of_face_by_face_advection() {
+        let mut b = [Boundary::wall(); 6];
+        b[0] = Boundary::Periodic;
+        b[1] = Boundary::Periodic;
+        b[2] = Boundary::FreeSlip;
+        b[4] = Boundary::VelocityInlet {
+            velocity: Vec3::new(0.0, 0.0, 0.3),
+        };
+        b[5] = Boundary::PressureOutlet { pressure: 0.0 };
+        let g = Grid::new([7, 6, 9], 1e-3, [0.0; 3], b).unwrap();
+        let mut s = 11u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let u = [0, 1, 2].map(|a| (0..g.face_count(a)).map(|_| rnd()).collect::<Vec<f64>>());
+        let eps: Vec<f64> = (0..g.cell_count()).map(|_| 0.6 + 0.3 * rnd()).collect();
+        let f = Fields {
+            grid: &g,
+            u: &u,
+            eps_old: &eps,
+            eps: &eps,
+        };
+        let mut checked = 0;
+        for a in 0..3 {
+            let d = g.face_dims(a);
+            for k0 in (0..d[2]).step_by(PREDICTOR_SLAB) {
+                let mut carry_z = vec![None; d[0] * d[1]];
+                for k in k0..(k0 + PREDICTOR_SLAB).min(d[2]) {
+                    let mut carry_y = vec![None; d[0]];
+                    for j in 0..d[1] {
+                        let mut carry_x = None;
+                        for i in 0..d[0] {
+                            let (idx, at) = ([i, j, k], i + d[0] * j);
+                            if !f.solved(a, idx) || rnd() > 0.4 {
+                                (carry_x, carry_y[i], carry_z[at]) = (None, None, None);
+                                continue;
+                            }
+                            let (total, highs) = f.advection_carrying(a, idx, [carry_x, carry_y[i], carry_z[at]]);
+                            (carry_x, carry_y[i], carry_z[at]) = (Some(highs[0]), Some(highs[1]), Some(highs[2]));
+                            assert_eq!(total.to_bits(), f.advection(a, idx).to_bits(), "face {a} {idx:?}");
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 300, "{checked}");
     }
 }
