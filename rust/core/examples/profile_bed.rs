@@ -4,6 +4,9 @@
 //!
 //!     cargo run --release --example profile_bed -- 20000 30000 2000 2
 //!     (particles, settle steps, timed steps, threads)
+//!
+//! The settled bed is cached in `target/profile_bed_{N}_{settle}.f64`; later runs with the
+//! same arguments start from it (after 200 warm-up steps) instead of settling again.
 
 use demcfd_core::walls::open_box;
 use demcfd_core::{Material, ParticleInput, Simulation, SimulationConfig, Stage, TimeStep};
