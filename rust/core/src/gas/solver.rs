@@ -1311,6 +1311,19 @@ impl Fields<'_> {
 mod tests {
     use super::*;
 
+    /// Face velocities in [−0.5, 0.5) and void fractions in [0.45, 0.75) from a seeded
+    /// generator, and the generator to draw more.
+    fn random_fields(g: &Grid, seed: u64) -> ([Vec<f64>; 3], Vec<f64>, impl FnMut() -> f64) {
+        let mut s = seed;
+        let mut rnd = move || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let u = [0, 1, 2].map(|a| (0..g.face_count(a)).map(|_| rnd()).collect::<Vec<f64>>());
+        let eps: Vec<f64> = (0..g.cell_count()).map(|_| 0.6 + 0.3 * rnd()).collect();
+        (u, eps, rnd)
+    }
+
     /// The direct accessors of deep faces give the same bits as the ghost-aware ones.
     #[test]
     fn fast_and_ghost_aware_stencils_agree_bitwise() {
@@ -1319,13 +1332,7 @@ mod tests {
         b[1] = Boundary::Periodic;
         b[5] = Boundary::PressureOutlet { pressure: 0.0 };
         let g = Grid::new([7, 6, 8], 1e-3, [0.0; 3], b).unwrap();
-        let mut s = 7u64;
-        let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let u = [0, 1, 2].map(|a| (0..g.face_count(a)).map(|_| rnd()).collect::<Vec<f64>>());
-        let eps: Vec<f64> = (0..g.cell_count()).map(|_| 0.6 + 0.3 * rnd()).collect();
+        let (u, eps, _) = random_fields(&g, 7);
         let f = Fields {
             grid: &g,
             u: &u,
@@ -1368,13 +1375,7 @@ mod tests {
         };
         b[5] = Boundary::PressureOutlet { pressure: 0.0 };
         let g = Grid::new([7, 6, 9], 1e-3, [0.0; 3], b).unwrap();
-        let mut s = 11u64;
-        let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let u = [0, 1, 2].map(|a| (0..g.face_count(a)).map(|_| rnd()).collect::<Vec<f64>>());
-        let eps: Vec<f64> = (0..g.cell_count()).map(|_| 0.6 + 0.3 * rnd()).collect();
+        let (u, eps, mut rnd) = random_fields(&g, 11);
         let f = Fields {
             grid: &g,
             u: &u,
