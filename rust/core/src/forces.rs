@@ -60,6 +60,18 @@ pub struct ContactInputs {
 }
 
 impl ContactInputs {
+    /// The three rows of a particle at x \[m\] of radius r \[m\] with predicted velocities
+    /// v* \[m/s\] and ω* \[rad/s\]: (x, r), (v*, 0), (r ω*, 0).
+    #[inline(always)]
+    pub fn rows_of(x: Vec3, r: f64, v: Vec3, w: Vec3) -> [f64x4; 3] {
+        let spin = w * r;
+        [
+            f64x4::new([x.x, x.y, x.z, r]),
+            f64x4::new([v.x, v.y, v.z, 0.0]),
+            f64x4::new([spin.x, spin.y, spin.z, 0.0]),
+        ]
+    }
+
     /// Predicted v* of slot `i` \[m/s\].
     #[inline(always)]
     pub fn velocity_of(&self, i: usize) -> Vec3 {
@@ -107,10 +119,7 @@ impl ContactInputs {
             .for_each(|(c, ((xr, v), s))| {
                 for k in 0..xr.len() {
                     let i = c * CHUNK + k;
-                    let (xi, vi, wi) = (x[i], velocity[i], angular_velocity[i] * r[i]);
-                    xr[k] = f64x4::new([xi.x, xi.y, xi.z, r[i]]);
-                    v[k] = f64x4::new([vi.x, vi.y, vi.z, 0.0]);
-                    s[k] = f64x4::new([wi.x, wi.y, wi.z, 0.0]);
+                    [xr[k], v[k], s[k]] = Self::rows_of(x[i], r[i], velocity[i], angular_velocity[i]);
                 }
             });
     }
@@ -180,7 +189,6 @@ pub fn pair_damping(particles: &Particles, neighbors: &NeighborList, laws: &Pair
 /// particle, so pairs farther apart than Δt · `max_speed` skip that test. `at_start`: the
 /// evaluation at t = 0, whose window is the first half step only
 /// ([`dashpot_window_weight_at_start`]).
-#[allow(clippy::too_many_arguments)]
 pub fn pair_forces(
     particles: &Particles,
     neighbors: &mut NeighborList,

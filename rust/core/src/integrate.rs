@@ -16,7 +16,6 @@ use crate::forces::ContactInputs;
 use crate::neighbor::CHUNK;
 use crate::Vec3;
 use rayon::prelude::*;
-use wide::f64x4;
 
 /// The arrays the first half kick and the drift touch.
 pub struct KickDrift<'a> {
@@ -97,10 +96,7 @@ pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> DriftBounds {
                 x[k] += v[k] * time_step;
                 let pv = v[k] + dv;
                 let pw = w[k] + dw;
-                let (ri, spin) = (a.radius[i], pw * a.radius[i]);
-                xr_row[k] = f64x4::new([x[k].x, x[k].y, x[k].z, ri]);
-                v_row[k] = f64x4::new([pv.x, pv.y, pv.z, 0.0]);
-                s_row[k] = f64x4::new([spin.x, spin.y, spin.z, 0.0]);
+                [xr_row[k], v_row[k], s_row[k]] = ContactInputs::rows_of(x[k], a.radius[i], pv, pw);
                 let d2 = (x[k] - a.position_at_build[i]).norm_squared();
                 bounds.max_displacement_squared = bounds.max_displacement_squared.max(d2);
                 let speed2 = pv.norm_squared();

@@ -718,10 +718,11 @@ impl Simulation {
     /// in a step (energy running away: contacts are no longer resolved).
     fn runaway(&self) -> DemError {
         let rows = &self.workspace.pairs.inputs;
-        let v: Vec<Vec3> = (0..rows.velocity.len()).map(|i| rows.velocity_of(i)).collect();
-        let slot = (0..v.len())
-            .max_by(|&a, &b| v[a].norm_squared().total_cmp(&v[b].norm_squared()))
+        let speed2 = |i: usize| rows.velocity_of(i).norm_squared();
+        let slot = (0..rows.velocity.len())
+            .max_by(|&a, &b| speed2(a).total_cmp(&speed2(b)))
             .unwrap_or(0);
+        let v = |i: usize| rows.velocity_of(i);
         let p = &self.particles;
         DemError::Unstable {
             step: self.steps + 1,
@@ -729,8 +730,8 @@ impl Simulation {
             detail: format!(
                 "particle id {}: runaway speed {:.3e} m/s crosses {:.2} of the smallest radius per step (limit 0.5; kinetic energy running away, or a time step far too large for the speeds); position {:?}",
                 p.id[slot],
-                v[slot].norm(),
-                v[slot].norm() / (2.0 * self.runaway_speed),
+                v(slot).norm(),
+                v(slot).norm() / (2.0 * self.runaway_speed),
                 p.position[slot].as_slice(),
             ),
         }
