@@ -2,7 +2,7 @@
 
 Seed powder (d = 250 µm, ρ = 1500 kg/m³) poured into a square column of plane walls; the gas
 fills the column on a grid of 0.5 mm cells (2 d), enters through the floor at a superficial
-`--velocity` (default 0.15 m/s, about 5 U_mf) and leaves at ambient pressure on top. Once the
+`--velocity` (default 0.062 m/s, 2 U_mf) and leaves at ambient pressure on top. Once the
 bed is fluidised its pressure drop carries its net weight: Δp = N V (ρ_s − ρ_f) g / A. The run
 prints that balance and the summary (models, gas steps, time per stage), and writes the run as
 an XDMF/HDF5 series, a plot of the pressure drop against time beside the net weight per area,
@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--particles", type=int, default=2000)
     parser.add_argument(
-        "--velocity", type=float, default=0.15, help="superficial air velocity [m/s]"
+        "--velocity", type=float, default=0.062, help="superficial air velocity [m/s]"
     )
     parser.add_argument("--time", type=float, default=0.15, help="simulated time [s]")
     parser.add_argument("--threads", type=int, default=None)

@@ -15,7 +15,7 @@ case                knob                          error against
 normal_impact       DEM step Δt / t_c             e = 0.9 (D1, pair)
 oblique_impact      DEM step Δt / t_c             v_t' = v_t − μ (1+e) v_n (D6, 75° from normal)
 ergun_bed           pressure tolerance            β U/ε² at the code's ε (C1 consistency)
-fluidised_plateau   gas step (DEM steps per gas)  net weight per area (C2, 5 U_mf)
+fluidised_plateau   gas step (DEM steps per gas)  net weight per area (C2, 2 U_mf)
 terminal_settling   cell size / d, two-way        1.3395 m/s, Schiller–Naumann (C4)
 poiseuille          cells across the channel      G y (H − y)/(2 μ) (F1, grid walls)
 cavity              cells across the cavity       Ghia et al. 1982, Re = 100 (F3)
@@ -155,9 +155,9 @@ def ergun_bed(tolerance: float) -> float:
 
 
 def fluidised_plateau(gas_step: float, particles: int = 2000) -> float:
-    """C2: seed particles in a 2 × 2 mm walled column of 0.5 mm cells, air at 0.15 m/s
-    (5 U_mf) through the floor; relative error of the bed pressure drop, averaged over
-    0.05 s after 0.1 s, against the net weight per area N V (ρ_s − ρ_f) g / A."""
+    """C2: seed particles in a 2 × 2 mm walled column of 0.5 mm cells, air at a superficial
+    0.062 m/s (2 U_mf) through the floor; relative error of the bed pressure drop, averaged
+    over 0.1 s after 0.1 s, against the net weight per area N V (ρ_s − ρ_f) g / A."""
     d, side, h = 2 * R_SEED, 2e-3, 0.5e-3
     per_row = 6
     spacing = side / per_row
@@ -171,14 +171,14 @@ def fluidised_plateau(gas_step: float, particles: int = 2000) -> float:
     air = gas.Gas(
         cells=(4, 4, nz),
         cell_size=h,
-        boundaries={"z-": gas.Inlet((0, 0, 0.15)), "z+": gas.Outlet(0.0)},
+        boundaries={"z-": gas.Inlet((0, 0, 0.062)), "z+": gas.Outlet(0.0)},
         max_step=gas_step,
     )
     sim = Simulation(x, np.full(particles, R_SEED), walls=box_walls(side, side), gas=air)
     sim.run_until(0.1)
     drops = []
-    for m in range(1, 26):
-        sim.run_until(0.1 + m * 0.002)
+    for m in range(1, 101):
+        sim.run_until(0.1 + m * 0.001)
         f = sim.gas_fields()
         assert f is not None
         p = f["pressure"].mean(axis=(0, 1))

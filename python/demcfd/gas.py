@@ -74,7 +74,9 @@ class FreeSlip:
 
 @dataclass(frozen=True)
 class Inlet:
-    """A prescribed gas velocity [m/s] (interstitial: the superficial inflow is ε times it)."""
+    """A prescribed inflow [m/s]: the normal component is the superficial velocity U (volume
+    flux per unit area, what a fluidisation experiment sets; the gas at the face moves at U / ε,
+    ε of the cell next to the face), the tangential components the gas velocity along the face."""
 
     velocity: Sequence[float]
 

@@ -116,16 +116,15 @@ fn cells_smaller_than_the_radius_are_refused() {
 /// C2: above minimum fluidisation the bed's pressure drop equals its net weight per area,
 /// N V_s (ρ_s − ρ_f) g / A — the model-A consistency check (missing −V∇p on the particles
 /// would make it ~1/ε too high). 2,000 seed particles in a 2 × 2 mm column (walls for both
-/// phases), air at 0.15 m/s ≈ 5 U_mf (U_mf = 0.031 m/s) through the floor; Δp averaged over
-/// 0.1 s after 0.1 s (the bed bubbles: a 0.05 s mean scatters by ±2 %, a 0.1 s mean by well
-/// under 1 %, 0.15 s gave +0.03 %). At 2 U_mf this narrow column (8 diameters) does not fluidise: the
-/// looser packing along its walls (ε 0.48 against 0.37 in the core) lets the air bypass, Δp
-/// stays at half the weight and the walls hold the rest.
+/// phases), air at a superficial 0.062 m/s = 2 U_mf (U_mf = 0.031 m/s) through the floor; Δp
+/// averaged over 0.1 s after 0.1 s (the bed bubbles: 25 ms means scatter by ±2.3 %).
+/// 2026-12-13: +0.70 %, the bed top at 7.6 mm. At 5 U_mf this narrow column slugs and is still
+/// expanding at 0.2 s (top 12.4 → 16.3 mm; 25 ms means scatter by ±13 %).
 #[test]
 fn c2_fluidised_bed_carries_its_weight() {
     let (n, nz, h) = (4usize, 48usize, 0.5e-3);
     let side = n as f64 * h;
-    let u_in = 0.15;
+    let u_in = 0.062;
     let b = [
         Boundary::wall(),
         Boundary::wall(),

@@ -213,6 +213,36 @@ fn c1_uniform_bed_gives_ergun_exactly() {
     }
 }
 
+/// An inlet prescribes the superficial velocity: with the uniform lattice bed resting on the
+/// inlet (ε ≈ 0.48 in the first cell layer), every cell plane carries U A (to the projection's
+/// tolerance) and −dp/dz in the bed is Ergun's at U, not at ε U.
+#[test]
+fn inlet_prescribes_superficial_velocity_at_a_bed() {
+    let d = 250e-6;
+    let (n, nz, u_in) = (4usize, 32usize, 0.01);
+    let (x, r) = lattice_bed(n, d);
+    let x: Vec<Vec3> = x.into_iter().map(|p| p - Vec3::new(0.0, 0.0, 16.0 * d)).collect();
+    let mut gas = column(n, nz, u_in);
+    run_fixed(&mut gas, &x, &r, 1e-4, 3);
+    let area = (n as f64 * 0.5e-3).powi(2);
+    for k in [0, 1, 8, 16, 24, nz] {
+        let q: f64 = gas.face_flux(2, k).unwrap().iter().sum();
+        assert!(
+            (q / (u_in * area) - 1.0).abs() < 1e-9,
+            "plane {k}: {q} against {}",
+            u_in * area
+        );
+    }
+    let (grad, eps) = bed_gradient(&gas, 2, 12);
+    let exact = beta_ergun(eps, u_in / eps, d, 1.0, 1.8e-5) * u_in / (eps * eps);
+    println!(
+        "bed on the inlet: ε = {eps:.5} (first layer {:.5}), −dp/dz = {grad:.3} Pa/m, Ergun {exact:.3}",
+        gas.void_fraction[0]
+    );
+    assert!(eps < 0.6 && gas.void_fraction[0] < 0.6);
+    assert!((grad / exact - 1.0).abs() < 1e-6, "{grad} vs {exact}");
+}
+
 /// A random packing of 8,538 seed particles, 4 × 4 mm across and 7.4 mm deep (solid fraction
 /// 0.60 in its core): the central column of the settled 50,000-particle bed of
 /// `benchmarks/dem_packed_bed.py`, stored as f32 (x, y, z) \[m\] in tests/data.

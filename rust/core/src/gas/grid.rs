@@ -18,9 +18,12 @@ pub enum Boundary {
     },
     /// Free slip: no normal flow, no shear.
     FreeSlip,
-    /// Prescribed gas velocity \[m/s\] (superficial inflow is ε times it at the face).
+    /// Prescribed inflow: the normal component is the superficial velocity U_n \[m/s\] (volume
+    /// flux per unit area, what a fluidisation experiment sets; the gas at the face moves at
+    /// U_n / ε, ε of the cell next to it); the tangential components are the gas velocity along
+    /// the face.
     VelocityInlet {
-        /// Interstitial gas velocity at the face \[m/s\].
+        /// Superficial normal, interstitial tangential gas velocity \[m/s\].
         velocity: Vec3,
     },
     /// Prescribed pressure p \[Pa\]; the flow leaves (or enters) freely, zero normal gradient.

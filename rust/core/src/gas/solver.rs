@@ -213,7 +213,7 @@ impl GasSolver {
         }
         let velocity = [0, 1, 2].map(|a| {
             let mut u = vec![0.0; g.face_count(a)];
-            set_boundary_velocities(g, a, &mut u);
+            set_boundary_velocities(g, a, &vec![1.0; n], &mut u);
             u
         });
         Ok(GasSolver {
@@ -333,6 +333,9 @@ impl GasSolver {
         let (eps_new, open_new) = self.compute_void_fraction(particles);
         let eps_old = std::mem::replace(&mut self.void_fraction, eps_new);
         self.open_void_fraction = open_new;
+        for a in 0..3 {
+            set_boundary_velocities(&g, a, &self.void_fraction, &mut self.velocity[a]);
+        }
         self.timers.void_fraction += t0.elapsed();
 
         // Drag coefficient of each particle, K_p = β V_p/(1 − ε_p) [kg/s], from the slip at the
@@ -829,24 +832,30 @@ fn face_eps_of(eps: &[f64], lo: Option<usize>, hi: Option<usize>) -> f64 {
     }
 }
 
-/// Prescribed velocities on box faces that fix them (walls, free slip: 0; inlets: U·n̂).
-fn set_boundary_velocities(g: &Grid, a: usize, u: &mut [f64]) {
-    let dims = g.face_dims(a);
+/// Prescribed normal velocities on the box faces normal to `a` that fix them: 0 on walls and
+/// free-slip faces; on an inlet the prescribed superficial velocity U_n [m/s] (volume flux per
+/// unit area) carried by the gas at u_n = U_n / ε, with ε [-] the void fraction of the cell next
+/// to the face, so that the inflow ε u_n h² is U_n h² however the bed next to the inlet packs.
+fn set_boundary_velocities(g: &Grid, a: usize, eps: &[f64], u: &mut [f64]) {
+    let (b, c) = ((a + 1) % 3, (a + 2) % 3);
     for side in 0..2 {
-        let b = g.boundaries[2 * a + side];
-        let value = match b {
-            Boundary::VelocityInlet { velocity } => velocity[a],
-            Boundary::Wall { .. } | Boundary::FreeSlip => 0.0,
+        let value = match g.boundaries[2 * a + side] {
+            Boundary::VelocityInlet { velocity } => Some(velocity[a]),
+            Boundary::Wall { .. } | Boundary::FreeSlip => None,
             _ => continue,
         };
-        let plane = if side == 0 { 0 } else { g.cells[a] };
-        for k in 0..dims[2] {
-            for j in 0..dims[1] {
-                for i in 0..dims[0] {
-                    if [i, j, k][a] == plane {
-                        u[g.face(a, i, j, k)] = value;
-                    }
-                }
+        let (plane, next_cell) = if side == 0 {
+            (0, 0)
+        } else {
+            (g.cells[a], g.cells[a] - 1)
+        };
+        for m in 0..g.cells[c] {
+            for l in 0..g.cells[b] {
+                let mut idx = [0; 3];
+                (idx[a], idx[b], idx[c]) = (next_cell, l, m);
+                let cell = g.cell(idx[0], idx[1], idx[2]);
+                idx[a] = plane;
+                u[g.face(a, idx[0], idx[1], idx[2])] = value.map_or(0.0, |v| v / eps[cell]);
             }
         }
     }
