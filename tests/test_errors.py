@@ -37,6 +37,15 @@ GOOD = np.array([[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0]])
         ({"max_initial_overlap": 2.0}, "max_initial_overlap", "[0.0, 1.0]"),
         ({"threads": 0}, "threads", ">= 1"),
         ({"material_index": [0, 5]}, "material_index", "0..0"),
+        ({"periodic": "x"}, "periodic", "'x', 'y', 'z'"),
+        ({"periodic": ("x", "w")}, "periodic", "'x', 'y', 'z'"),
+        ({"periodic": ("x", "x")}, "periodic", "twice"),
+        ({"periodic": ("y",)}, "periodic", "domain"),
+        (
+            {"periodic": ("x",), "domain": ((-0.2e-3, -1e-3, -1e-3), (0.4e-3, 1e-3, 1e-3))},
+            "periodic",
+            "at least 3 (2 r_max + skin)",
+        ),
     ],
 )
 def test_bad_simulation_input_names_field(kwargs: dict, field: str, allowed: str) -> None:

@@ -55,3 +55,31 @@ def test_isolated_cloud_keeps_its_momentum(seed: int, restitution: float, fricti
     p1 = np.array(sim.diagnostics().momentum)
     scale = np.sum(sim.masses[:, None] * np.abs(vel))
     assert np.linalg.norm(p1 - p0) < 1e-13 * scale
+
+
+def test_periodic_box_lets_particles_through_and_keeps_momentum() -> None:
+    """A cloud drifting at 0.5 m/s through a box periodic along x and y, open along z (its z
+    faces far away; no gravity): after crossing the x faces twice nothing is lost, every centre
+    is within skin/2 of the box, and the momentum is kept to round-off."""
+    side = 3e-3
+    rng = np.random.default_rng(4)
+    grid = np.stack(np.meshgrid(*[np.arange(8)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    x = (grid + 0.5) * side / 8 + rng.uniform(-0.03, 0.03, grid.shape) * side / 8
+    v = np.column_stack([0.5 + rng.uniform(-0.2, 0.2, len(x)), np.zeros((len(x), 2))])
+    sim = demcfd.Simulation(
+        x,
+        np.full(len(x), R),
+        velocities=v,
+        gravity=(0, 0, 0),
+        domain=((0, 0, -1.0), (side, side, 1.0)),
+        periodic=("x", "y"),
+    )
+    assert sim.periodic == ("x", "y")
+    p0 = v.sum(axis=0)
+    sim.run_until(2 * side / 0.5)
+    assert sim.particle_count == len(x)
+    pos = sim.positions
+    slack = 0.1 * R + 1e-12  # skin/2 with the default skin of 0.1 d
+    assert pos[:, :2].min() > -slack and pos[:, :2].max() < side + slack
+    drift = np.abs(sim.velocities.sum(axis=0) - p0).max() / np.abs(p0).sum()
+    assert drift < 1e-14, drift

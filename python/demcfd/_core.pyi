@@ -35,6 +35,7 @@ class DemSystem:
         gas: tuple[Any, ...] | None = None,
         max_gas_step: float = 1e-4,
         domain: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None,
+        periodic: tuple[bool, bool, bool] = ...,
     ) -> DemSystem: ...
     def step(self, steps: int) -> None:
         """Advance ``steps`` time steps with the GIL released (Ctrl-C checked ~every 0.1 s)."""

@@ -83,6 +83,11 @@ class Simulation:
             :meth:`lost_particles`); the count and mass lost are in the diagnostics and the
             summary. Default: the gas box with a gas (a particle outside the grid has no cell
             to couple to), unbounded without.
+        periodic: the axes (``"x"``, ``"y"``, ``"z"``) along which the domain repeats: a
+            particle leaving it at one face re-enters at the other, and particles touch
+            across the faces (nearest image). Needs a domain (or a gas box) at least three
+            neighbour cells, 3 (2 r_max + skin), long along each, and a gas periodic along the
+            same axes. Positions read back lie within skin/2 of the box along those axes.
 
     Particles keep the order they were given in: every array read back is in that order.
     Once particles have left the domain the arrays hold the remaining ones, still in that
@@ -109,6 +114,7 @@ class Simulation:
         threads: int | None = None,
         gas: Gas | None = None,
         domain: tuple[Sequence[float], Sequence[float]] | None = None,
+        periodic: Sequence[str] = (),
     ) -> None:
         pos = as_float_array("positions", positions, (None, 3))
         n = pos.shape[0]
@@ -199,6 +205,14 @@ class Simulation:
                     f"invalid domain: lower {box[0]}, upper {box[1]} "
                     "(allowed: lower < upper on every axis)"
                 )
+        if isinstance(periodic, str) or any(a not in ("x", "y", "z") for a in periodic):
+            raise InputError(
+                f"invalid periodic: {periodic!r} (allowed: a sequence of 'x', 'y', 'z')"
+            )
+        if len(set(periodic)) != len(periodic):
+            raise InputError(f"invalid periodic: {periodic!r} names an axis twice")
+        periodic_axes = ("x" in periodic, "y" in periodic, "z" in periodic)
+        self._periodic = tuple(a for a in ("x", "y", "z") if a in periodic)
         if gas is not None and not isinstance(gas, Gas):
             raise InputError(f"invalid gas: {type(gas).__name__} is not a demcfd.gas.Gas")
         self._gas = gas
@@ -222,6 +236,7 @@ class Simulation:
             gas=None if gas is None else gas._spec(),
             max_gas_step=1e-4 if gas is None else gas.max_step,
             domain=box,
+            periodic=periodic_axes,
         )
 
     # --- stepping -----------------------------------------------------------------------
@@ -311,6 +326,11 @@ class Simulation:
     def domain(self) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
         """``(lower, upper)`` of the box bounding the particle centres [m], or None."""
         return self._core.domain
+
+    @property
+    def periodic(self) -> tuple[str, ...]:
+        """The axes along which the domain is periodic."""
+        return self._periodic
 
     def lost_particles(self) -> dict[str, Any]:
         """The particles removed because they left the domain, in removal order: arrays

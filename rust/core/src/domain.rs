@@ -9,6 +9,7 @@
 //! A scene with a gas is bounded by the gas box unless it names a domain (a particle outside
 //! the grid has no cell to exchange volume and drag with); a scene without gas and without a
 //! domain removes nothing. A run from which every particle has left stops with an error.
+//! Along a periodic axis nothing leaves: the particle re-enters at the opposite face.
 
 use crate::error::{DemError, Result};
 use crate::Vec3;
@@ -20,6 +21,8 @@ pub struct Domain {
     pub lower: Vec3,
     /// Upper corner \[m\].
     pub upper: Vec3,
+    /// Axes along which the box is periodic (nothing leaves along them).
+    pub periodic: [bool; 3],
 }
 
 impl Domain {
@@ -37,12 +40,14 @@ impl Domain {
         Ok(Domain {
             lower: Vec3::from(lower),
             upper: Vec3::from(upper),
+            periodic: [false; 3],
         })
     }
 
-    /// Whether the point `x` \[m\] lies in the box (faces included).
+    /// Whether the point `x` \[m\] lies in the box (faces included) along every axis that is
+    /// not periodic.
     pub fn contains(&self, x: &Vec3) -> bool {
-        (0..3).all(|a| x[a] >= self.lower[a] && x[a] <= self.upper[a])
+        (0..3).all(|a| self.periodic[a] || (x[a] >= self.lower[a] && x[a] <= self.upper[a]))
     }
 
     /// Whether the box `lower..upper` \[m\] lies wholly in the domain.
@@ -79,6 +84,11 @@ mod tests {
         assert!(!d.contains(&Vec3::new(0.5, 2.0 + 1e-12, 1.5)));
         assert!(d.contains_box(&Vec3::new(0.1, 0.1, 0.1), &Vec3::new(1.0, 1.0, 1.0)));
         assert!(!d.contains_box(&Vec3::new(-0.1, 0.1, 0.1), &Vec3::new(1.0, 1.0, 1.0)));
+        let open_x = Domain {
+            periodic: [true, false, false],
+            ..d
+        };
+        assert!(open_x.contains(&Vec3::new(-0.1, 1.0, 1.0)) && !open_x.contains(&Vec3::new(0.5, -0.1, 1.0)));
         for (lo, hi) in [([0.0; 3], [1.0, 0.0, 1.0]), ([f64::NAN, 0.0, 0.0], [1.0; 3])] {
             let e = Domain::new(lo, hi).unwrap_err().to_string();
             assert!(e.contains("domain") && e.contains("lower < upper"), "{e}");

@@ -72,6 +72,14 @@ impl ContactInputs {
         ]
     }
 
+    /// Moves the position row of slot `i` to `x` \[m\] (radius `r` \[m\]), as a periodic wrap
+    /// moves the particle; nothing to do before the rows are first filled.
+    pub fn set_position(&mut self, i: usize, x: Vec3, r: f64) {
+        if let Some(row) = self.position_radius.get_mut(i) {
+            *row = f64x4::new([x.x, x.y, x.z, r]);
+        }
+    }
+
     /// Predicted v* of slot `i` \[m/s\].
     #[inline(always)]
     pub fn velocity_of(&self, i: usize) -> Vec3 {
@@ -214,6 +222,8 @@ pub fn pair_forces(
         inputs: &buffers.inputs,
         start: &neighbors.pair_start,
         partner: &neighbors.pair_partner,
+        images: &neighbors.pair_image,
+        shift_rows: neighbors.periodicity.shift_rows().map(f64x4::new),
         laws,
         single_law: buffers.single_law.as_ref().map(LawLanes::from),
         time_step,
@@ -236,7 +246,11 @@ pub fn pair_forces(
                 out,
                 sums,
             };
-            pair_block(&chunk, damping, block)
+            if chunk.images.is_empty() {
+                pair_block::<false>(&chunk, damping, block)
+            } else {
+                pair_block::<true>(&chunk, damping, block)
+            }
         });
 }
 
@@ -246,6 +260,10 @@ struct PairChunkInputs<'a> {
     inputs: &'a ContactInputs,
     start: &'a [u32],
     partner: &'a [u32],
+    /// Image code of each pair's partner (periodic domains; see [`NeighborList::pair_image`]).
+    images: &'a [u8],
+    /// The partner's shift (x, y, z, 0) \[m\] by image code.
+    shift_rows: [f64x4; 27],
     laws: &'a PairTable,
     single_law: Option<LawLanes<f64>>,
     time_step: f64,
@@ -264,8 +282,9 @@ const BATCH: usize = 64;
 /// A first pass tests distances (scalar, cheap) and erases pairs that are out of reach; pairs
 /// within reach are collected and evaluated four at a time by the lane kernel
 /// ([`spring_dashpot`]), which gives each pair the same bits as a one-at-a-time evaluation.
+/// `PERIODIC`: the partners act from their images (x_j + s L, see [`Periodicity`]).
 #[inline(never)]
-fn pair_block(a: &PairChunkInputs<'_>, damping: &[f64], mut block: BlockOutput<'_>) {
+fn pair_block<const PERIODIC: bool>(a: &PairChunkInputs<'_>, damping: &[f64], mut block: BlockOutput<'_>) {
     let xr = &a.inputs.position_radius;
     let first = block.first;
     let offset = a.start[first] as usize;
@@ -283,7 +302,11 @@ fn pair_block(a: &PairChunkInputs<'_>, damping: &[f64], mut block: BlockOutput<'
         let end = a.start[i + 1] as usize - offset;
         while q < end {
             let j = a.partner[q + offset] as usize;
-            let [xj, yj, zj, rj] = xr[j].to_array();
+            let [xj, yj, zj, rj] = if PERIODIC {
+                (xr[j] + a.shift_rows[a.images[q + offset] as usize]).to_array()
+            } else {
+                xr[j].to_array()
+            };
             let reach = ri + rj + a.window;
             let (dx, dy, dz) = (xi - xj, yi - yj, zi - zj);
             let within = dx * dx + dy * dy + dz * dz < reach * reach;
@@ -292,7 +315,7 @@ fn pair_block(a: &PairChunkInputs<'_>, damping: &[f64], mut block: BlockOutput<'
             len += usize::from(within);
             far_len += usize::from(!within);
             if len == BATCH {
-                contact_batch(a, &batch[..len], damping, &mut block);
+                contact_batch::<PERIODIC>(a, &batch[..len], damping, &mut block);
                 len = 0;
             }
             if far_len == BATCH {
@@ -302,7 +325,7 @@ fn pair_block(a: &PairChunkInputs<'_>, damping: &[f64], mut block: BlockOutput<'
             q += 1;
         }
     }
-    contact_batch(a, &batch[..len], damping, &mut block);
+    contact_batch::<PERIODIC>(a, &batch[..len], damping, &mut block);
     block.out_of_reach(&far[..far_len]);
 }
 
@@ -361,7 +384,12 @@ impl BlockOutput<'_> {
 /// within this chunk's slices; they are checked in debug builds and read unchecked here (the
 /// loads of this loop are a third of its instructions otherwise).
 #[inline(always)]
-fn contact_batch(a: &PairChunkInputs<'_>, batch: &[(u32, u32, u32)], damping: &[f64], block: &mut BlockOutput<'_>) {
+fn contact_batch<const PERIODIC: bool>(
+    a: &PairChunkInputs<'_>,
+    batch: &[(u32, u32, u32)],
+    damping: &[f64],
+    block: &mut BlockOutput<'_>,
+) {
     let mat = &a.particles.material[..];
     let ContactInputs {
         position_radius: xr,
@@ -372,6 +400,8 @@ fn contact_batch(a: &PairChunkInputs<'_>, batch: &[(u32, u32, u32)], damping: &[
     debug_assert!(mat.len() == n && pv.len() == n && ps.len() == n);
     let dt = f64x4::splat(a.time_step);
     let zero = f64x4::splat(0.0);
+    let a_shift = &a.shift_rows;
+    let pair_offset = a.start[block.first] as usize;
     // Lane 3 of a separation row: the sum of the radii, the other lanes the difference.
     let radius_lane = f64x4::new([0.0, 0.0, 0.0, 1.0]).simd_gt(zero);
     let single_law = a.single_law.map(|l| LawLanes {
@@ -390,16 +420,24 @@ fn contact_batch(a: &PairChunkInputs<'_>, batch: &[(u32, u32, u32)], damping: &[
         // guaranteed in range by the neighbour-list build; hist, out and damping share length.
         let (sep, radius_sum, dv, spin, h0, eta0, law) = unsafe {
             // Rows of the four contacts transposed into (x, y, z, w) lanes.
-            let rows = |f: &dyn Fn(usize, usize) -> f64x4| {
-                let [x, y, z, w] = transpose(idx.map(|(i, j, _)| f(i, j)));
+            let rows = |f: &dyn Fn(usize, usize, usize) -> f64x4| {
+                let [x, y, z, w] = transpose(std::array::from_fn(|l| f(l, idx[l].0, idx[l].1)));
                 (V3 { x, y, z }, w)
             };
-            let (sep, radius_sum) = rows(&|i, j| {
-                let (a, b) = (*xr.get_unchecked(i), *xr.get_unchecked(j));
+            let images: [usize; 4] = if PERIODIC {
+                idx.map(|(_, _, k)| *a.images.get_unchecked(pair_offset + k) as usize)
+            } else {
+                [0; 4]
+            };
+            let (sep, radius_sum) = rows(&|l, i, j| {
+                let (a, mut b) = (*xr.get_unchecked(i), *xr.get_unchecked(j));
+                if PERIODIC {
+                    b += *a_shift.get_unchecked(images[l]);
+                }
                 radius_lane.select(a + b, a - b)
             });
-            let (dv, _) = rows(&|i, j| *pv.get_unchecked(i) - *pv.get_unchecked(j));
-            let (spin, _) = rows(&|i, j| *ps.get_unchecked(i) + *ps.get_unchecked(j));
+            let (dv, _) = rows(&|_, i, j| *pv.get_unchecked(i) - *pv.get_unchecked(j));
+            let (spin, _) = rows(&|_, i, j| *ps.get_unchecked(i) + *ps.get_unchecked(j));
             let h0 = pack(idx.map(|(_, _, k)| *block.hist.get_unchecked(k)));
             let eta0 = f64x4::new(idx.map(|(_, _, k)| *damping.get_unchecked(k)));
             let law = single_law.unwrap_or_else(|| {

@@ -3,6 +3,11 @@
 //! particle closer than r + skin to a wall. Both are rebuilt when a particle has moved more
 //! than skin/2 since the last build (then no pair can have closed the skin).
 //!
+//! Periodic axes ([`Periodicity`]): the cell grid spans the periodic box exactly and wraps,
+//! and a pair that meets across a periodic face keeps the image code of its partner
+//! (`pair_image`): the partner acts from x_j + s L, s ∈ {−1, 0, 1} per axis. Between rebuilds a
+//! particle may drift up to skin/2 past a periodic face; the rebuild wraps it back.
+//!
 //! Contact histories live in the lists, one per pair and per particle–wall entry, and are
 //! carried across rebuilds and re-sorts through the stable slot permutation.
 //!
@@ -29,12 +34,91 @@ pub fn block_size(n: usize) -> usize {
     n.div_ceil(CHUNK).div_ceil(16).max(1) * CHUNK
 }
 
-/// A uniform cell grid over the particles' bounding box, with its axes ordered from the
-/// longest (slowest index) to the shortest (fastest index).
+/// The image code of a partner that acts from where it is (no periodic shift).
+pub const NO_IMAGE: u8 = 13;
+
+/// The periodic axes of the particle domain. Along a periodic axis the box
+/// `lower..lower + length` repeats: a particle that leaves it at one face re-enters at the
+/// other, and two particles interact through the nearest image (minimum image convention).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Periodicity {
+    /// Whether each axis is periodic.
+    pub axes: [bool; 3],
+    /// Lower face of the box along each axis \[m\].
+    pub lower: Vec3,
+    /// Length of the box along each axis \[m\].
+    pub length: Vec3,
+}
+
+impl Periodicity {
+    /// Whether any axis is periodic.
+    pub fn any(&self) -> bool {
+        self.axes.iter().any(|&a| a)
+    }
+
+    /// The shift s L \[m\] of image code `code` = Σ_k (s_k + 1) 3^k, s_k ∈ {−1, 0, 1}:
+    /// the partner acts from x_j + s L.
+    #[inline(always)]
+    pub fn shift(&self, code: u8) -> Vec3 {
+        let mut c = code as i32;
+        let mut s = Vec3::zeros();
+        for k in 0..3 {
+            s[k] = ((c % 3) - 1) as f64 * self.length[k];
+            c /= 3;
+        }
+        s
+    }
+
+    /// The 27 shifts as (x, y, z, 0) rows, by image code.
+    pub fn shift_rows(&self) -> [[f64; 4]; 27] {
+        std::array::from_fn(|c| {
+            let s = self.shift(c as u8);
+            [s.x, s.y, s.z, 0.0]
+        })
+    }
+
+    /// The code of the image of `xj` nearest to `xi` \[m\].
+    pub fn nearest_image(&self, xi: &Vec3, xj: &Vec3) -> u8 {
+        let mut code = 0;
+        for k in (0..3).rev() {
+            let s = if self.axes[k] {
+                ((xi[k] - xj[k]) / self.length[k]).round().clamp(-1.0, 1.0) as i32
+            } else {
+                0
+            };
+            code = 3 * code + (s + 1) as u8;
+        }
+        code
+    }
+
+    /// Moves `x` \[m\] back into the box along each periodic axis it has left (by at most one
+    /// length); returns whether it moved. Points inside are left as they are, bit for bit.
+    #[inline]
+    pub fn wrap(&self, x: &mut Vec3) -> bool {
+        let mut moved = false;
+        for k in 0..3 {
+            if self.axes[k] {
+                if x[k] < self.lower[k] {
+                    x[k] += self.length[k];
+                    moved = true;
+                } else if x[k] >= self.lower[k] + self.length[k] {
+                    x[k] -= self.length[k];
+                    moved = true;
+                }
+            }
+        }
+        moved
+    }
+}
+
+/// A uniform cell grid over the particles' bounding box (over the box along periodic axes,
+/// where it wraps), with its axes ordered from the longest (slowest index) to the shortest
+/// (fastest index).
 #[derive(Debug, Clone, Default)]
 pub struct CellGrid {
     origin: Vec3,
-    inverse_cell_size: f64,
+    /// 1 / cell size along each coordinate axis \[1/m\].
+    inverse_cell_size: [f64; 3],
     /// Cell counts along the permuted axes (slow, middle, fast).
     dims: [usize; 3],
     /// Which coordinate each permuted axis is.
@@ -49,7 +133,7 @@ impl CellGrid {
         let mut c = [0usize; 3];
         for k in 0..3 {
             let a = self.axes[k];
-            let f = ((x[a] - self.origin[a]) * self.inverse_cell_size).floor();
+            let f = ((x[a] - self.origin[a]) * self.inverse_cell_size[a]).floor();
             c[k] = (f.max(0.0) as usize).min(self.dims[k] - 1);
         }
         c
@@ -75,6 +159,10 @@ pub struct NeighborList {
     pub pair_start: Vec<u32>,
     /// Partner slot j > i of each pair.
     pub pair_partner: Vec<u32>,
+    /// Image code of each pair's partner ([`Periodicity::shift`]); empty without periodic axes.
+    pub pair_image: Vec<u8>,
+    /// The periodic axes of the domain.
+    pub periodicity: Periodicity,
     /// Tangential history δ_t of each pair, from the first slot's side \[m\].
     pub pair_history: Vec<Vec3>,
     /// Pairs of earlier blocks ([`block_size`]) in which slot j is the partner:
@@ -114,7 +202,7 @@ pub const WALL_CHUNK: usize = 256;
 
 /// Lists of one chunk of particles, built in parallel and then concatenated in order:
 /// (pair counts, partners, pair histories, wall counts, wall indices, wall histories).
-type ChunkLists = (Vec<u32>, Vec<u32>, Vec<Vec3>, Vec<u32>, Vec<u16>, Vec<Vec3>);
+type ChunkLists = (Vec<u32>, Vec<u32>, Vec<u8>, Vec<Vec3>, Vec<u32>, Vec<u16>, Vec<Vec3>);
 
 /// Splits `data` into consecutive mutable pieces at the offsets `bounds` (first 0, last len).
 pub fn split_at_bounds<'a, T>(mut data: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
@@ -133,6 +221,21 @@ impl NeighborList {
         NeighborList {
             skin,
             ..Default::default()
+        }
+    }
+
+    /// Sets the periodic axes of the domain (before the first build).
+    pub fn set_periodicity(&mut self, periodicity: Periodicity) {
+        self.periodicity = periodicity;
+    }
+
+    /// The separation x_i − (x_j + s L) \[m\] of pair `q` = (i, j) at `positions`.
+    #[inline]
+    pub fn separation(&self, positions: &[Vec3], i: usize, q: usize) -> Vec3 {
+        let j = self.pair_partner[q] as usize;
+        match self.pair_image.get(q) {
+            Some(&code) => positions[i] - positions[j] - self.periodicity.shift(code),
+            None => positions[i] - positions[j],
         }
     }
 
@@ -178,21 +281,49 @@ impl NeighborList {
                 || (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
                 |a, b| (a.0.inf(&b.0), a.1.sup(&b.1)),
             );
-        let extent = hi - lo;
-        let mut cell = 2.0 * max_radius + self.skin;
+        let periodic = self.periodicity;
+        let (mut lo, mut extent) = (lo, hi - lo);
+        for k in (0..3).filter(|&k| periodic.axes[k]) {
+            (lo[k], extent[k]) = (periodic.lower[k], periodic.length[k]);
+        }
+        let min_cell = 2.0 * max_radius + self.skin;
+        let mut cell = min_cell;
         // Bound the cell count (a far-flung particle must not blow up memory): coarser cells
-        // are still correct, only slower.
+        // are still correct, only slower. Periodic axes keep whole cells of at least
+        // `min_cell` across the box (at least 3, checked when the domain is set).
         let max_cells = (4 * n).max(64) as f64;
-        let count = |c: f64| (0..3).map(|k| (extent[k] / c).floor() + 1.0).product::<f64>();
-        while count(cell) > max_cells {
+        let counts = |c: f64| -> [f64; 3] {
+            std::array::from_fn(|k| {
+                if periodic.axes[k] {
+                    (extent[k] / min_cell).floor().max(1.0)
+                } else {
+                    (extent[k] / c).floor() + 1.0
+                }
+            })
+        };
+        let count = |c: f64| counts(c).iter().product::<f64>();
+        let open_count = |c: f64| {
+            (0..3)
+                .filter(|&k| !periodic.axes[k])
+                .map(|k| counts(c)[k])
+                .product::<f64>()
+        };
+        while count(cell) > max_cells && open_count(cell) > 1.0 {
             cell *= (count(cell) / max_cells).cbrt().max(1.01);
         }
+        let per_axis = counts(cell);
         let mut axes = [0usize, 1, 2];
         axes.sort_by(|&a, &b| extent[b].partial_cmp(&extent[a]).unwrap_or(std::cmp::Ordering::Equal));
-        let dims = axes.map(|a| (extent[a] / cell).floor() as usize + 1);
+        let dims = axes.map(|a| per_axis[a] as usize);
         let mut grid = CellGrid {
             origin: lo,
-            inverse_cell_size: 1.0 / cell,
+            inverse_cell_size: std::array::from_fn(|k| {
+                if periodic.axes[k] {
+                    per_axis[k] / extent[k]
+                } else {
+                    1.0 / cell
+                }
+            }),
             dims,
             axes,
             cell_start: Vec::new(),
@@ -236,6 +367,9 @@ impl NeighborList {
             .map(|w| (w.surface_bounds(), w.wall.shape.exterior_is_solid()))
             .collect();
         let grid = &self.grid;
+        let periodic_axes = self.periodicity.axes;
+        let periodic_any = self.periodicity.any();
+        let shifts: [Vec3; 27] = std::array::from_fn(|c| self.periodicity.shift(c as u8));
         let old = &*self;
         let old_has_lists = old.builds > 0;
         // Inverse of `order` is not needed: the old lists are indexed by old slots.
@@ -246,6 +380,7 @@ impl NeighborList {
                 let last = (first + CHUNK).min(n);
                 let mut counts = Vec::with_capacity(last - first);
                 let mut partners = Vec::new();
+                let mut images = Vec::new();
                 let mut histories = Vec::new();
                 let mut wall_counts = Vec::with_capacity(last - first);
                 let mut wall_ids = Vec::new();
@@ -256,37 +391,82 @@ impl NeighborList {
                     let c = grid.coords(&xa);
                     let before = partners.len();
                     let oa = order[a] as usize;
-                    // Forward half stencil: cells whose linear index is >= our own.
-                    for d0 in 0..=1usize {
-                        let i0 = c[0] + d0;
-                        if i0 >= grid.dims[0] {
-                            continue;
+                    let mut visit = |cell: usize, code: u8| {
+                        let xa_image = if periodic_any { xa - shifts[code as usize] } else { xa };
+                        let (s, e) = (grid.cell_start[cell] as usize, grid.cell_start[cell + 1] as usize);
+                        for b in s.max(a + 1)..e {
+                            let reach = ra + particles.radius[b] + skin;
+                            if (xa_image - particles.position[b]).norm_squared() < reach * reach {
+                                partners.push(b as u32);
+                                if periodic_any {
+                                    images.push(code);
+                                }
+                                let h = if old_has_lists {
+                                    old.old_pair_history(oa, order[b] as usize)
+                                } else {
+                                    Vec3::zeros()
+                                };
+                                histories.push(h);
+                            }
                         }
-                        let d1_range: &[isize] = if d0 == 0 { &[0, 1] } else { &[-1, 0, 1] };
-                        for &d1 in d1_range {
-                            let i1 = c[1] as isize + d1;
-                            if i1 < 0 || i1 >= grid.dims[1] as isize {
+                    };
+                    let on_periodic_face =
+                        (0..3).any(|k| periodic_axes[grid.axes[k]] && (c[k] == 0 || c[k] + 1 == grid.dims[k]));
+                    if !on_periodic_face {
+                        // Forward half stencil: cells whose linear index is >= our own.
+                        for d0 in 0..=1usize {
+                            let i0 = c[0] + d0;
+                            if i0 >= grid.dims[0] {
                                 continue;
                             }
-                            let d2_range: &[isize] = if d0 == 0 && d1 == 0 { &[0, 1] } else { &[-1, 0, 1] };
-                            for &d2 in d2_range {
-                                let i2 = c[2] as isize + d2;
-                                if i2 < 0 || i2 >= grid.dims[2] as isize {
+                            let d1_range: &[isize] = if d0 == 0 { &[0, 1] } else { &[-1, 0, 1] };
+                            for &d1 in d1_range {
+                                let i1 = c[1] as isize + d1;
+                                if i1 < 0 || i1 >= grid.dims[1] as isize {
                                     continue;
                                 }
-                                let cell = grid.linear([i0, i1 as usize, i2 as usize]);
-                                let (s, e) = (grid.cell_start[cell] as usize, grid.cell_start[cell + 1] as usize);
-                                for b in s.max(a + 1)..e {
-                                    let reach = ra + particles.radius[b] + skin;
-                                    if (xa - particles.position[b]).norm_squared() < reach * reach {
-                                        partners.push(b as u32);
-                                        let h = if old_has_lists {
-                                            old.old_pair_history(oa, order[b] as usize)
-                                        } else {
-                                            Vec3::zeros()
-                                        };
-                                        histories.push(h);
+                                let d2_range: &[isize] = if d0 == 0 && d1 == 0 { &[0, 1] } else { &[-1, 0, 1] };
+                                for &d2 in d2_range {
+                                    let i2 = c[2] as isize + d2;
+                                    if i2 < 0 || i2 >= grid.dims[2] as isize {
+                                        continue;
                                     }
+                                    visit(grid.linear([i0, i1 as usize, i2 as usize]), NO_IMAGE);
+                                }
+                            }
+                        }
+                    } else {
+                        // Next to a periodic face: of the 27 cells around, wrapping, those whose
+                        // linear index is above our own (and our own cell); with at least 3 cells
+                        // along a periodic axis each pair is met once. Along each axis: the
+                        // neighbour indices and the image shift s of the partners there.
+                        let along: [([(usize, i32); 3], usize); 3] = std::array::from_fn(|k| {
+                            let mut out = [(0usize, 0i32); 3];
+                            let mut len = 0;
+                            let n_k = grid.dims[k] as isize;
+                            for d in -1..=1isize {
+                                let i = c[k] as isize + d;
+                                if (0..n_k).contains(&i) {
+                                    out[len] = (i as usize, 0);
+                                } else if periodic_axes[grid.axes[k]] {
+                                    // The partner's image lies one box length beyond the face.
+                                    out[len] = (i.rem_euclid(n_k) as usize, if i < 0 { -1 } else { 1 });
+                                } else {
+                                    continue;
+                                }
+                                len += 1;
+                            }
+                            (out, len)
+                        });
+                        let power = grid.axes.map(|axis| [1, 3, 9][axis]);
+                        for &(t0, s0) in &along[0].0[..along[0].1] {
+                            for &(t1, s1) in &along[1].0[..along[1].1] {
+                                for &(t2, s2) in &along[2].0[..along[2].1] {
+                                    if [t0, t1, t2] < c {
+                                        continue;
+                                    }
+                                    let code = NO_IMAGE as i32 + s0 * power[0] + s1 * power[1] + s2 * power[2];
+                                    visit(grid.linear([t0, t1, t2]), code as u8);
                                 }
                             }
                         }
@@ -294,15 +474,16 @@ impl NeighborList {
                     // Keep partners ascending within a row (memory order of the gathers).
                     let row = before..partners.len();
                     if partners[row.clone()].windows(2).any(|w| w[0] > w[1]) {
-                        let mut row_pairs: Vec<(u32, Vec3)> = partners[row.clone()]
-                            .iter()
-                            .copied()
-                            .zip(histories[row.clone()].iter().copied())
+                        let mut row_pairs: Vec<(u32, Vec3, u8)> = (row.clone())
+                            .map(|q| (partners[q], histories[q], images.get(q).copied().unwrap_or(NO_IMAGE)))
                             .collect();
                         row_pairs.sort_by_key(|p| p.0);
-                        for (k, (p, h)) in row_pairs.into_iter().enumerate() {
+                        for (k, (p, h, code)) in row_pairs.into_iter().enumerate() {
                             partners[before + k] = p;
                             histories[before + k] = h;
+                            if periodic_any {
+                                images[before + k] = code;
+                            }
                         }
                     }
                     counts.push((partners.len() - before) as u32);
@@ -326,7 +507,7 @@ impl NeighborList {
                     }
                     wall_counts.push((wall_ids.len() - wall_before) as u32);
                 }
-                (counts, partners, histories, wall_counts, wall_ids, wall_hist)
+                (counts, partners, images, histories, wall_counts, wall_ids, wall_hist)
             })
             .collect();
 
@@ -337,10 +518,11 @@ impl NeighborList {
         let total_pairs: usize = chunks.iter().map(|c| c.1.len()).sum();
         let total_walls: usize = chunks.iter().map(|c| c.4.len()).sum();
         let mut pair_partner = Vec::with_capacity(total_pairs);
+        let mut pair_image = Vec::with_capacity(if periodic_any { total_pairs } else { 0 });
         let mut pair_history = Vec::with_capacity(total_pairs);
         let mut wall_index = Vec::with_capacity(total_walls);
         let mut wall_history = Vec::with_capacity(total_walls);
-        for (counts, partners, histories, wall_counts, wall_ids, wall_hist) in chunks {
+        for (counts, partners, images, histories, wall_counts, wall_ids, wall_hist) in chunks {
             for c in counts {
                 let last = *pair_start.last().unwrap();
                 pair_start.push(last + c);
@@ -350,6 +532,7 @@ impl NeighborList {
                 wall_start.push(last + c);
             }
             pair_partner.extend_from_slice(&partners);
+            pair_image.extend_from_slice(&images);
             pair_history.extend_from_slice(&histories);
             wall_index.extend_from_slice(&wall_ids);
             wall_history.extend_from_slice(&wall_hist);
@@ -357,6 +540,7 @@ impl NeighborList {
 
         self.pair_start = pair_start;
         self.pair_partner = pair_partner;
+        self.pair_image = pair_image;
         self.pair_history = pair_history;
         self.wall_start = wall_start;
         self.wall_index = wall_index;
@@ -389,6 +573,17 @@ impl NeighborList {
         self.wall_history = wall_history;
         self.position_at_build = position_at_build;
         self.builds = builds;
+        // Within reach of a pair there is one image only (a periodic box is at least three
+        // cells of 2 r_max + skin long), so the codes follow from the positions at the build.
+        self.pair_image = if self.periodicity.any() {
+            let x = &self.position_at_build;
+            (0..x.len())
+                .flat_map(|i| (self.pair_start[i]..self.pair_start[i + 1]).map(move |q| (i, q as usize)))
+                .map(|(i, q)| self.periodicity.nearest_image(&x[i], &x[self.pair_partner[q] as usize]))
+                .collect()
+        } else {
+            Vec::new()
+        };
         self.derive();
     }
 
@@ -549,6 +744,65 @@ mod tests {
             "{cross} of {}",
             list.pair_count()
         );
+    }
+
+    /// Periodic along x and y: the list holds exactly the pairs a brute-force minimum-image
+    /// search finds, each once, with the image code of the nearest image; the codes derived
+    /// from the positions (as at a restore) are the same.
+    #[test]
+    fn periodic_cell_list_matches_brute_force_minimum_image() {
+        let mut p = cloud(3000, 5);
+        let periodicity = Periodicity {
+            axes: [true, true, false],
+            lower: Vec3::zeros(),
+            length: Vec3::new(0.03, 0.02, 0.0),
+        };
+        let mut list = NeighborList::new(0.2e-3);
+        list.set_periodicity(periodicity);
+        let order = list.spatial_order(&p.position, p.max_radius());
+        p.permute(&order);
+        list.build(&p, &[], &order);
+        let mut found = Vec::new();
+        for i in 0..p.len() {
+            for q in list.pair_start[i] as usize..list.pair_start[i + 1] as usize {
+                let j = list.pair_partner[q] as usize;
+                assert!(j > i);
+                let (a, b, code) = (p.id[i], p.id[j], list.pair_image[q]);
+                found.push((a.min(b), a.max(b), if a < b { code } else { 26 - code }));
+            }
+        }
+        found.sort();
+        let mut brute = Vec::new();
+        for i in 0..p.len() {
+            for j in 0..p.len() {
+                if p.id[i] >= p.id[j] {
+                    continue;
+                }
+                let code = periodicity.nearest_image(&p.position[i], &p.position[j]);
+                let d = p.position[i] - p.position[j] - periodicity.shift(code);
+                let reach = p.radius[i] + p.radius[j] + 0.2e-3;
+                if d.norm_squared() < reach * reach {
+                    brute.push((p.id[i], p.id[j], code));
+                }
+            }
+        }
+        brute.sort();
+        assert_eq!(found, brute);
+        let across = found.iter().filter(|f| f.2 != NO_IMAGE).count();
+        assert!(across > 50, "{across} pairs across the faces");
+        let codes = list.pair_image.clone();
+        let (ps, pp, ph) = (
+            list.pair_start.clone(),
+            list.pair_partner.clone(),
+            list.pair_history.clone(),
+        );
+        let (ws, wi, wh) = (
+            list.wall_start.clone(),
+            list.wall_index.clone(),
+            list.wall_history.clone(),
+        );
+        list.restore(ps, pp, ph, ws, wi, wh, p.position.clone(), 1);
+        assert_eq!(list.pair_image, codes);
     }
 
     /// Histories survive a rebuild with a re-sort that changes every slot (and flips pair

@@ -8,11 +8,11 @@ use crate::error::{require_finite3, require_positive, DemError, Result};
 use crate::forces::{
     gather_and_kick, pair_damping, pair_forces, wall_forces, GatherInputs, PairBuffers, WallInputs, WallResult,
 };
-use crate::gas::{GasConfig, GasSolver, ParticleView};
+use crate::gas::{GasConfig, GasSolver, Grid, ParticleView};
 use crate::integrate::{kick_and_drift, DriftBounds, KickDrift};
 use crate::material::{ContactParameters, Material, PairTable};
 use crate::motion::Pose;
-use crate::neighbor::NeighborList;
+use crate::neighbor::{NeighborList, Periodicity};
 use crate::particles::{ParticleInput, Particles};
 use crate::walls::{PlacedWall, Wall, WallLoad};
 use crate::Vec3;
@@ -54,6 +54,11 @@ pub struct SimulationConfig {
     /// The box that bounds the particle centres; a particle leaving it is removed and
     /// recorded (see [`crate::domain`]). `None`: the gas box with a gas, unbounded without.
     pub domain: Option<Domain>,
+    /// Axes (x, y, z) along which the domain is periodic: particles leaving it at one face
+    /// re-enter at the other and interact across it (see [`crate::neighbor::Periodicity`]).
+    /// Needs a domain (or a gas box, periodic along the same axes) at least three neighbour
+    /// cells (2 r_max + skin) long.
+    pub periodic: [bool; 3],
 }
 
 impl Default for SimulationConfig {
@@ -70,6 +75,7 @@ impl Default for SimulationConfig {
             gas: None,
             max_gas_step: 1e-4,
             domain: None,
+            periodic: [false; 3],
         }
     }
 }
@@ -346,14 +352,22 @@ impl Simulation {
                 })
             }
         };
-        let domain = config.domain.or_else(|| {
+        let mut domain = config.domain.or_else(|| {
             gas.as_ref().map(|g| Domain {
                 lower: g.solver.config.grid.origin,
                 upper: g.solver.config.grid.upper(),
+                periodic: [false; 3],
             })
         });
-        if let Some(d) = &domain {
+        let periodicity = periodicity(
+            &config.periodic,
+            domain.as_ref(),
+            gas.as_ref().map(|g| &g.solver.config.grid),
+            2.0 * particles.max_radius() + skin,
+        )?;
+        if let Some(d) = &mut domain {
             Domain::new(d.lower.into(), d.upper.into())?;
+            d.periodic = config.periodic;
             if let Some(slot) = (0..particles.len()).find(|&s| !d.contains(&particles.position[s])) {
                 return Err(DemError::invalid(
                     "positions",
@@ -375,9 +389,11 @@ impl Simulation {
             ..Default::default()
         };
         let runaway_speed = 0.5 * particles.radius.iter().cloned().fold(f64::INFINITY, f64::min) / time_step;
+        let mut neighbors = NeighborList::new(skin);
+        neighbors.set_periodicity(periodicity);
         let mut sim = Simulation {
             particles,
-            neighbors: NeighborList::new(skin),
+            neighbors,
             wall_loads: vec![WallLoad::default(); config.walls.len()],
             walls: config.walls,
             placement,
@@ -625,6 +641,16 @@ impl Simulation {
     /// Re-sorts the particles into cell order and rebuilds the lists; with `kept` (slots in
     /// ascending order), only those particles remain.
     fn rebuild_neighbors_keeping(&mut self, kept: Option<&[u32]>) {
+        let periodic = self.neighbors.periodicity;
+        if periodic.any() {
+            let rows = &mut self.workspace.pairs.inputs;
+            let p = &mut self.particles;
+            for (i, x) in p.position.iter_mut().enumerate() {
+                if periodic.wrap(x) {
+                    rows.set_position(i, *x, p.radius[i]);
+                }
+            }
+        }
         let r_max = self.particles.max_radius();
         let order = match kept {
             None => self.neighbors.spatial_order(&self.particles.position, r_max),
@@ -775,7 +801,7 @@ impl Simulation {
         for i in 0..n {
             for k in nl.pair_start[i] as usize..nl.pair_start[i + 1] as usize {
                 let j = nl.pair_partner[k] as usize;
-                let overlap = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm();
+                let overlap = p.radius[i] + p.radius[j] - nl.separation(&p.position, i, k).norm();
                 if overlap > 0.0 {
                     let law = self.laws.get(p.material[i] as usize, p.material[j] as usize);
                     elastic += 0.5 * law.stiffness * overlap * overlap
@@ -819,8 +845,8 @@ impl Simulation {
         for i in 0..p.len() {
             for k in nl.pair_start[i] as usize..nl.pair_start[i + 1] as usize {
                 let j = nl.pair_partner[k] as usize;
-                let rel =
-                    (p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm()) / p.radius[i].min(p.radius[j]);
+                let rel = (p.radius[i] + p.radius[j] - nl.separation(&p.position, i, k).norm())
+                    / p.radius[i].min(p.radius[j]);
                 if rel > best.0 {
                     best = (
                         rel,
@@ -981,6 +1007,53 @@ impl Simulation {
 }
 
 /// Each wall at its pose.
+/// The periodic axes `axes` of `domain`, checked: a periodic axis needs a domain at least three
+/// neighbour cells (`min_cell` = 2 r_max + skin \[m\]) long, and with a gas a grid that is
+/// periodic along it and spans the domain there.
+fn periodicity(axes: &[bool; 3], domain: Option<&Domain>, grid: Option<&Grid>, min_cell: f64) -> Result<Periodicity> {
+    if !axes.iter().any(|&a| a) {
+        return Ok(Periodicity::default());
+    }
+    let Some(d) = domain else {
+        return Err(DemError::invalid(
+            "periodic",
+            format!("{axes:?} without a domain"),
+            "periodic axes of a domain (give one, or a gas whose box is the domain)",
+        ));
+    };
+    let name = ["x", "y", "z"];
+    for a in (0..3).filter(|&a| axes[a]) {
+        let length = d.upper[a] - d.lower[a];
+        if length < 3.0 * min_cell {
+            return Err(DemError::invalid(
+                "periodic",
+                format!("the domain is {length} m long along {}", name[a]),
+                format!(
+                    "at least 3 (2 r_max + skin) = {} m along a periodic axis",
+                    3.0 * min_cell
+                ),
+            ));
+        }
+        if let Some(g) = grid {
+            if !g.periodic(a) || g.origin[a] != d.lower[a] || g.upper()[a] != d.upper[a] {
+                return Err(DemError::invalid(
+                    "periodic",
+                    format!(
+                        "particles periodic along {} but the gas is not, or spans another box",
+                        name[a]
+                    ),
+                    "a gas periodic along the particles' periodic axes, over the same extent",
+                ));
+            }
+        }
+    }
+    Ok(Periodicity {
+        axes: *axes,
+        lower: d.lower,
+        length: d.upper - d.lower,
+    })
+}
+
 fn place<'a>(walls: &'a [Wall], poses: &[Pose]) -> Vec<PlacedWall<'a>> {
     walls.iter().zip(poses).map(|(w, p)| PlacedWall::new(w, *p)).collect()
 }

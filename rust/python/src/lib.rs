@@ -117,7 +117,7 @@ impl PyDemSystem {
         positions, radii, materials, *, velocities=None, angular_velocities=None, material_index=None,
         pair_laws=Vec::new(), walls=Vec::new(), gravity=[0.0, 0.0, -9.81], time_step=None,
         time_step_fraction=0.05, skin=None, max_initial_overlap=0.05, threads=None, gas=None,
-        max_gas_step=1e-4, domain=None
+        max_gas_step=1e-4, domain=None, periodic=[false, false, false]
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -138,6 +138,7 @@ impl PyDemSystem {
         gas: Option<&Bound<'_, PyAny>>,
         max_gas_step: f64,
         domain: Option<([f64; 3], [f64; 3])>,
+        periodic: [bool; 3],
     ) -> PyResult<Self> {
         let positions = vectors("positions", positions, None)?;
         let n = positions.len();
@@ -187,6 +188,7 @@ impl PyDemSystem {
                 .map(|(lower, upper)| Domain::new(lower, upper))
                 .transpose()
                 .map_err(to_py_err)?,
+            periodic,
         };
         let sim = Simulation::new(&input, config).map_err(to_py_err)?;
         Ok(PyDemSystem { sim })
