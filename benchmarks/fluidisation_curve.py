@@ -1,8 +1,10 @@
 """Benchmark C3 at a reduced size: the fluidisation curve of a small bed (VERIFICATION.md).
 
 Particles d = 0.5 mm, ρ_s = 1000 kg/m³ in air (ρ_f = 1 kg/m³, ν = 1e-5 m²/s), as the
-El Geitani et al. (2023) case that Lethe runs, but in a square column of 6 mm (the full case is
-a 20 mm cylinder with 200,000 particles). The superficial velocity is stepped from 0.02 to
+El Geitani et al. (2023) case that Lethe runs, but in a square 6 mm column (the full case is a
+20 mm cylinder with 200,000 particles) whose sides are periodic for particles and gas (a bulk
+bed without the loose packing along walls; ``--sides walls`` puts plane walls there). The bed
+is poured and settled without air, then the superficial velocity is stepped from 0.02 to
 0.3 m/s; at each step the bed pressure drop is averaged over the second half of the step.
 Reported: the plateau against the net weight per area N V (ρ_s − ρ_f) g / A, and U_mf (where
 the rising Ergun branch meets the plateau) against Wen–Yu's Re_mf = sqrt(33.7² + 0.0408 Ar) − 33.7.
@@ -24,6 +26,7 @@ import numpy as np
 import demcfd
 from demcfd import gas
 from demcfd.beds import box_walls, loose_lattice
+from demcfd.walls import PlaneWall
 
 OUT = Path(__file__).parent / "out"
 D, RHO_S, RHO_F, NU, G = 0.5e-3, 1000.0, 1.0, 1e-5, 9.81
@@ -34,13 +37,39 @@ def main() -> None:
     parser.add_argument("--particles", type=int, default=3000)
     parser.add_argument("--hold", type=float, default=0.15, help="seconds at each velocity")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--sides", choices=("periodic", "walls"), default="periodic")
     args = parser.parse_args()
     cell, side = 1e-3, 6e-3
     n = args.particles
     height = 8 * n * math.pi / 6 * D**3 / 0.6 / side**2 + 0.02
     nz = int(math.ceil(height / cell))
     material = demcfd.Material(density=RHO_S, stiffness=50.0, restitution=0.9, friction=0.3)
+    periodic = args.sides == "periodic"
     positions = loose_lattice(n, D, side, seed=5)
+    if periodic:
+        walls = [PlaneWall((0, 0, 0), (0, 0, 1))]
+        gas_sides = {f: "periodic" for f in ("x-", "x+", "y-", "y+")}
+        sides = {"periodic": ("x", "y"), "domain": ((0, 0, -cell), (side, side, nz * cell))}
+    else:
+        walls = box_walls(side, side)
+        gas_sides = {}
+        sides = {}
+    start = time.perf_counter()
+    pour = demcfd.Simulation(
+        positions,
+        np.full(n, D / 2),
+        material=material,
+        walls=walls,
+        threads=args.threads,
+        **sides,  # type: ignore[arg-type]
+    )
+    pour.run_until(0.25)
+    settled = pour.positions
+    top = float(settled[:, 2].max())
+    solid = n * math.pi / 6 * D**3 / (side**2 * (top + D / 2))
+    print(
+        f"settled in {time.perf_counter() - start:.0f} s: bed top {top * 1e3:.2f} mm, mean solid fraction {solid:.3f}"
+    )
     velocities = [0.02, 0.05, 0.08, 0.11, 0.14, 0.17, 0.2, 0.25, 0.3]
     ar = D**3 * RHO_F * (RHO_S - RHO_F) * G / (NU * RHO_F) ** 2
     re_mf = math.sqrt(33.7**2 + 0.0408 * ar) - 33.7
@@ -48,41 +77,56 @@ def main() -> None:
     weight = n * math.pi / 6 * D**3 * (RHO_S - RHO_F) * G / side**2
     sim = None
     rows = []
-    start = time.perf_counter()
     for u in velocities:
         air = gas.Gas(
             cells=(6, 6, nz),
             cell_size=cell,
-            boundaries={"z-": gas.Inlet((0, 0, u)), "z+": gas.Outlet(0.0)},
+            boundaries={**gas_sides, "z-": gas.Inlet((0, 0, u)), "z+": gas.Outlet(0.0)},
             density=RHO_F,
             viscosity=NU * RHO_F,
         )
         # A new gas for each velocity, the particles carried over from the last one.
-        state = positions if sim is None else sim.positions
-        vel = None if sim is None else sim.velocities
+        state = settled if sim is None else sim.positions
+        vel = pour.velocities if sim is None else sim.velocities
         sim = demcfd.Simulation(
             state,
             np.full(n, D / 2),
             material=material,
             velocities=vel,
-            walls=box_walls(side, side),
+            walls=walls,
             gas=air,
             threads=args.threads,
             max_initial_overlap=0.2,
+            periodic=("x", "y") if periodic else (),
         )
-        drops = []
-        for k in range(20):
-            sim.run_until((k + 1) * args.hold / 20)
-            if k >= 10:
+        drops, first_cell, floor = [], [], []
+        for k in range(50):
+            sim.run_until((k + 1) * args.hold / 50)
+            if k >= 25:
                 f = sim.gas_fields()
                 assert f is not None
                 p = f["pressure"].mean(axis=(0, 1))
-                drops.append(float(p[0] - p[-1]) - RHO_F * G * (nz - 1) * cell)
+                # From the first cell centre (half a cell above the floor) to the outlet, less the
+                # gas's own head; extrapolated linearly to the floor, where the air enters.
+                above = float(p[0] - p[-1]) - RHO_F * G * (nz - 1) * cell
+                first_cell.append(above)
+                drops.append(above + 0.5 * float(p[0] - p[1]) - 0.5 * RHO_F * G * cell)
+                floor.append(-float(sim.wall_forces[0][2]) / side**2)  # the floor is wall 0
         dp = float(np.mean(drops))
         top = float(sim.positions[:, 2].max())
-        rows.append({"U": u, "dp": dp, "bed_top_mm": top * 1e3})
+        rows.append(
+            {
+                "U": u,
+                "dp": dp,
+                "dp_first_cell": float(np.mean(first_cell)),
+                "floor_load": float(np.mean(floor)),
+                "bed_top_mm": top * 1e3,
+            }
+        )
         print(
-            f"U = {u:.3f} m/s: Δp = {dp:7.2f} Pa ({dp / weight:.3f} of the weight), bed top {top * 1e3:.1f} mm",
+            f"U = {u:.3f} m/s: Δp = {dp:7.2f} Pa ({dp / weight:.3f} of the weight; from the first "
+            f"cell centre {np.mean(first_cell) / weight:.3f}), floor carries "
+            f"{np.mean(floor) / weight:.3f}, bed top {top * 1e3:.1f} mm",
             flush=True,
         )
     plateau = float(np.mean([r["dp"] for r in rows if r["U"] >= 0.2]))
@@ -103,6 +147,8 @@ def main() -> None:
     (OUT / "fluidisation_curve.json").write_text(
         json.dumps(
             {
+                "sides": args.sides,
+                "solid_fraction": solid,
                 "rows": rows,
                 "plateau": plateau,
                 "weight": weight,
