@@ -473,7 +473,7 @@ fn immersed_walls_are_thread_count_independent() {
 /// F4 on the seed's grid (0.5 mm cells, 184,320 cells): `cargo test --release --test f_ibm
 /// -- --ignored f4_seed`.
 #[test]
-#[ignore = "26 s: F4 at the seed's 0.5 mm cells (2026-12-13: worst deviation 1.4e-9, ≤ 9 CG iterations)"]
+#[ignore = "14 s: F4 at the seed's 0.5 mm cells (2026-12-13: worst deviation 1.3e-9, ≤ 8 CG iterations)"]
 fn f4_seed_grid_mouth_flux_equals_punch_displacement() {
     let run = empty_die(0.5e-3, 0.3, None, 17.3e-3, 0.083, 0.072, 1e-3, Forcing::Interpolated);
     let worst = run

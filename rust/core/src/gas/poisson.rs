@@ -277,6 +277,7 @@ impl Level {
         let partial: Vec<f64> = out
             .par_chunks_mut(nx * ny)
             .enumerate()
+            .with_min_len(min_planes(nx * ny))
             .map(|(kk, plane)| {
                 let base = kk * nx * ny;
                 for j in 0..ny {
@@ -316,18 +317,21 @@ impl Level {
         if !self.colourable() {
             scratch.copy_from_slice(phi);
             let old = &*scratch;
-            phi.par_chunks_mut(nx * ny).enumerate().for_each(|(kk, plane)| {
-                for j in 0..ny {
-                    for i in 0..nx {
-                        let c = i + nx * (j + ny * kk);
-                        let d = self.diag_eff[c];
-                        if d > 0.0 {
-                            let jacobi = (b[c] + self.neighbour_sum(old, i, j, kk)) / d;
-                            plane[i + nx * j] = old[c] + 0.8 * (jacobi - old[c]);
+            phi.par_chunks_mut(nx * ny)
+                .enumerate()
+                .with_min_len(min_planes(nx * ny))
+                .for_each(|(kk, plane)| {
+                    for j in 0..ny {
+                        for i in 0..nx {
+                            let c = i + nx * (j + ny * kk);
+                            let d = self.diag_eff[c];
+                            if d > 0.0 {
+                                let jacobi = (b[c] + self.neighbour_sum(old, i, j, kk)) / d;
+                                plane[i + nx * j] = old[c] + 0.8 * (jacobi - old[c]);
+                            }
                         }
                     }
-                }
-            });
+                });
             return;
         }
         for pass in 0..2 {
@@ -342,6 +346,7 @@ impl Level {
         debug_assert!(self.colourable());
         phi.par_iter_mut()
             .zip(b.par_iter().zip(&self.inv_diag))
+            .with_min_len(MIN_TASK_CELLS)
             .for_each(|(x, (bc, inv))| *x = bc * inv);
         self.colour_pass(phi, b, 1);
     }
@@ -356,17 +361,20 @@ impl Level {
         // SAFETY: cells of this pass's colour are written, each by one thread; every
         // neighbour read has the other colour, which no thread writes during this pass.
         let read = |n: usize| unsafe { view.read(n) };
-        (0..self.dims[2]).into_par_iter().for_each(|kk| {
-            for j in 0..ny {
-                let start = (colour + j + kk) % 2;
-                // SAFETY: `row_sums` visits cells of this level only; b and the diagonal
-                // have one entry per cell (checked above). A cell left out of the solve has
-                // 1/d = 0 and stays 0.
-                self.row_sums(read, j, kk, start, 2, |c, sum| unsafe {
-                    view.write(c, (b.get_unchecked(c) + sum) * self.inv_diag.get_unchecked(c));
-                });
-            }
-        });
+        (0..self.dims[2])
+            .into_par_iter()
+            .with_min_len(min_planes(self.dims[0] * ny))
+            .for_each(|kk| {
+                for j in 0..ny {
+                    let start = (colour + j + kk) % 2;
+                    // SAFETY: `row_sums` visits cells of this level only; b and the diagonal
+                    // have one entry per cell (checked above). A cell left out of the solve has
+                    // 1/d = 0 and stays 0.
+                    self.row_sums(read, j, kk, start, 2, |c, sum| unsafe {
+                        view.write(c, (b.get_unchecked(c) + sum) * self.inv_diag.get_unchecked(c));
+                    });
+                }
+            });
     }
 
     /// out = b − A φ.
@@ -412,6 +420,7 @@ fn dot(a: &[f64], b: &[f64], plane: usize) -> f64 {
     let partial: Vec<f64> = a
         .par_chunks(plane)
         .zip(b.par_chunks(plane))
+        .with_min_len(min_planes(plane))
         .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>())
         .collect();
     partial.iter().sum()
@@ -466,6 +475,18 @@ pub struct Multigrid {
 const SWEEPS: usize = 2;
 /// Sweeps on the coarsest level.
 const COARSE_SWEEPS: usize = 40;
+/// Cells at which the hierarchy stops coarsening.
+const COARSEST: usize = 64;
+
+/// The fewest cells a parallel task of a level's sweeps takes: the coarse levels (and small
+/// grids) run on one thread instead of paying the fork–join of every sweep. The split never
+/// changes a bit: cells of a pass are independent, and sums are taken per plane in order.
+const MIN_TASK_CELLS: usize = 16384;
+
+/// Planes of `plane` cells per parallel task (at least [`MIN_TASK_CELLS`] cells).
+fn min_planes(plane: usize) -> usize {
+    MIN_TASK_CELLS.div_ceil(plane.max(1))
+}
 
 impl Multigrid {
     /// Builds the hierarchy: halve every even axis of length ≥ 4 until no axis can be halved
@@ -476,7 +497,7 @@ impl Multigrid {
         loop {
             let last = levels.last().expect("one level");
             let cut = [0, 1, 2].map(|a| last.dims[a] % 2 == 0 && last.dims[a] >= 4);
-            if !cut.iter().any(|&c| c) || last.len() <= 512 {
+            if !cut.iter().any(|&c| c) || last.len() <= COARSEST {
                 break;
             }
             let coarse = coarsen(last, cut);
@@ -618,15 +639,22 @@ impl Multigrid {
                 p.copy_from_slice(&z);
             } else {
                 let beta = rz_new / rz;
-                p.par_iter_mut().zip(&z).for_each(|(pi, zi)| *pi = zi + beta * *pi);
+                p.par_iter_mut()
+                    .zip(&z)
+                    .with_min_len(MIN_TASK_CELLS)
+                    .for_each(|(pi, zi)| *pi = zi + beta * *pi);
             }
             rz = rz_new;
             let alpha = rz / fine.apply_dot(&p, &mut q);
-            phi.par_iter_mut().zip(&p).for_each(|(x, pi)| *x += alpha * pi);
+            phi.par_iter_mut()
+                .zip(&p)
+                .with_min_len(MIN_TASK_CELLS)
+                .for_each(|(x, pi)| *x += alpha * pi);
             // r −= α q, with r·r for the next test summed as `dot` sums (the same bits).
             let partial: Vec<f64> = r
                 .par_chunks_mut(plane)
                 .zip(q.par_chunks(plane))
+                .with_min_len(min_planes(plane))
                 .map(|(rs, qs)| {
                     for (ri, qi) in rs.iter_mut().zip(qs) {
                         *ri -= alpha * qi;
@@ -730,6 +758,7 @@ fn restrict(fine: &[f64], fd: [usize; 3], cut: [bool; 3], coarse: &mut [f64]) {
     coarse
         .par_chunks_mut(cd[0] * cd[1])
         .enumerate()
+        .with_min_len(min_planes(cd[0] * cd[1]))
         .for_each(|(kk, plane)| {
             for j in 0..cd[1] {
                 for i in 0..cd[0] {
@@ -753,21 +782,24 @@ fn prolong_add(coarse: &[f64], cd: [usize; 3], cut: [bool; 3], fine: &mut [f64])
     let fd = [cd[0] * f[0], cd[1] * f[1], cd[2] * f[2]];
     // Parent index along an axis: i >> 1 where the axis was halved, i where it was not.
     let shift = cut.map(usize::from);
-    fine.par_chunks_mut(fd[0] * fd[1]).enumerate().for_each(|(kk, plane)| {
-        for (j, row) in plane.chunks_exact_mut(fd[0]).enumerate() {
-            let parents = &coarse[cd[0] * ((j >> shift[1]) + cd[1] * (kk >> shift[2]))..][..cd[0]];
-            if shift[0] == 1 {
-                for (pair, &p) in row.chunks_exact_mut(2).zip(parents) {
-                    pair[0] += p;
-                    pair[1] += p;
-                }
-            } else {
-                for (v, &p) in row.iter_mut().zip(parents) {
-                    *v += p;
+    fine.par_chunks_mut(fd[0] * fd[1])
+        .enumerate()
+        .with_min_len(min_planes(fd[0] * fd[1]))
+        .for_each(|(kk, plane)| {
+            for (j, row) in plane.chunks_exact_mut(fd[0]).enumerate() {
+                let parents = &coarse[cd[0] * ((j >> shift[1]) + cd[1] * (kk >> shift[2]))..][..cd[0]];
+                if shift[0] == 1 {
+                    for (pair, &p) in row.chunks_exact_mut(2).zip(parents) {
+                        pair[0] += p;
+                        pair[1] += p;
+                    }
+                } else {
+                    for (v, &p) in row.iter_mut().zip(parents) {
+                        *v += p;
+                    }
                 }
             }
-        }
-    });
+        });
 }
 
 /// The alternative direct solver: a sparse Cholesky factorisation (faer) of A, whose symbolic
