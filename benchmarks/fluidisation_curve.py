@@ -20,6 +20,7 @@ import json
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -32,14 +33,22 @@ OUT = Path(__file__).parent / "out"
 D, RHO_S, RHO_F, NU, G = 0.5e-3, 1000.0, 1.0, 1e-5, 9.81
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--particles", type=int, default=3000)
     parser.add_argument("--hold", type=float, default=0.15, help="seconds at each velocity")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--sides", choices=("periodic", "walls"), default="periodic")
-    args = parser.parse_args()
-    cell, side = 1e-3, 6e-3
+    parser.add_argument("--cells-across", type=int, default=6, help="column width in 1 mm cells")
+    parser.add_argument(
+        "--velocities",
+        default="0.02,0.05,0.08,0.11,0.14,0.17,0.2,0.25,0.3",
+        help="superficial velocities [m/s], comma-separated, ascending",
+    )
+    parser.add_argument("--output", default=str(OUT), help="directory of the JSON result")
+    args = parser.parse_args(argv)
+    cell = 1e-3
+    side = args.cells_across * cell
     n = args.particles
     height = 8 * n * math.pi / 6 * D**3 / 0.6 / side**2 + 0.02
     nz = int(math.ceil(height / cell))
@@ -70,7 +79,7 @@ def main() -> None:
     print(
         f"settled in {time.perf_counter() - start:.0f} s: bed top {top * 1e3:.2f} mm, mean solid fraction {solid:.3f}"
     )
-    velocities = [0.02, 0.05, 0.08, 0.11, 0.14, 0.17, 0.2, 0.25, 0.3]
+    velocities = [float(v) for v in args.velocities.split(",")]
     ar = D**3 * RHO_F * (RHO_S - RHO_F) * G / (NU * RHO_F) ** 2
     re_mf = math.sqrt(33.7**2 + 0.0408 * ar) - 33.7
     u_mf_wen_yu = re_mf * NU / D
@@ -79,7 +88,7 @@ def main() -> None:
     rows = []
     for u in velocities:
         air = gas.Gas(
-            cells=(6, 6, nz),
+            cells=(args.cells_across, args.cells_across, nz),
             cell_size=cell,
             boundaries={**gas_sides, "z-": gas.Inlet((0, 0, u)), "z+": gas.Outlet(0.0)},
             density=RHO_F,
@@ -138,26 +147,33 @@ def main() -> None:
         else float("nan")
     )
     u_mf = plateau / slope
+    # Ergun at the settled bed's own void fraction: 150 μ (1−ε)² U/(ε³ d²) + 1.75 ρ (1−ε) U²/(ε³ d)
+    # = (1−ε)(ρ_s − ρ_f) g, solved for U (Wen–Yu's constants stand for ε_mf ≈ 0.4).
+    eps = 1.0 - solid
+    a = 150 * NU * RHO_F * (1 - eps) ** 2 / (eps**3 * D**2)
+    b = 1.75 * RHO_F * (1 - eps) / (eps**3 * D)
+    c = (1 - eps) * (RHO_S - RHO_F) * G
+    u_mf_ergun = (-a + math.sqrt(a * a + 4 * b * c)) / (2 * b)
     print(
         f"plateau {plateau:.2f} Pa against {weight:.2f} Pa ({plateau / weight - 1:+.1%}); "
-        f"U_mf {u_mf:.3f} m/s against Wen–Yu {u_mf_wen_yu:.3f} m/s ({u_mf / u_mf_wen_yu - 1:+.0%}); "
+        f"U_mf {u_mf:.3f} m/s against Wen–Yu {u_mf_wen_yu:.3f} m/s ({u_mf / u_mf_wen_yu - 1:+.0%}) "
+        f"and Ergun at ε = {eps:.3f} {u_mf_ergun:.3f} m/s ({u_mf / u_mf_ergun - 1:+.0%}); "
         f"{time.perf_counter() - start:.0f} s"
     )
-    OUT.mkdir(exist_ok=True)
-    (OUT / "fluidisation_curve.json").write_text(
-        json.dumps(
-            {
-                "sides": args.sides,
-                "solid_fraction": solid,
-                "rows": rows,
-                "plateau": plateau,
-                "weight": weight,
-                "u_mf": u_mf,
-                "u_mf_wen_yu": u_mf_wen_yu,
-            },
-            indent=2,
-        )
-    )
+    result = {
+        "sides": args.sides,
+        "solid_fraction": solid,
+        "rows": rows,
+        "plateau": plateau,
+        "weight": weight,
+        "u_mf": u_mf,
+        "u_mf_wen_yu": u_mf_wen_yu,
+        "u_mf_ergun": u_mf_ergun,
+    }
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "fluidisation_curve.json").write_text(json.dumps(result, indent=2))
+    return result
 
 
 if __name__ == "__main__":

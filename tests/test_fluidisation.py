@@ -1,0 +1,35 @@
+"""C3 at CI size (VERIFICATION.md): the fluidisation curve of benchmarks/fluidisation_curve.py
+on 1,000 particles of 0.5 mm in a 4 × 4 mm column periodic for particles and gas, at four
+velocities held 0.1 s each (about 90 s)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from types import ModuleType
+
+
+def load_benchmark() -> ModuleType:
+    path = Path(__file__).parent.parent / "benchmarks" / "fluidisation_curve.py"
+    spec = importlib.util.spec_from_file_location("fluidisation_curve", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_fluidisation_curve_plateau_and_minimum_fluidisation(tmp_path: Path) -> None:
+    """The plateau carries the net weight per area within 3 % (2026-12-13: +2.4 %); U_mf is
+    within 10 % of Ergun's at the settled bed's own void fraction (0.175 against 0.187 m/s)
+    and above Wen–Yu's 0.135 m/s, whose constants stand for a denser bed (ε_mf ≈ 0.4; the
+    3,000-particle benchmark comes within its 25 %: +21 %)."""
+    result = load_benchmark().main(
+        ["--particles", "1000", "--cells-across", "4", "--hold", "0.1",
+         "--velocities", "0.05,0.1,0.2,0.25", "--output", str(tmp_path)]
+    )  # fmt: skip
+    assert abs(result["plateau"] / result["weight"] - 1) < 0.03
+    assert abs(result["u_mf"] / result["u_mf_ergun"] - 1) < 0.10
+    assert result["u_mf"] > result["u_mf_wen_yu"]
+    fixed = [r for r in result["rows"] if r["U"] <= 0.1]
+    assert all(r["floor_load"] > 0.3 for r in fixed)  # below U_mf the floor still carries
+    assert (tmp_path / "fluidisation_curve.json").exists()
