@@ -490,7 +490,7 @@ fn min_planes(plane: usize) -> usize {
 
 impl Multigrid {
     /// Builds the hierarchy: halve every even axis of length ≥ 4 until no axis can be halved
-    /// or the level has at most [`COARSEST`] cells.
+    /// or the level has at most `COARSEST` (64) cells.
     pub fn new(fine: Level, singular: bool) -> Self {
         let mut levels = vec![fine];
         let mut halved = vec![[false; 3]];
