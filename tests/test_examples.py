@@ -53,7 +53,7 @@ def test_loose_lattice_starts_without_overlap() -> None:
 def test_fluidised_bed_carries_most_of_its_weight(tmp_path: Path) -> None:
     """At 1,000 particles and 0.1 s the bed is fluidised but still settling: Δp within 15 % of
     its net weight per area (here −3.1 %; the 2,000-particle default reaches +2.4 %, the Rust
-    C2 test 0.7 %)."""
+    C2 test 1.7 %)."""
     result = load("fluidised_bed").main(
         ["--particles", "1000", "--time", "0.1", "--output", str(tmp_path)]
     )

@@ -118,7 +118,7 @@ fn cells_smaller_than_the_radius_are_refused() {
 /// would make it ~1/ε too high). 2,000 seed particles in a 2 × 2 mm column (walls for both
 /// phases), air at a superficial 0.062 m/s = 2 U_mf (U_mf = 0.031 m/s) through the floor; Δp
 /// averaged over 0.1 s after 0.1 s (the bed bubbles: 25 ms means scatter by ±2.3 %).
-/// 2026-12-13: +0.70 %, the bed top at 7.6 mm. At 5 U_mf this narrow column slugs and is still
+/// 2026-12-13: +1.66 % (the walls hold 4.6 % of the weight down), the bed top at 7.6 mm. At 5 U_mf this narrow column slugs and is still
 /// expanding at 0.2 s (top 12.4 → 16.3 mm; 25 ms means scatter by ±13 %).
 #[test]
 fn c2_fluidised_bed_carries_its_weight() {

@@ -912,8 +912,9 @@ fn cell_velocities(g: &Grid, u: &[Vec<f64>; 3]) -> Vec<Vec3> {
 }
 
 /// Cell-centred ∇p by central differences (one-sided at box faces, using the outlet pressure
-/// half a cell away where there is one, and zero normal gradient at walls); faces inside an
-/// immersed wall are skipped, the other face's gradient used.
+/// half a cell away where there is one, and zero normal gradient at walls, through which no
+/// gas flows; at an inlet, through which the gas is driven, the gradient of the next face
+/// inside); faces inside an immersed wall are skipped, the other face's gradient used.
 fn pressure_gradient(g: &Grid, p: &[f64], solid: Option<&ImmersedBoundary>) -> Vec<Vec3> {
     let h = g.spacing;
     let mut out = vec![Vec3::zeros(); g.cell_count()];
@@ -927,18 +928,18 @@ fn pressure_gradient(g: &Grid, p: &[f64], solid: Option<&ImmersedBoundary>) -> V
                     hi[a] += 1;
                     let (l0, h0) = face_cells(g, a, idx);
                     let (l1, h1) = face_cells(g, a, hi);
-                    let side = |b: Boundary, inner: f64, sign: f64| match b {
+                    let side = |b: Boundary, inner: f64, sign: f64, other: Option<f64>| match b {
                         Boundary::PressureOutlet { pressure } => sign * (inner - pressure) / (0.5 * h),
+                        Boundary::VelocityInlet { .. } => other.unwrap_or(0.0),
                         _ => 0.0,
                     };
-                    let g_lo = match (l0, h0) {
-                        (Some(x), Some(y)) => (p[y] - p[x]) / h,
-                        _ => side(g.boundaries[2 * a], p[c], 1.0),
+                    let inside = |lo: Option<usize>, hi: Option<usize>| match (lo, hi) {
+                        (Some(x), Some(y)) => Some((p[y] - p[x]) / h),
+                        _ => None,
                     };
-                    let g_hi = match (l1, h1) {
-                        (Some(x), Some(y)) => (p[y] - p[x]) / h,
-                        _ => side(g.boundaries[2 * a + 1], p[c], -1.0),
-                    };
+                    let (g_lo, g_hi) = (inside(l0, h0), inside(l1, h1));
+                    let g_lo = g_lo.unwrap_or_else(|| side(g.boundaries[2 * a], p[c], 1.0, g_hi));
+                    let g_hi = g_hi.unwrap_or_else(|| side(g.boundaries[2 * a + 1], p[c], -1.0, Some(g_lo)));
                     out[c][a] = match solid {
                         None => 0.5 * (g_lo + g_hi),
                         Some(s) => {
