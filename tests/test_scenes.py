@@ -66,3 +66,24 @@ def test_small_bed_settles_and_the_run_starts_from_it(tmp_path: Path) -> None:
     mass, ratio = s.die_fill(sim, bed.solid_fraction)
     assert mass >= 0.0 and 0.0 <= ratio <= 1.2
     assert "immersed walls" in sim.summary()
+
+
+def test_bed_tiled_from_a_periodic_tile_fills_the_container() -> None:
+    """The tiled fast path: a settled periodic tile of 300 particles repeated over the D, cut
+    to the walls, trimmed to 800 and settled again — every particle clear of the walls and at
+    rest, the bed as deep as the poured one (3.92 mm, 2026-12-14: 3.93 mm) at a random packing's
+    solid fraction (0.61; the poured 16-diameter bed layers to 0.67)."""
+    s = scenes.small_die_filling()
+    bed = s.prepare_bed(tile_particles=300)
+    assert bed.positions.shape == (800, 3)
+    r = s.particle_diameter / 2
+    phi = s.container().shape.signed_distance(bed.positions)
+    assert np.all(phi < -0.9 * r)
+    assert 3.6e-3 < bed.height < 4.3e-3, bed.height
+    assert 0.55 < bed.solid_fraction < 0.68, bed.solid_fraction
+    sim = s.simulation(bed.positions, velocities=np.zeros((800, 3)))
+    assert sim.diagnostics().particles_inside_walls == 0
+    with pytest.raises(demcfd.InputError, match="tile_particles"):
+        s.prepare_bed(tile_particles=900)
+    with pytest.raises(demcfd.InputError, match="tile_particles"):
+        s.prepare_bed(tile_particles=20)

@@ -240,45 +240,108 @@ class DieFilling:
         seed: int = 0,
         max_time: float = 2.0,
         rest_speed: float = 5e-3,
+        tile_particles: int | None = None,
         path: str | os.PathLike[str] | None = None,
     ) -> Bed:
         """Pours the lattice onto the floor (die closed by the resting punch, no air) with the
         restitution lowered to 0.3 — the damped fast path — until the fastest particle is
-        slower than `rest_speed` [m/s]; saves the bed to `path` if given."""
+        slower than `rest_speed` [m/s]; saves the bed to `path` if given.
+
+        With `tile_particles`, a large bed is made from a small one instead: that many
+        particles are poured and settled the same way into a square column periodic along x
+        and y (no walls but the floor) whose area holds them at the container's depth; the
+        settled tile is repeated side by side over the container — periodic, so without
+        seams — cut to the particles that clear its walls, trimmed from the top to
+        `particles`, and settled once more in the container (the layer along the walls
+        relaxes). The cost is a pour of the tile plus a short settle of the whole bed, not a
+        pour of the whole bed."""
         d = self.particle_diameter
-        pos = self.lattice(seed)
         damped = replace(self.material, restitution=0.3, name=f"{self.material.name} (settling)")
+        started = time.perf_counter()
+        settle_time, steps = 0.0, 0
+        if tile_particles is None:
+            pos, vel = self.lattice(seed), None
+        else:
+            pos, vel, settle_time, steps = self._tiled_start(
+                tile_particles, damped, seed, max_time, rest_speed
+            )
         sim = Simulation(
             pos,
             np.full(len(pos), d / 2),
             material=damped,
+            velocities=vel,
             walls=[self.container(damped), self.punch(False, damped)],
             threads=self.threads,
         )
-        started = time.perf_counter()
-        speed = math.inf
-        while sim.time < max_time:
-            sim.run_until(sim.time + 0.01)
-            speed = float(np.max(np.linalg.norm(sim.velocities, axis=1)))
-            if speed < rest_speed:
-                break
-        if speed >= rest_speed:
-            raise InputError(
-                f"invalid die_filling: the bed did not come to rest within {max_time} s "
-                f"(fastest particle {speed:.3g} m/s; allowed: a larger max_time)"
-            )
+        _settle(sim, max_time, rest_speed)
         bed = Bed(
             positions=sim.positions,
             diameter=d,
             solid_fraction=self._interior_solid_fraction(sim.positions),
             height=float(np.percentile(sim.positions[:, 2], 99) + d / 2),
-            settle_time=float(sim.time),
+            settle_time=settle_time + float(sim.time),
             wall_seconds=time.perf_counter() - started,
-            steps=sim.steps,
+            steps=steps + sim.steps,
         )
         if path is not None:
             bed.save(path)
         return bed
+
+    def _tiled_start(
+        self, tile_particles: int, material: Material, seed: int, max_time: float, rest_speed: float
+    ) -> tuple[FloatArray, FloatArray, float, int]:
+        """The centres and velocities of `particles` cut from copies of a settled periodic
+        tile of `tile_particles` (see :meth:`prepare_bed`), the tile's settle time and steps."""
+        from .beds import loose_lattice
+        from .walls import PlaneWall
+
+        if not (isinstance(tile_particles, int) and 1 <= tile_particles <= self.particles):
+            raise InputError(
+                f"invalid tile_particles: {tile_particles!r} (allowed: 1 to particles = "
+                f"{self.particles})"
+            )
+        d, r = self.particle_diameter, self.radius
+        # Per area of the floor the tile holds what the part of the D that centres may take
+        # (r − d/2 from the axis, d/2 from the flat wall) must hold, plus 2 % to trim from
+        # the top.
+        inner = r - d / 2
+        usable = math.pi * inner * inner / 2 - inner * d
+        side = math.sqrt(usable * tile_particles / (1.02 * self.particles))
+        if side < 4 * 1.1 * d:
+            raise InputError(
+                f"invalid tile_particles: {tile_particles} makes a tile {side:.3g} m wide "
+                f"(allowed: at least {4.4 * d:.3g} m, 4.4 particle diameters: more particles)"
+            )
+        start = loose_lattice(tile_particles, d, side, seed=seed)
+        top = float(start[:, 2].max()) + 2 * d
+        tile = Simulation(
+            start,
+            np.full(tile_particles, d / 2),
+            material=material,
+            walls=[PlaneWall((0, 0, 0), (0, 0, 1), material=material)],
+            periodic=("x", "y"),
+            domain=((0.0, 0.0, -d), (side, side, top)),
+            threads=self.threads,
+        )
+        _settle(tile, max_time, rest_speed)
+        x = tile.positions
+        x[:, :2] = np.mod(x[:, :2], side)  # centres past a periodic face, wrapped back
+        v = tile.velocities
+        copies_x, copies_y = math.ceil(2 * r / side), math.ceil(r / side)
+        shifts = [(-r + i * side, j * side, 0.0) for i in range(copies_x) for j in range(copies_y)]
+        pos = np.concatenate([x + np.asarray(s) for s in shifts])
+        vel = np.concatenate([v] * len(shifts))
+        # Clear of the walls; the floor's own contacts (overlaps of ~1e-3 r) carry over.
+        clear = self.container().shape.signed_distance(pos) <= -0.49 * d
+        pos, vel = pos[clear], vel[clear]
+        if len(pos) < self.particles:
+            raise InputError(
+                f"invalid tile_particles: the tiled bed holds {len(pos)} particles, fewer than "
+                f"{self.particles} (allowed: a tile that settles at the usual solid fraction)"
+            )
+        lowest = np.argsort(pos[:, 2], kind="stable")[: self.particles]
+        lowest.sort()
+        return pos[lowest], vel[lowest], float(tile.time), tile.steps
 
     def _interior_solid_fraction(self, x: FloatArray) -> float:
         """Sphere volume with centres in the core of the bed (2 d from the walls and the floor,
@@ -323,6 +386,21 @@ class DieFilling:
             self.material.density * bulk_solid_fraction * self.die_width * self.die_depth * travel
         )
         return mass, (mass / capacity if capacity > 0 else 0.0)
+
+
+def _settle(sim: Simulation, max_time: float, rest_speed: float) -> None:
+    """Runs `sim` in steps of 10 ms until its fastest particle is slower than `rest_speed`
+    [m/s], or refuses after `max_time` [s]."""
+    speed = math.inf
+    while sim.time < max_time:
+        sim.run_until(sim.time + 0.01)
+        speed = float(np.max(np.linalg.norm(sim.velocities, axis=1)))
+        if speed < rest_speed:
+            return
+    raise InputError(
+        f"invalid die_filling: the bed did not come to rest within {max_time} s "
+        f"(fastest particle {speed:.3g} m/s; allowed: a larger max_time)"
+    )
 
 
 def small_die_filling(**parameters: Any) -> DieFilling:
