@@ -144,3 +144,50 @@ def test_ctrl_c_writes_a_checkpoint_that_continues(tmp_path: Path) -> None:
     sim.step(50)
     again.step(50)
     np.testing.assert_array_equal(again.positions, sim.positions)
+
+
+def test_a_run_resumed_from_a_checkpoint_continues_its_series(tmp_path: Path) -> None:
+    """A long run killed from outside: its periodic checkpoint restarts it, the series drops
+    the snapshots written after that checkpoint, writes them again with the same bits, and
+    does not repeat the snapshot at the restart."""
+    import h5py
+
+    g = np.stack(np.meshgrid(np.arange(6), np.arange(6), np.arange(6), indexing="ij"), -1)
+    x = (g.reshape(-1, 3) + 0.5) * 2.2 * 125e-6
+
+    def small() -> demcfd.Simulation:
+        return demcfd.Simulation(
+            x, np.full(len(x), 125e-6), walls=[demcfd.PlaneWall((0, 0, 0), (0, 0, 1))]
+        )
+
+    dt = small().time_step
+    whole = small()
+    demcfd.run(whole, 800 * dt, output=tmp_path / "whole", output_interval=100 * dt)
+    killed = small()
+    series = demcfd.output.XdmfSeries(tmp_path / "resumed")
+    ck = tmp_path / "run.h5"
+    demcfd.run(
+        killed, 400 * dt, output=series, output_interval=100 * dt, checkpoint=ck,
+        checkpoint_interval=200 * dt,
+    )  # fmt: skip
+    saved = (tmp_path / "at_400.h5").write_bytes(ck.read_bytes())
+    assert saved > 0
+    # ... it went on to 600 steps, then was killed before its next checkpoint.
+    demcfd.run(killed, 600 * dt, output=series, output_interval=100 * dt)
+    assert len(series.snapshots) == 7
+    again = small()
+    again.load_checkpoint(tmp_path / "at_400.h5")
+    resumed = demcfd.output.XdmfSeries(tmp_path / "resumed", resume=True)
+    assert len(resumed.snapshots) == 7
+    demcfd.run(again, 800 * dt, output=resumed, output_interval=100 * dt)
+    np.testing.assert_array_equal(again.positions, whole.positions)
+    assert [s["step"] for s in resumed.snapshots] == [100 * k for k in range(9)]
+    for k in range(9):
+        name = f"demcfd_{k:06d}.h5"
+        with h5py.File(tmp_path / "whole" / name) as a, h5py.File(tmp_path / "resumed" / name) as b:
+            np.testing.assert_array_equal(a["particles/position"][()], b["particles/position"][()])
+    assert (tmp_path / "resumed" / "demcfd.xmf").read_text() == (
+        tmp_path / "whole" / "demcfd.xmf"
+    ).read_text()
+    with pytest.raises(demcfd.InputError, match="checkpoint_interval"):
+        demcfd.run(again, 900 * dt, checkpoint_interval=10 * dt)

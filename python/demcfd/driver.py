@@ -16,11 +16,14 @@ callbacks, a progress bar, and safe stops.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -77,6 +80,7 @@ def run(
     callback_interval: float | None = None,
     progress: bool | None = None,
     checkpoint: str | os.PathLike[str] | None = None,
+    checkpoint_interval: float | None = None,
 ) -> RunReport:
     """Advances ``sim`` to ``end_time`` [s].
 
@@ -90,6 +94,10 @@ def run(
         progress: show a progress bar (default: when stderr is a terminal).
         checkpoint: a file to write the full state to at the end and on Ctrl-C (see
             :meth:`demcfd.Simulation.save_checkpoint`); its directory is checked first.
+        checkpoint_interval: simulated time between further checkpoints [s] (default: none
+            but those), so that a long run killed from outside loses at most that much. A run
+            restarted from the checkpoint with a series opened with ``resume=True`` drops the
+            snapshots later than the restored state and does not write its first one twice.
     """
     t0 = float(sim.time)
     end = float(end_time)
@@ -98,14 +106,23 @@ def run(
     for name, value in (
         ("output_interval", output_interval),
         ("callback_interval", callback_interval),
+        ("checkpoint_interval", checkpoint_interval),
     ):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise InputError(f"invalid {name}: {value} (allowed: > 0 s)")
+    if checkpoint_interval is not None and checkpoint is None:
+        raise InputError("invalid checkpoint_interval: given without a checkpoint file")
     if checkpoint is not None:
         require_writable(os.path.dirname(os.path.abspath(checkpoint)))
     series = output if isinstance(output, XdmfSeries) or output is None else XdmfSeries(output)
     marks = _schedule(t0, end, output_interval if series is not None else None)
     calls = set(_schedule(t0, end, callback_interval or output_interval))
+    saves = set(_schedule(t0, end, checkpoint_interval)) if checkpoint_interval else set()
+    # A mark whose nearest step is this one has passed (a run resumed at a mark).
+    passed = {m for m in set(marks) | calls | saves if m != end and sim.steps_until(m) == 0}
+    marks = [m for m in marks if m not in passed]
+    calls -= passed
+    saves -= passed
     report = RunReport(start_time=t0, end_time=t0, steps=0, wall_seconds=0.0)
     show = sys.stderr.isatty() if progress is None else progress
     bar = _progress(end - t0, show)
@@ -113,16 +130,35 @@ def run(
     steps0 = sim.steps
     lost0 = sim.diagnostics().particles_lost
     if series is not None:
-        report.snapshots.append(str(series.write(sim)))
-    try:
-        for mark in sorted(set(marks) | calls):
-            sim.run_until(mark)
-            now = sim.time
+        # A resumed series goes on from its last scheduled snapshot; a series passed to
+        # the next call has this state already.
+        series.discard_after(sim.steps)
+        last = int(series.snapshots[-1]["step"]) if series.snapshots else None
+        if last is None or (last != sim.steps and not series.resumed):
+            report.snapshots.append(str(series.write(sim)))
+
+    pending: float | None = None
+
+    def due(mark: float) -> None:
+        """What is due at `mark`, done in full before a Ctrl-C is taken (so a run stopped
+        and resumed calls every callback once)."""
+        nonlocal pending
+        with _interrupt_deferred():
+            pending = None
             if mark in calls:
                 for callback in callbacks:
                     callback(sim)
             if series is not None and mark in marks:
                 report.snapshots.append(str(series.write(sim)))
+            if checkpoint is not None and mark in saves and mark != end:
+                sim.save_checkpoint(checkpoint)
+
+    try:
+        for mark in sorted(set(marks) | calls | saves):
+            pending = mark
+            sim.run_until(mark)
+            now = sim.time
+            due(mark)
             elapsed = time.perf_counter() - started
             done = sim.steps - steps0
             bar.update(now - t0 - bar.n)
@@ -131,7 +167,10 @@ def run(
             )
     except KeyboardInterrupt:
         report.stopped = "interrupted"
-        if series is not None:
+        # A Ctrl-C in the last steps before a mark stops the run at that mark: its work first.
+        if pending is not None and sim.steps_until(pending) == 0:
+            due(pending)
+        if series is not None and int(series.snapshots[-1]["step"]) != sim.steps:
             report.snapshots.append(str(series.write(sim, label="interrupted")))
         if checkpoint is not None:
             sim.save_checkpoint(checkpoint)
@@ -154,13 +193,31 @@ def run(
     return report
 
 
+@contextlib.contextmanager
+def _interrupt_deferred() -> Iterator[None]:
+    """Holds back SIGINT (Ctrl-C) until the block is done, then raises KeyboardInterrupt
+    (in the main thread; elsewhere signals do not reach Python code anyway)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
+
+
 def _schedule(t0: float, end: float, interval: float | None) -> list[float]:
-    """The times t0 + k·interval in (t0, end], and end."""
+    """The times k·interval in (t0, end), and end: on the clock's own grid, so a run resumed
+    from a checkpoint keeps the marks of the run it continues."""
     marks = []
     if interval is not None:
-        k = 1
-        while t0 + k * interval < end * (1 - 1e-12):
-            marks.append(t0 + k * interval)
+        k = math.floor(t0 / interval * (1 + 1e-12) + 1e-12) + 1
+        while k * interval < end * (1 - 1e-12):
+            marks.append(k * interval)
             k += 1
     marks.append(end)
     return marks

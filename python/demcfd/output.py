@@ -21,6 +21,7 @@ given in z, y, x order.
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
@@ -86,6 +87,9 @@ class XdmfSeries:
         walls: whether to sample the walls' φ (default True when the scene has walls).
         wall_cell_size: node spacing of the wall grid without gas [m] (default: the largest
             particle diameter, at most 128 nodes per axis).
+        resume: continue the series already in ``directory`` under ``name`` (a run restarted
+            from a checkpoint) instead of starting a new one; :func:`demcfd.run` then drops
+            its snapshots later than the restored state.
     """
 
     def __init__(
@@ -95,6 +99,7 @@ class XdmfSeries:
         *,
         walls: bool = True,
         wall_cell_size: float | None = None,
+        resume: bool = False,
     ) -> None:
         if not name or any(c in name for c in "/\\\0") or name.startswith("."):
             raise InputError(f"invalid output name: {name!r} (allowed: a plain file stem)")
@@ -104,6 +109,45 @@ class XdmfSeries:
         self.wall_cell_size = wall_cell_size
         self.snapshots: list[dict[str, Any]] = []
         self._wall_grid: _WallGrid | None = None
+        self.resumed = resume
+        """Whether this series continues one already on disk."""
+        if resume and self._listing.exists():
+            try:
+                self.snapshots = list(json.loads(self._listing.read_text()))
+            except (OSError, ValueError) as e:
+                raise InputError(
+                    f"invalid output series: {str(self._listing)!r} cannot be read ({e})"
+                ) from e
+            # The walls are sampled on the grid the series started with.
+            walled = [s["walls"] for s in self.snapshots if "walls" in s]
+            if walled:
+                w = walled[-1]
+                self._wall_grid = _WallGrid(
+                    np.asarray(w["origin"], dtype=float),
+                    float(w["spacing"]),
+                    tuple(int(n) for n in w["nodes"]),  # type: ignore[arg-type]
+                )
+
+    @property
+    def _listing(self) -> Path:
+        """The snapshots' metadata, beside the index (what a resumed series reads back)."""
+        return self.directory / f"{self.name}.json"
+
+    def discard_after(self, step: int) -> None:
+        """Forgets the snapshots taken after `step` and those of interrupted runs (a run
+        continued from an earlier checkpoint writes the scheduled ones again)."""
+        kept = [
+            s
+            for s in self.snapshots
+            if int(s["step"]) <= step and s.get("label", "") != "interrupted"
+        ]
+        if len(kept) != len(self.snapshots):
+            self.snapshots = kept
+            self._write_index()
+
+    def _write_index(self) -> None:
+        _atomic_bytes(self._listing, json.dumps(self.snapshots, indent=1).encode())
+        _atomic_bytes(self.index, self._xdmf().encode())
 
     @property
     def index(self) -> Path:
@@ -120,6 +164,8 @@ class XdmfSeries:
         fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=f".{target.name}.")
         os.close(fd)
         meta: dict[str, Any] = {"file": target.name, "time": float(sim.time), "step": sim.steps}
+        if label:
+            meta["label"] = label
         try:
             with h5py.File(tmp, "w") as h5:
                 h5.attrs["time"] = sim.time
@@ -172,7 +218,7 @@ class XdmfSeries:
             Path(tmp).unlink(missing_ok=True)
             raise
         self.snapshots.append(meta)
-        _atomic_bytes(self.index, self._xdmf().encode())
+        self._write_index()
         return target
 
     def _grid_for(self, sim: Simulation) -> _WallGrid:

@@ -247,13 +247,18 @@ class Simulation:
             raise InputError(f"invalid steps: {steps!r} (allowed: an integer >= 0)")
         self._core.step(int(steps))
 
-    def run_until(self, end_time: float) -> int:
-        """Advance to simulated time ``end_time`` [s] (to the nearest step); returns the
-        number of steps taken."""
+    def steps_until(self, end_time: float) -> int:
+        """Steps from now to simulated time ``end_time`` [s], rounded to the nearest step (0
+        for a time at or before this step's)."""
         t = float(end_time)
         if not math.isfinite(t):
             raise InputError(f"invalid end_time: {end_time} (allowed: finite)")
-        steps = self._core.steps_until(t)
+        return int(self._core.steps_until(t))
+
+    def run_until(self, end_time: float) -> int:
+        """Advance to simulated time ``end_time`` [s] (to the nearest step); returns the
+        number of steps taken."""
+        steps = self.steps_until(end_time)
         self._core.step(steps)
         return steps
 
