@@ -4,21 +4,25 @@ without, and the die fills.
 The default is a reduced case (a 20 mm container, a 6 × 6 mm die whose edges lie on cell faces, 0.5 mm
 particles, 1 mm cells, the punch travelling 10 mm); ``--full`` is the paper's case (40 mm,
 10 × 10 mm, 500,000 particles of 250 µm, 0.5 mm cells, 20 mm at 0.1 m/s, 0.24 s). The bed is
-poured and settled once and saved (``bed.h5``), then both runs start from it. Each run records
-the mass and fill ratio in the die, the punch force, the gas pressure under the punch and the
-gas and powder fluxes through the die mouth; writes an XDMF/HDF5 series; and the example saves
-the fill curves with and without air (with the punch-swept mass ρ_bulk A U t) and a
-cross-section of pressure and gas velocity as PNGs.
+poured and settled once and saved (``bed.h5``; the full case's from a settled periodic tile of
+50,000, see :meth:`demcfd.scenes.DieFilling.prepare_bed`), then both runs start from it. Each
+run records the mass and fill ratio in the die, the punch force, the gas pressure under the
+punch and the gas and powder fluxes through the die mouth; writes an XDMF/HDF5 series and,
+every 1/24 of the run, a checkpoint; and the example saves the fill curves with and without air
+(with the punch-swept mass ρ_bulk A U t) and a cross-section of pressure and gas velocity as
+PNGs. A run that was stopped goes on from its last checkpoint with ``--resume``.
 
     python examples/die_filling.py                        # reduced case
     python examples/die_filling.py --speed 0.3 --output out/die_0.3
-    python examples/die_filling.py --full                 # the paper's case (hours)
+    python examples/die_filling.py --full --resume        # the paper's case (hours; resumable)
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -27,12 +31,23 @@ import numpy as np
 import demcfd
 from demcfd import output, plots, scenes
 
+LOG_KEYS = (
+    "time",
+    "mass",
+    "fill_ratio",
+    "punch_force",
+    "gas_flux",
+    "powder_flux",
+    "pressure_under_punch",
+)
+
 
 def record(scene: scenes.DieFilling, bulk: float, log: dict[str, list[float]]) -> Any:
     """A callback appending the die fill, punch force, pressure under the punch and the
-    fluxes through the die mouth to `log`."""
-    area = scene.die_width * scene.die_depth
+    fluxes through the die mouth to `log` (which may hold the start of a resumed run)."""
     last: dict[str, float] = {}
+    if log["time"]:
+        last.update(volume=log["mass"][-1] / scene.material.density, time=log["time"][-1])
 
     def callback(sim: demcfd.Simulation) -> None:
         mass, ratio = scene.die_fill(sim, bulk)
@@ -66,46 +81,109 @@ def record(scene: scenes.DieFilling, bulk: float, log: dict[str, list[float]]) -
         k = int(np.clip(np.searchsorted(z, top + 0.5 * h), 0, len(z) - 1))
         i, j = int(np.argmin(np.abs(x))), int(np.argmin(np.abs(y - scene.die_offset)))
         log["pressure_under_punch"].append(float(f["pressure"][i, j, k]))
-        log["punch_flux"] = [area * scene.punch_speed]
 
     return callback
 
 
+def peak_memory_mb() -> float:
+    """Peak resident memory of this process [MB]."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def run_case(
-    scene: scenes.DieFilling, bed: scenes.Bed, out: Path, interval: float
+    scene: scenes.DieFilling, bed: scenes.Bed, out: Path, interval: float, resume: bool = False
 ) -> dict[str, Any]:
+    """Runs one case. Every `interval` it writes a checkpoint and its log; with `resume`, a
+    case killed part-way goes on from its last checkpoint and a finished one is read back
+    from its result file (both refused if they belong to another scene)."""
+    name = "with_air" if scene.with_air else "without_air"
+    result_file = out / f"{name}_result.json"
+    checkpoint, log_file = out / f"{name}.checkpoint.h5", out / f"{name}.log.json"
+    this_scene = repr(replace(scene, threads=None))  # the thread count changes no bit
+    for path in (result_file, log_file):
+        if resume and path.exists() and json.loads(path.read_text()).get("scene") != this_scene:
+            raise demcfd.InputError(
+                f"invalid --resume: {path} belongs to another scene (allowed: the same "
+                "parameters, or a run without --resume, which starts again)"
+            )
+    if resume and result_file.exists():
+        print(f"{name}: finished earlier, read from {result_file}")
+        return dict(json.loads(result_file.read_text()))
     sim = scene.simulation(bed.positions)
-    log: dict[str, list[float]] = {
-        k: []
-        for k in (
-            "time",
-            "mass",
-            "fill_ratio",
-            "punch_force",
-            "gas_flux",
-            "powder_flux",
-            "pressure_under_punch",
-        )
+    log: dict[str, list[float]] = {k: [] for k in LOG_KEYS}
+    segments: list[dict[str, Any]] = []
+    resumed = resume and checkpoint.exists() and log_file.exists()
+    if resumed:
+        sim.load_checkpoint(checkpoint)
+        saved = json.loads(log_file.read_text())
+        # Entries logged after the checkpoint are logged again by the continued run.
+        keep = sum(1 for t in saved["log"]["time"] if t <= sim.time * (1 + 1e-12))
+        log = {k: saved["log"][k][:keep] for k in LOG_KEYS}
+        segments = [s for s in saved["segments"] if s["end_time"] <= sim.time * (1 + 1e-12)]
+        print(f"{name}: resumed at t = {sim.time:.4f} s from {checkpoint}")
+    segment: dict[str, Any] = {
+        "start_time": sim.time,
+        "end_time": sim.time,
+        "start_steps": sim.steps,
     }
-    series = output.XdmfSeries(out, name="with_air" if scene.with_air else "without_air")
+    segments.append(segment)
+    started = time.perf_counter()
+    gas0 = (sim.gas_stats() or {}).get("steps", 0.0)
+
+    def save_log(sim: demcfd.Simulation) -> None:
+        segment.update(
+            end_time=sim.time,
+            steps=sim.steps - segment["start_steps"],
+            gas_steps=(sim.gas_stats() or {}).get("steps", 0.0) - gas0,
+            wall_seconds=time.perf_counter() - started,
+            timers=sim.timers(),
+            peak_memory_mb=peak_memory_mb(),
+        )
+        text = json.dumps({"scene": this_scene, "log": log, "segments": segments})
+        tmp = log_file.with_suffix(".tmp")
+        tmp.write_text(text)
+        tmp.replace(log_file)
+
+    series = output.XdmfSeries(out, name=name, resume=resumed)
     report = demcfd.run(
         sim,
         scene.end_time,
         output=series,
         output_interval=interval,
-        callbacks=[record(scene, bed.solid_fraction, log)],
+        callbacks=[record(scene, bed.solid_fraction, log), save_log],
         callback_interval=interval / 4,
+        checkpoint=checkpoint,
+        checkpoint_interval=interval,
     )
+    save_log(sim)
     d = sim.diagnostics()
+    timers: dict[str, float] = {}
+    for seg in segments:
+        for k, v in seg.get("timers", {}).items():
+            timers[k] = timers.get(k, 0.0) + v
     result: dict[str, Any] = {
+        "scene": this_scene,
         "log": log,
         "report": str(report),
         "summary": sim.summary(),
         "particles": sim.particle_count,
+        "lost": d.particles_lost,
         "inside_walls": d.particles_inside_walls,
-        "fields": sim.gas_fields(),
         "series": str(series.index),
+        "segments": segments,
+        "wall_seconds": sum(seg.get("wall_seconds", 0.0) for seg in segments),
+        "steps": sim.steps,
+        "gas_steps": (sim.gas_stats() or {}).get("steps", 0.0),
+        "timers": timers,
+        "peak_memory_mb": max(seg.get("peak_memory_mb", 0.0) for seg in segments),
+        "punch_flux": scene.die_width * scene.die_depth * scene.punch_speed,
     }
+    fields = sim.gas_fields()
+    if fields is not None:
+        plots.gas_section(out / "section.png", fields, axis="x", quantity="pressure")
+    result_file.write_text(json.dumps(result, indent=1))
     print(sim.summary())
     return result
 
@@ -113,26 +191,42 @@ def run_case(
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--full", action="store_true", help="the paper's case")
-    parser.add_argument("--speed", type=float, default=0.3, help="punch speed [m/s]")
+    parser.add_argument(
+        "--speed", type=float, default=None, help="punch speed [m/s] (0.1 full, 0.3 reduced)"
+    )
     parser.add_argument("--particles", type=int, default=8000, help="reduced case only")
-    parser.add_argument("--output", default="out/die_filling")
+    parser.add_argument(
+        "--tile",
+        type=int,
+        default=None,
+        help="make the bed from a settled periodic tile of this many particles "
+        "(default 50,000 for --full; none: pour the whole bed)",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="go on from the checkpoints of an earlier run of the same scene in --output",
+    )
+    parser.add_argument("--output", default=None, help="default out/die_filling[_full]")
     parser.add_argument("--threads", type=int, default=None)
     args = parser.parse_args(argv)
-    out = Path(args.output)
+    out = Path(args.output or ("out/die_filling_full" if args.full else "out/die_filling"))
     output.require_writable(out)
     base = (
-        scenes.die_filling(punch_speed=args.speed, threads=args.threads)
+        scenes.die_filling(punch_speed=args.speed or 0.1, threads=args.threads)
         if args.full
-        else scenes.reduced_die_filling(args.speed, args.particles)
+        else scenes.reduced_die_filling(args.speed or 0.3, args.particles)
     )
     base = scenes.DieFilling(**{**base.__dict__, "threads": args.threads})
+    tile = args.tile if args.tile is not None or not args.full else 50_000
     bed_file = out / "bed.h5"
-    if bed_file.exists():
-        bed = scenes.Bed.load(bed_file)
-        if len(bed.positions) != base.particles or bed.diameter != base.particle_diameter:
-            bed = base.prepare_bed(path=bed_file)
-    else:
-        bed = base.prepare_bed(path=bed_file)
+    bed = scenes.Bed.load(bed_file) if bed_file.exists() else None
+    if (
+        bed is None
+        or len(bed.positions) != base.particles
+        or bed.diameter != base.particle_diameter
+    ):
+        bed = base.prepare_bed(path=bed_file, tile_particles=tile)
     print(
         f"bed: {len(bed.positions)} particles settled in {bed.settle_time:.3f} s simulated "
         f"({bed.wall_seconds:.1f} s wall), height {bed.height * 1e3:.2f} mm, solid fraction "
@@ -142,7 +236,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     results = {}
     for with_air in (True, False):
         scene = scenes.DieFilling(**{**base.__dict__, "with_air": with_air})
-        results["with_air" if with_air else "without_air"] = run_case(scene, bed, out, interval)
+        key = "with_air" if with_air else "without_air"
+        results[key] = run_case(scene, bed, out, interval, resume=args.resume)
     air, dry = results["with_air"]["log"], results["without_air"]["log"]
     rho_bulk = base.material.density * bed.solid_fraction
     area = base.die_width * base.die_depth
@@ -158,9 +253,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         ylabel="mass in the die [g]",
         title=f"die filling at {base.punch_speed} m/s",
     )
-    fields = results["with_air"]["fields"]
-    if fields is not None:
-        plots.gas_section(out / "section.png", fields, axis="x", quantity="pressure")
     summary = {
         "speed": base.punch_speed,
         "particles": len(bed.positions),

@@ -85,3 +85,49 @@ def test_die_filling_reduced_case_shows_the_suction_effect(tmp_path: Path) -> No
     assert abs(float(np.mean(during)) - 1.0) < 0.05, during
     for name in ("fill.png", "section.png", "with_air.xmf", "without_air.xmf", "bed.h5"):
         assert (tmp_path / name).exists(), name
+
+
+def test_die_filling_case_stopped_by_ctrl_c_resumes_with_the_same_log(tmp_path: Path) -> None:
+    """A die-filling case stopped part-way (Ctrl-C here; a kill loses at most the time since
+    its last periodic checkpoint) goes on with ``resume`` to the log and series of a run that
+    never stopped; a finished case is read back; another scene's files are refused."""
+    import os
+    import signal
+    import threading
+    import time
+
+    import pytest
+
+    import demcfd
+    from demcfd import scenes
+
+    example = load("die_filling")
+    scene = scenes.small_die_filling(end_time=0.012, punch_speed=0.2, threads=1)
+    bed = scene.prepare_bed()
+    interval = scene.end_time / 6
+    started = time.perf_counter()
+    whole = example.run_case(scene, bed, tmp_path / "whole", interval)
+    took = time.perf_counter() - started
+    out = tmp_path / "stopped"
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(0.5 * took, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            example.run_case(scene, bed, out, interval)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
+    assert (out / "with_air.checkpoint.h5").exists()
+    assert not (out / "with_air_result.json").exists()
+    resumed = example.run_case(scene, bed, out, interval, resume=True)
+    assert len(resumed["segments"]) == 2
+    assert resumed["log"] == whole["log"]
+    assert resumed["steps"] == whole["steps"]
+    whole_xmf = (tmp_path / "whole" / "with_air.xmf").read_text()
+    assert (out / "with_air.xmf").read_text() == whole_xmf
+    again = example.run_case(scene, bed, out, interval, resume=True)
+    assert again["log"] == whole["log"]
+    other = scenes.small_die_filling(end_time=0.012, punch_speed=0.3, threads=1)
+    with pytest.raises(demcfd.InputError, match="another scene"):
+        example.run_case(other, bed, out, interval, resume=True)
