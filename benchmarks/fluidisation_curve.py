@@ -1,16 +1,19 @@
 """Benchmark C3 at a reduced size: the fluidisation curve of a small bed (VERIFICATION.md).
 
 Particles d = 0.5 mm, ρ_s = 1000 kg/m³ in air (ρ_f = 1 kg/m³, ν = 1e-5 m²/s), as the
-El Geitani et al. (2023) case that Lethe runs, but in a square 6 mm column (the full case is a
-20 mm cylinder with 200,000 particles) whose sides are periodic for particles and gas (a bulk
-bed without the loose packing along walls; ``--sides walls`` puts plane walls there). The bed
-is poured and settled without air, then the superficial velocity is stepped from 0.02 to
-0.3 m/s; at each step the bed pressure drop is averaged over the second half of the step.
+El Geitani et al. (2023) case that Lethe runs, but in a square 4 mm column (the full case is a
+20 mm cylinder with 200,000 particles, a bed about 70 mm deep; 3,000 particles here make one
+20 mm deep) whose sides are periodic for particles and gas (a bulk bed without the loose
+packing along walls; ``--sides walls`` puts plane walls there). The bed is poured and settled
+without air, then the superficial velocity is stepped from 0.02 to 0.3 m/s; at each step the
+bed pressure drop is averaged over the step less its first 0.1 s (at most half of it); the
+plateau's velocities are held longer (``--plateau-hold``), as a fluidised bed's pressure drop
+swings with its slugs.
 Reported: the plateau against the net weight per area N V (ρ_s − ρ_f) g / A, and U_mf (where
 the rising Ergun branch meets the plateau) against Wen–Yu's Re_mf = sqrt(33.7² + 0.0408 Ar) − 33.7.
 
-    python benchmarks/fluidisation_curve.py                 # 3,000 particles, ~minutes
-    python benchmarks/fluidisation_curve.py --particles 1000 --hold 0.1
+    python benchmarks/fluidisation_curve.py                 # 3,000 particles, ~15 minutes
+    python benchmarks/fluidisation_curve.py --particles 1000 --hold 0.1 --plateau-hold 0.1
 """
 
 from __future__ import annotations
@@ -31,15 +34,25 @@ from demcfd.walls import PlaneWall
 
 OUT = Path(__file__).parent / "out"
 D, RHO_S, RHO_F, NU, G = 0.5e-3, 1000.0, 1.0, 1e-5, 9.81
+PLATEAU = 0.2
+"""The velocities from which on the pressure drop is averaged into the plateau [m/s]."""
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--particles", type=int, default=3000)
-    parser.add_argument("--hold", type=float, default=0.15, help="seconds at each velocity")
+    parser.add_argument("--hold", type=float, default=0.2, help="seconds at each velocity")
+    parser.add_argument(
+        "--plateau-hold",
+        type=float,
+        default=0.6,
+        help="seconds at the plateau's velocities (U >= 0.2 m/s): a "
+        "fluidised bed's pressure drop swings with its bubbles and slugs, so its mean needs "
+        "a longer window",
+    )
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--sides", choices=("periodic", "walls"), default="periodic")
-    parser.add_argument("--cells-across", type=int, default=6, help="column width in 1 mm cells")
+    parser.add_argument("--cells-across", type=int, default=4, help="column width in 1 mm cells")
     parser.add_argument(
         "--velocities",
         default="0.02,0.05,0.08,0.11,0.14,0.17,0.2,0.25,0.3",
@@ -109,9 +122,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             periodic=("x", "y") if periodic else (),
         )
         drops, first_cell, floor = [], [], []
-        for k in range(50):
-            sim.run_until((k + 1) * args.hold / 50)
-            if k >= 25:
+        hold = args.plateau_hold if args.plateau_hold and u >= PLATEAU else args.hold
+        # Samples every ~4 ms; the mean is over the hold less its first 0.1 s (at most half).
+        samples = max(50, round(hold / 0.004))
+        skip = int(samples * min(0.5, 0.1 / hold))
+        momentum = []
+        for k in range(samples):
+            sim.run_until((k + 1) * hold / samples)
+            if k == skip - 1 or k == samples - 1:
+                momentum.append(float((sim.masses * sim.velocities[:, 2]).sum()))
+            if k >= skip:
                 f = sim.gas_fields()
                 assert f is not None
                 p = f["pressure"].mean(axis=(0, 1))
@@ -123,22 +143,28 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 floor.append(-float(sim.wall_forces[0][2]) / side**2)  # the floor is wall 0
         dp = float(np.mean(drops))
         top = float(sim.positions[:, 2].max())
+        # The bed's momentum gained over the window, per area: with it the forces balance,
+        # Δp + floor + gain = weight (a short window of a slugging bed misses a few %).
+        gain = (momentum[1] - momentum[0]) / ((samples - skip) * hold / samples) / side**2
         rows.append(
             {
                 "U": u,
+                "hold": hold,
                 "dp": dp,
                 "dp_first_cell": float(np.mean(first_cell)),
                 "floor_load": float(np.mean(floor)),
+                "momentum_gain": gain,
                 "bed_top_mm": top * 1e3,
             }
         )
         print(
             f"U = {u:.3f} m/s: Δp = {dp:7.2f} Pa ({dp / weight:.3f} of the weight; from the first "
             f"cell centre {np.mean(first_cell) / weight:.3f}), floor carries "
-            f"{np.mean(floor) / weight:.3f}, bed top {top * 1e3:.1f} mm",
+            f"{np.mean(floor) / weight:.3f}, momentum gained {gain / weight:+.3f}, bed top "
+            f"{top * 1e3:.1f} mm",
             flush=True,
         )
-    plateau = float(np.mean([r["dp"] for r in rows if r["U"] >= 0.2]))
+    plateau = float(np.mean([r["dp"] for r in rows if r["U"] >= PLATEAU]))
     # U_mf: the rising branch (linear through the origin, Ergun's viscous regime) meets the plateau.
     low = [r for r in rows if r["dp"] < 0.8 * plateau]
     slope = (

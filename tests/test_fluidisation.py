@@ -25,7 +25,7 @@ def test_fluidisation_curve_plateau_and_minimum_fluidisation(tmp_path: Path) -> 
     Re_mf ≈ 7) and above Wen–Yu's 0.135 m/s, whose constants stand for a denser bed
     (ε_mf ≈ 0.4)."""
     result = load_benchmark().main(
-        ["--particles", "1000", "--cells-across", "4", "--hold", "0.1",
+        ["--particles", "1000", "--cells-across", "4", "--hold", "0.1", "--plateau-hold", "0.1",
          "--velocities", "0.05,0.1,0.2,0.25", "--output", str(tmp_path)]
     )  # fmt: skip
     assert abs(result["plateau"] / result["weight"] - 1) < 0.03
