@@ -244,8 +244,9 @@ class DieFilling:
         path: str | os.PathLike[str] | None = None,
     ) -> Bed:
         """Pours the lattice onto the floor (die closed by the resting punch, no air) with the
-        restitution lowered to 0.3 — the damped fast path — until the fastest particle is
-        slower than `rest_speed` [m/s]; saves the bed to `path` if given.
+        restitution lowered to 0.3 — the damped fast path — until all but 0.1 % of the
+        particles (the rattlers of a large bed) are slower than `rest_speed` [m/s]; saves the
+        bed to `path` if given.
 
         With `tile_particles`, a large bed is made from a small one instead: that many
         particles are poured and settled the same way into a square column periodic along x
@@ -388,18 +389,25 @@ class DieFilling:
         return mass, (mass / capacity if capacity > 0 else 0.0)
 
 
+REST_QUANTILE = 0.999
+"""The share of a bed's particles that must be slower than the rest speed: a large bed
+always has a few rattlers (unloaded particles in the cages of their neighbours) that keep
+the fastest speed above it long after the bed has come to rest."""
+
+
 def _settle(sim: Simulation, max_time: float, rest_speed: float) -> None:
-    """Runs `sim` in steps of 10 ms until its fastest particle is slower than `rest_speed`
-    [m/s], or refuses after `max_time` [s]."""
+    """Runs `sim` in steps of 10 ms until all but 0.1 % of its particles (all of a bed of
+    up to 1,000) are slower than `rest_speed` [m/s], or refuses after `max_time` [s]."""
     speed = math.inf
     while sim.time < max_time:
         sim.run_until(sim.time + 0.01)
-        speed = float(np.max(np.linalg.norm(sim.velocities, axis=1)))
+        speeds = np.linalg.norm(sim.velocities, axis=1)
+        speed = float(np.quantile(speeds, REST_QUANTILE, method="higher"))
         if speed < rest_speed:
             return
     raise InputError(
         f"invalid die_filling: the bed did not come to rest within {max_time} s "
-        f"(fastest particle {speed:.3g} m/s; allowed: a larger max_time)"
+        f"(99.9 % of the particles slower than {speed:.3g} m/s; allowed: a larger max_time)"
     )
 
 
