@@ -60,6 +60,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     parser.add_argument("--output", default=str(OUT), help="directory of the JSON result")
     args = parser.parse_args(argv)
+    for name in ("hold", "plateau_hold"):
+        if not getattr(args, name) > 0:
+            parser.error(
+                f"invalid --{name.replace('_', '-')}: {getattr(args, name)} (allowed: > 0 s)"
+            )
     cell = 1e-3
     side = args.cells_across * cell
     n = args.particles
