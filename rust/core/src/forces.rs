@@ -9,6 +9,7 @@ use crate::contact::{
     dashpot_window_weight, dashpot_window_weight_at_start, effective_mass, normal_damping, spring_dashpot_contact,
 };
 use crate::contact::{spring_dashpot, LawLanes};
+use crate::integrate::{Drift, DriftBounds};
 use crate::lanes::{lane, pack, Real, V3};
 use crate::material::PairTable;
 use crate::neighbor::{block_size, split_at_bounds, NeighborList, CHUNK, WALL_CHUNK};
@@ -656,8 +657,10 @@ fn wall_chunk(
 
 /// Inputs of [`gather_and_kick`] besides the particles.
 pub struct GatherInputs<'a> {
-    /// Pair results of this step.
-    pub buffers: &'a PairBuffers,
+    /// This step's result of each cross-block pair ([`PairBuffers::results`]).
+    pub results: &'a [PairResult],
+    /// Per slot: the sums of its own block's pairs ([`PairBuffers::sums`]).
+    pub sums: &'a [PairResult],
     /// Wall-entry results of this step (in wall-list order).
     pub wall_results: &'a [WallResult],
     /// A further force on each particle, by slot (the gas's drag and −V∇p) \[N\].
@@ -670,13 +673,41 @@ pub struct GatherInputs<'a> {
     pub kick: bool,
 }
 
+/// The next step's first half kick and drift, taken in the same pass as this step's gather
+/// and second half kick when `take` ([`gather_and_kick`]).
+pub struct NextDrift<'a> {
+    /// Whether to take it.
+    pub take: bool,
+    /// Positions at the last neighbour build \[m\].
+    pub position_at_build: &'a [Vec3],
+    /// The contact kernel's rows, written as [`crate::integrate::kick_and_drift`] writes them.
+    pub contact_rows: &'a mut ContactInputs,
+}
+
 /// Sums for each particle F = m g + Σ_pairs ± F_pair + Σ_walls F_wall (the pairs of its own
 /// block already summed by the pair stage, those of earlier blocks from their results) and
-/// T = −r Σ (n × F_t) + Σ_walls T_wall, stores them, and takes the second half kick
+/// T = −r Σ (n × F_t) + Σ_walls T_wall, stores them (unless fused, below), and takes the second half kick
 /// v(t+Δt) = v(t+Δt/2) + Δt/2 F/m, ω(t+Δt) = ω(t+Δt/2) + Δt/2 T/I.
 ///
-/// Returns the first slot whose force or velocity is not finite, if any.
-pub fn gather_and_kick(particles: &mut Particles, neighbors: &NeighborList, g: GatherInputs<'_>) -> Option<usize> {
+/// With `drift.take`, the same pass goes on with the next step's first half kick and drift
+/// ([`crate::integrate::kick_and_drift`]): one sweep over the particle arrays instead of two,
+/// with the same operations in the same order, so the same bits as the two stages apart, and
+/// F and T are then not stored (but for a particle that is not finite). The caller does this only when nothing reads the state between the two steps (no gas step,
+/// no return to the user).
+///
+/// Returns the first slot whose force or velocity is not finite, if any, and the drift's
+/// bounds when it was taken.
+pub fn gather_and_kick(
+    particles: &mut Particles,
+    neighbors: &NeighborList,
+    g: GatherInputs<'_>,
+    drift: NextDrift<'_>,
+) -> (Option<usize>, Option<DriftBounds>) {
+    let fused = drift.take;
+    let (position_at_build, rows) = (drift.position_at_build, drift.contact_rows);
+    // Zipped below (and written only when fused): sized like the particles, so that no
+    // chunk is cut short.
+    rows.resize(particles.len());
     let NeighborList {
         cross_start,
         cross_pair,
@@ -684,6 +715,7 @@ pub fn gather_and_kick(particles: &mut Particles, neighbors: &NeighborList, g: G
         ..
     } = neighbors;
     let Particles {
+        position,
         velocity,
         angular_velocity,
         force,
@@ -695,16 +727,21 @@ pub fn gather_and_kick(particles: &mut Particles, neighbors: &NeighborList, g: G
         ..
     } = particles;
     let half = 0.5 * g.time_step;
-    let (results, sums) = (&g.buffers.results, &g.buffers.sums);
-    velocity
+    let (results, sums) = (g.results, g.sums);
+    let (bad, bounds) = velocity
         .par_chunks_mut(CHUNK)
         .zip(angular_velocity.par_chunks_mut(CHUNK))
         .zip(force.par_chunks_mut(CHUNK))
         .zip(torque.par_chunks_mut(CHUNK))
+        .zip(position.par_chunks_mut(CHUNK))
+        .zip(rows.position_radius.par_chunks_mut(CHUNK))
+        .zip(rows.velocity.par_chunks_mut(CHUNK))
+        .zip(rows.surface_spin.par_chunks_mut(CHUNK))
         .enumerate()
-        .filter_map(|(c, (((v, w), f), t))| {
+        .map(|(c, (((((((v, w), f), t), x), xr_row), v_row), s_row))| {
             let first = c * CHUNK;
             let mut bad = None;
+            let mut bounds = DriftBounds::default();
             for k in 0..v.len() {
                 let i = first + k;
                 let mut fi = g.gravity * mass[i] + sums[i].force;
@@ -722,11 +759,17 @@ pub fn gather_and_kick(particles: &mut Particles, neighbors: &NeighborList, g: G
                 if let Some(ext) = g.external {
                     fi += ext[i];
                 }
-                f[k] = fi;
-                t[k] = ti;
+                // The next step's kick needs no stored force when it is taken here (and
+                // step_n ends every run of steps with an unfused step, which stores them).
+                if !fused {
+                    f[k] = fi;
+                    t[k] = ti;
+                }
+                let dv = fi * (half * inverse_mass[i]);
+                let dw = ti * (half * inverse_inertia[i]);
                 if g.kick {
-                    v[k] += fi * (half * inverse_mass[i]);
-                    w[k] += ti * (half * inverse_inertia[i]);
+                    v[k] += dv;
+                    w[k] += dw;
                 }
                 // One test for all twelve components: a sum is finite only if every term is
                 // (an overflow of the sum itself would flag a state that is blowing up anyway).
@@ -734,10 +777,34 @@ pub fn gather_and_kick(particles: &mut Particles, neighbors: &NeighborList, g: G
                 if !finite && bad.is_none() {
                     bad = Some(i);
                 }
+                if fused {
+                    let next = Drift {
+                        time_step: g.time_step,
+                        radius: radius[i],
+                        position_at_build: &position_at_build[i],
+                    };
+                    let rows = (&mut xr_row[k], &mut v_row[k], &mut s_row[k]);
+                    next.kick_and_drift_one(i, (&mut x[k], &mut v[k], &mut w[k]), (dv, dw), rows, &mut bounds);
+                    if !finite || bounds.first_non_finite == Some(i) {
+                        // Kept for the error report of this particle.
+                        f[k] = fi;
+                        t[k] = ti;
+                    }
+                }
             }
-            bad
+            (bad, bounds)
         })
-        .min()
+        .reduce(
+            || (None, DriftBounds::default()),
+            |(bad_a, bounds_a), (bad_b, bounds_b)| {
+                let bad = match (bad_a, bad_b) {
+                    (Some(x), Some(y)) => Some(x.min(y)),
+                    (x, y) => x.or(y),
+                };
+                (bad, DriftBounds::merge(bounds_a, bounds_b))
+            },
+        );
+    (bad, fused.then_some(bounds))
 }
 
 #[cfg(test)]

@@ -16,6 +16,7 @@ use crate::forces::ContactInputs;
 use crate::neighbor::CHUNK;
 use crate::Vec3;
 use rayon::prelude::*;
+use wide::f64x4;
 
 /// The arrays the first half kick and the drift touch.
 pub struct KickDrift<'a> {
@@ -58,6 +59,22 @@ pub struct DriftBounds {
     pub upper: Vec3,
 }
 
+impl DriftBounds {
+    /// The bounds of two sets of particles together.
+    pub fn merge(a: Self, b: Self) -> Self {
+        DriftBounds {
+            max_displacement_squared: a.max_displacement_squared.max(b.max_displacement_squared),
+            max_speed_squared: a.max_speed_squared.max(b.max_speed_squared),
+            first_non_finite: match (a.first_non_finite, b.first_non_finite) {
+                (Some(x), Some(y)) => Some(x.min(y)),
+                (x, y) => x.or(y),
+            },
+            lower: a.lower.inf(&b.lower),
+            upper: a.upper.sup(&b.upper),
+        }
+    }
+}
+
 impl Default for DriftBounds {
     fn default() -> Self {
         DriftBounds {
@@ -91,32 +108,56 @@ pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> DriftBounds {
                 let i = base + k;
                 let dv = a.force[i] * (half * a.inverse_mass[i]);
                 let dw = a.torque[i] * (half * a.inverse_inertia[i]);
-                v[k] += dv;
-                w[k] += dw;
-                x[k] += v[k] * time_step;
-                let pv = v[k] + dv;
-                let pw = w[k] + dw;
-                [xr_row[k], v_row[k], s_row[k]] = ContactInputs::rows_of(x[k], a.radius[i], pv, pw);
-                let d2 = (x[k] - a.position_at_build[i]).norm_squared();
-                bounds.max_displacement_squared = bounds.max_displacement_squared.max(d2);
-                let speed2 = pv.norm_squared();
-                bounds.max_speed_squared = bounds.max_speed_squared.max(speed2);
-                if !(d2 + speed2 + pw.norm_squared()).is_finite() && bounds.first_non_finite.is_none() {
-                    bounds.first_non_finite = Some(i);
-                }
-                bounds.lower = bounds.lower.inf(&x[k]);
-                bounds.upper = bounds.upper.sup(&x[k]);
+                let rows = (&mut xr_row[k], &mut v_row[k], &mut s_row[k]);
+                let drift = Drift {
+                    time_step,
+                    radius: a.radius[i],
+                    position_at_build: &a.position_at_build[i],
+                };
+                drift.kick_and_drift_one(i, (&mut x[k], &mut v[k], &mut w[k]), (dv, dw), rows, &mut bounds);
             }
             bounds
         })
-        .reduce(DriftBounds::default, |a, b| DriftBounds {
-            max_displacement_squared: a.max_displacement_squared.max(b.max_displacement_squared),
-            max_speed_squared: a.max_speed_squared.max(b.max_speed_squared),
-            first_non_finite: match (a.first_non_finite, b.first_non_finite) {
-                (Some(x), Some(y)) => Some(x.min(y)),
-                (x, y) => x.or(y),
-            },
-            lower: a.lower.inf(&b.lower),
-            upper: a.upper.sup(&b.upper),
-        })
+        .reduce(DriftBounds::default, DriftBounds::merge)
+}
+
+/// What the drift of one particle needs besides its state.
+pub(crate) struct Drift<'a> {
+    /// Δt \[s\].
+    pub time_step: f64,
+    /// r \[m\].
+    pub radius: f64,
+    /// The particle's position at the last neighbour build \[m\].
+    pub position_at_build: &'a Vec3,
+}
+
+impl Drift<'_> {
+    /// The first half kick v += Δv, ω += Δω (Δv = Δt/2 F/m, Δω = Δt/2 T/I, in [m/s],
+    /// [rad/s]) and the drift x += Δt v of particle `slot`; writes its contact rows (x, r),
+    /// (v*, 0), (r ω*, 0) with v* = v + Δv, ω* = ω + Δω, and takes it into `bounds`.
+    #[inline(always)]
+    pub fn kick_and_drift_one(
+        &self,
+        slot: usize,
+        (x, v, w): (&mut Vec3, &mut Vec3, &mut Vec3),
+        (dv, dw): (Vec3, Vec3),
+        (xr_row, v_row, s_row): (&mut f64x4, &mut f64x4, &mut f64x4),
+        bounds: &mut DriftBounds,
+    ) {
+        *v += dv;
+        *w += dw;
+        *x += *v * self.time_step;
+        let pv = *v + dv;
+        let pw = *w + dw;
+        [*xr_row, *v_row, *s_row] = ContactInputs::rows_of(*x, self.radius, pv, pw);
+        let d2 = (*x - self.position_at_build).norm_squared();
+        bounds.max_displacement_squared = bounds.max_displacement_squared.max(d2);
+        let speed2 = pv.norm_squared();
+        bounds.max_speed_squared = bounds.max_speed_squared.max(speed2);
+        if !(d2 + speed2 + pw.norm_squared()).is_finite() && bounds.first_non_finite.is_none() {
+            bounds.first_non_finite = Some(slot);
+        }
+        bounds.lower = bounds.lower.inf(x);
+        bounds.upper = bounds.upper.sup(x);
+    }
 }

@@ -6,7 +6,8 @@ use crate::diagnostics::{ordered_sum, ordered_sum3, Diagnostics};
 use crate::domain::{Domain, LostParticle};
 use crate::error::{require_finite3, require_positive, DemError, Result};
 use crate::forces::{
-    gather_and_kick, pair_damping, pair_forces, wall_forces, GatherInputs, PairBuffers, WallInputs, WallResult,
+    gather_and_kick, pair_damping, pair_forces, wall_forces, GatherInputs, NextDrift, PairBuffers, WallInputs,
+    WallResult,
 };
 use crate::gas::{GasConfig, GasSolver, Grid, ParticleView};
 use crate::integrate::{kick_and_drift, DriftBounds, KickDrift};
@@ -83,7 +84,7 @@ impl Default for SimulationConfig {
 /// The stages of a time step, for the per-stage timers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
-    /// First half kick and drift.
+    /// First half kick and drift (when the previous step has not taken it with its gather).
     KickDrift = 0,
     /// Neighbour-list rebuild with spatial re-sort (only when the skin is used up).
     Neighbors = 1,
@@ -91,7 +92,9 @@ pub enum Stage {
     PairForces = 2,
     /// Particle–wall contact forces (only particles near a wall; skipped without walls).
     WallContacts = 3,
-    /// Gather of pair and wall forces with gravity, and the second half kick.
+    /// Gather of pair and wall forces with gravity, and the second half kick; within
+    /// [`Simulation::step_n`] also the next step's first half kick and drift, in the same
+    /// sweep, except before a gas step.
     GatherKick = 4,
     /// A gas step (every `gas_interval` DEM steps; scenes with gas only).
     Gas = 5,
@@ -452,7 +455,7 @@ impl Simulation {
         self.max_speed = self.particles.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
         self.compute_pair_forces(true);
         self.compute_wall_forces(true);
-        self.gather_forces(false)
+        self.gather_forces(false, false).map(|_| ())
     }
 
     /// One gas step over the next `interval` DEM steps, with the particles as they are now
@@ -493,9 +496,37 @@ impl Simulation {
     ///    that have left the domain (removed and recorded, see [`crate::domain`]);
     /// 3. particle–particle contact forces;
     /// 4. particle–wall contact forces and the loads on the walls (walls only);
-    /// 5. gather with gravity, then the second half kick.
+    /// 5. gather with gravity, then the second half kick;
+    /// 6. a gas step, when one is due (scenes with gas only).
+    ///
+    /// Within [`Self::step_n`], stage 5 of a step and stage 1 of the next are one sweep over
+    /// the particles (the same bits, see [`gather_and_kick`]), except where a gas step comes
+    /// between them.
     pub fn step(&mut self) -> Result<()> {
-        let bounds = self.timed(Stage::KickDrift, Self::kick_and_drift);
+        self.advance(None, false).map(|_| ())
+    }
+
+    /// Advances `n` steps on this simulation's thread pool.
+    pub fn step_n(&mut self, n: u64) -> Result<()> {
+        let pool = self.pool.clone();
+        pool.install(|| {
+            let mut drifted = None;
+            for k in 0..n {
+                drifted = self.advance(drifted, k + 1 < n)?;
+            }
+            Ok(())
+        })
+    }
+
+    /// One step (see [`Self::step`]). `drifted`: the bounds of this step's first half kick
+    /// and drift when the previous step has taken them already. `more`: another step follows
+    /// at once, so that this step may take that one's first half kick and drift with its
+    /// gather (unless a gas step comes between); their bounds are then returned.
+    fn advance(&mut self, drifted: Option<DriftBounds>, more: bool) -> Result<Option<DriftBounds>> {
+        let bounds = match drifted {
+            Some(bounds) => bounds,
+            None => self.timed(Stage::KickDrift, Self::kick_and_drift),
+        };
         if let Some(slot) = bounds.first_non_finite {
             return Err(self.unstable(slot, "kick and drift"));
         }
@@ -519,7 +550,8 @@ impl Simulation {
         if !self.walls.is_empty() {
             self.timed(Stage::WallContacts, |s| s.compute_wall_forces(false));
         }
-        self.timed(Stage::GatherKick, |s| s.gather_forces(true))?;
+        let gas_due = self.gas.as_ref().is_some_and(|g| g.since + 1 >= g.interval);
+        let next = self.timed(Stage::GatherKick, |s| s.gather_forces(true, more && !gas_due))?;
         self.steps += 1;
         self.time = self.steps as f64 * self.time_step;
         if let Some(gas) = &mut self.gas {
@@ -528,13 +560,7 @@ impl Simulation {
                 self.timed(Stage::Gas, Self::step_gas)?;
             }
         }
-        Ok(())
-    }
-
-    /// Advances `n` steps on this simulation's thread pool.
-    pub fn step_n(&mut self, n: u64) -> Result<()> {
-        let pool = self.pool.clone();
-        pool.install(|| (0..n).try_for_each(|_| self.step()))
+        Ok(next)
     }
 
     /// Number of steps from the current time to reach `end_time` \[s\] (rounded to the
@@ -721,21 +747,30 @@ impl Simulation {
         );
     }
 
-    fn gather_forces(&mut self, kick: bool) -> Result<()> {
-        let bad = gather_and_kick(
+    /// The gather and second half kick (when `kick`); with `then_drift`, also the next
+    /// step's first half kick and drift, whose bounds are returned.
+    fn gather_forces(&mut self, kick: bool, then_drift: bool) -> Result<Option<DriftBounds>> {
+        let pairs = &mut self.workspace.pairs;
+        let (bad, next) = gather_and_kick(
             &mut self.particles,
             &self.neighbors,
             GatherInputs {
-                buffers: &self.workspace.pairs,
+                results: &pairs.results,
+                sums: &pairs.sums,
                 wall_results: &self.workspace.wall_results,
                 external: (!self.workspace.gas_force.is_empty()).then_some(&self.workspace.gas_force[..]),
                 gravity: self.gravity,
                 time_step: self.time_step,
                 kick,
             },
+            NextDrift {
+                take: then_drift,
+                position_at_build: &self.neighbors.position_at_build,
+                contact_rows: &mut pairs.inputs,
+            },
         );
         match bad {
-            None => Ok(()),
+            None => Ok(next),
             Some(slot) => Err(self.unstable(slot, "contact forces and kick")),
         }
     }

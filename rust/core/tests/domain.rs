@@ -173,3 +173,40 @@ fn a_particle_outside_the_gas_box_at_start_is_refused() {
     .to_string();
     assert!(e.contains("particle 5") && e.contains("gas box"), "{e}");
 }
+
+/// `step_n` takes a step's gather and the next step's first half kick and drift in one sweep
+/// (except before a gas step): the same bits as single steps, through removals, rebuilds and
+/// gas steps, and whatever the chunks of steps the caller asks for.
+#[test]
+fn step_n_gives_the_bits_of_single_steps() {
+    for gas in [false, true] {
+        let steps = 10_000;
+        let mut fused = scene(2, gas);
+        fused.step_n(steps).unwrap();
+        assert!(!fused.lost_particles().is_empty(), "removals on the way");
+        let mut single = scene(2, gas);
+        for _ in 0..steps {
+            single.step().unwrap();
+        }
+        assert!(
+            bits(&fused) == bits(&single),
+            "gas = {gas}: step_n({steps}) against single steps"
+        );
+        let mut chunked = scene(1, gas);
+        for chunk in [1, 2, 3_333, 6_664] {
+            chunked.step_n(chunk).unwrap();
+        }
+        assert!(bits(&fused) == bits(&chunked), "gas = {gas}: chunks of step_n");
+        if gas {
+            let fields = |s: &Simulation| {
+                let g = s.gas().unwrap();
+                g.void_fraction
+                    .iter()
+                    .chain(g.pressure.iter())
+                    .map(|v| v.to_bits())
+                    .collect::<Vec<_>>()
+            };
+            assert!(fields(&fused) == fields(&single), "gas fields");
+        }
+    }
+}
