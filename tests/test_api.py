@@ -104,9 +104,14 @@ def test_ctrl_c_stops_cleanly_between_steps(floor: demcfd.PlaneWall) -> None:
     finally:
         timer.cancel()
         signal.signal(signal.SIGINT, previous)
-    # The state is consistent and the simulation goes on.
+    # The state is consistent (that of an uninterrupted run of as many steps, to the bit) and
+    # the simulation goes on.
     assert 0 < sim.steps < requested
     assert sim.time == pytest.approx(sim.steps * sim.time_step, rel=1e-12)
+    again = demcfd.Simulation(pos, np.full(len(pos), R), walls=[floor])
+    again.step(sim.steps)
+    for field in ("positions", "velocities", "angular_velocities", "forces"):
+        assert getattr(again, field).tobytes() == getattr(sim, field).tobytes(), field
     before = sim.steps
     sim.step(5)
     assert sim.steps == before + 5

@@ -518,6 +518,36 @@ impl Simulation {
         })
     }
 
+    /// Advances up to `n` steps as [`Self::step_n`], in batches of about `check_interval` of
+    /// wall time; before each batch after the first, on the calling thread, `go_on` says
+    /// whether to continue (a caller's Ctrl-C test). The steps stay fused across batches; when
+    /// `go_on` answers false, the batch under way ends on a whole step (the state as after
+    /// `step_n`) and the run stops. Returns the number of steps taken.
+    pub fn step_n_checked(&mut self, n: u64, check_interval: Duration, mut go_on: impl FnMut() -> bool) -> Result<u64> {
+        let pool = self.pool.clone();
+        let (mut done, mut batch, mut drifted) = (0, 1, None);
+        while done < n {
+            let this = batch.min(n - done);
+            // Asked before the batch: whether its last step may take the next one's drift.
+            let more = done + this < n && go_on();
+            let start = Instant::now();
+            drifted = pool.install(|| {
+                let mut d = drifted;
+                for k in 0..this {
+                    d = self.advance(d, k + 1 < this || more)?;
+                }
+                Ok::<_, DemError>(d)
+            })?;
+            done += this;
+            if !more {
+                break;
+            }
+            let per_step = start.elapsed().as_secs_f64() / this as f64;
+            batch = ((check_interval.as_secs_f64() / per_step.max(1e-9)) as u64).clamp(1, 1 << 20);
+        }
+        Ok(done)
+    }
+
     /// One step (see [`Self::step`]). `drifted`: the bounds of this step's first half kick
     /// and drift when the previous step has taken them already. `more`: another step follows
     /// at once, so that this step may take that one's first half kick and drift with its

@@ -176,7 +176,8 @@ fn a_particle_outside_the_gas_box_at_start_is_refused() {
 
 /// `step_n` takes a step's gather and the next step's first half kick and drift in one sweep
 /// (except before a gas step): the same bits as single steps, through removals, rebuilds and
-/// gas steps, and whatever the chunks of steps the caller asks for.
+/// gas steps, whatever the chunks of steps the caller asks for, and with `step_n_checked`
+/// stopped by its caller on the way.
 #[test]
 fn step_n_gives_the_bits_of_single_steps() {
     for gas in [false, true] {
@@ -197,6 +198,24 @@ fn step_n_gives_the_bits_of_single_steps() {
             chunked.step_n(chunk).unwrap();
         }
         assert!(bits(&fused) == bits(&chunked), "gas = {gas}: chunks of step_n");
+        // Batches of ~2 ms of wall time, stopped by the caller at its tenth question, then
+        // run to the end.
+        let mut checked = scene(2, gas);
+        let mut asked = 0;
+        let taken = checked
+            .step_n_checked(steps, std::time::Duration::from_millis(2), || {
+                asked += 1;
+                asked < 10
+            })
+            .unwrap();
+        assert!(
+            asked == 10 && taken > 10 && taken < steps,
+            "stopped after {taken} steps"
+        );
+        checked
+            .step_n_checked(steps - taken, std::time::Duration::from_millis(2), || true)
+            .unwrap();
+        assert!(bits(&fused) == bits(&checked), "gas = {gas}: step_n_checked");
         if gas {
             let fields = |s: &Simulation| {
                 let g = s.gas().unwrap();

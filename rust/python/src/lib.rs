@@ -14,7 +14,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2,
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use std::time::Instant;
+use std::time::Duration;
 
 mod gas;
 mod shapes;
@@ -197,19 +197,21 @@ impl PyDemSystem {
     /// Advances `steps` time steps with the GIL released, checking for Ctrl-C about every
     /// 0.1 s; an interrupt stops at a step boundary and raises KeyboardInterrupt.
     fn step(&mut self, py: Python<'_>, steps: u64) -> PyResult<()> {
-        let mut left = steps;
-        let mut chunk = 1u64;
-        while left > 0 {
-            let now = chunk.min(left);
-            let start = Instant::now();
-            let sim = &mut self.sim;
-            py.detach(|| sim.step_n(now)).map_err(to_py_err)?;
-            left -= now;
-            py.check_signals()?;
-            let per_step = start.elapsed().as_secs_f64() / now as f64;
-            chunk = ((0.1 / per_step.max(1e-9)) as u64).clamp(1, 1 << 20);
+        let sim = &mut self.sim;
+        let mut interrupt = None;
+        let go_on = || match Python::attach(|py| py.check_signals()) {
+            Ok(()) => true,
+            Err(e) => {
+                interrupt = Some(e);
+                false
+            }
+        };
+        py.detach(|| sim.step_n_checked(steps, Duration::from_millis(100), go_on))
+            .map_err(to_py_err)?;
+        match interrupt {
+            Some(e) => Err(e),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     /// Number of steps from now to `end_time` \[s\] on the step grid.
