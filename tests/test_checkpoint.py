@@ -120,7 +120,8 @@ def test_damaged_and_foreign_checkpoints_are_refused(tmp_path: Path) -> None:
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
-def test_ctrl_c_writes_a_checkpoint_that_continues(tmp_path: Path) -> None:
+@pytest.mark.parametrize("stop", ["SIGINT", "SIGTERM"])
+def test_ctrl_c_or_sigterm_writes_a_checkpoint_that_continues(tmp_path: Path, stop: str) -> None:
     g = np.stack(np.meshgrid(np.arange(8), np.arange(8), np.arange(8), indexing="ij"), -1)
     x = (g.reshape(-1, 3) + 0.5) * 2.2 * 125e-6
     sim = demcfd.Simulation(
@@ -128,7 +129,8 @@ def test_ctrl_c_writes_a_checkpoint_that_continues(tmp_path: Path) -> None:
     )
     # A process started in the background may inherit SIGINT ignored: take Python's handler.
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    term = signal.getsignal(signal.SIGTERM)
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), getattr(signal, stop)))
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
@@ -136,6 +138,8 @@ def test_ctrl_c_writes_a_checkpoint_that_continues(tmp_path: Path) -> None:
     finally:
         timer.cancel()
         signal.signal(signal.SIGINT, previous)
+    assert signal.getsignal(signal.SIGTERM) is term, "the run's SIGTERM handler is removed"
+    assert 0 < sim.time < 0.5
     again = demcfd.Simulation(
         x, np.full(len(x), 125e-6), walls=[demcfd.PlaneWall((0, 0, 0), (0, 0, 1))]
     )

@@ -92,12 +92,16 @@ def run(
         callbacks: functions called with the simulation every ``callback_interval`` [s]
             (default: at every snapshot time, or only at the end without output).
         progress: show a progress bar (default: when stderr is a terminal).
-        checkpoint: a file to write the full state to at the end and on Ctrl-C (see
-            :meth:`demcfd.Simulation.save_checkpoint`); its directory is checked first.
+        checkpoint: a file to write the full state to at the end and on Ctrl-C or SIGTERM
+            (see :meth:`demcfd.Simulation.save_checkpoint`); its directory is checked first.
         checkpoint_interval: simulated time between further checkpoints [s] (default: none
             but those), so that a long run killed from outside loses at most that much. A run
             restarted from the checkpoint with a series opened with ``resume=True`` drops the
             snapshots later than the restored state and does not write its first one twice.
+
+    A SIGTERM (``kill``, a batch scheduler's stop) is taken as a Ctrl-C while the run lasts:
+    the run stops on a whole step, writes its interrupted snapshot and checkpoint, and raises
+    KeyboardInterrupt.
     """
     t0 = float(sim.time)
     end = float(end_time)
@@ -138,6 +142,8 @@ def run(
             report.snapshots.append(str(series.write(sim)))
 
     pending: float | None = None
+    stop = contextlib.ExitStack()
+    stop.enter_context(_terminate_as_interrupt())
 
     def due(mark: float) -> None:
         """What is due at `mark`, done in full before a Ctrl-C is taken (so a run stopped
@@ -183,6 +189,7 @@ def run(
             raise StabilityError(f"{e} (crash snapshot: {path})") from e
         raise
     finally:
+        stop.close()
         bar.close()
         report.end_time = float(sim.time)
         report.steps = sim.steps - steps0
@@ -194,18 +201,38 @@ def run(
 
 
 @contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM raises KeyboardInterrupt as Ctrl-C does (main thread only;
+    elsewhere signals do not reach Python code anyway)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
 def _interrupt_deferred() -> Iterator[None]:
-    """Holds back SIGINT (Ctrl-C) until the block is done, then raises KeyboardInterrupt
-    (in the main thread; elsewhere signals do not reach Python code anyway)."""
+    """Holds back SIGINT (Ctrl-C) and SIGTERM until the block is done, then raises
+    KeyboardInterrupt (in the main thread; elsewhere signals do not reach Python code)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     caught: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    stops = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in stops}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     if caught:
         raise KeyboardInterrupt
 
