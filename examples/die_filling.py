@@ -92,6 +92,22 @@ def peak_memory_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def segments_to(saved: list[dict[str, Any]], steps: int) -> list[dict[str, Any]]:
+    """The segments of a saved log that led to the checkpoint at `steps`: those that ended
+    before it, and the one that ran on past it (killed) as it was at that checkpoint, with
+    the wall time it spent after it as ``discarded_wall_seconds``."""
+    kept = []
+    for segment in saved:
+        end = segment["start_steps"] + segment.get("steps", 0)
+        at = segment.get("at_checkpoint")
+        if end <= steps:
+            kept.append(segment)
+        elif at is not None and at["start_steps"] + at["steps"] == steps:
+            discarded = segment["wall_seconds"] - at["wall_seconds"]
+            kept.append({**at, "discarded_wall_seconds": discarded})
+    return kept
+
+
 def run_case(
     scene: scenes.DieFilling, bed: scenes.Bed, out: Path, interval: float, resume: bool = False
 ) -> dict[str, Any]:
@@ -121,7 +137,7 @@ def run_case(
         # Entries logged after the checkpoint are logged again by the continued run.
         keep = sum(1 for t in saved["log"]["time"] if t <= sim.time * (1 + 1e-12))
         log = {k: saved["log"][k][:keep] for k in LOG_KEYS}
-        segments = [s for s in saved["segments"] if s["end_time"] <= sim.time * (1 + 1e-12)]
+        segments = segments_to(saved["segments"], sim.steps)
         print(f"{name}: resumed at t = {sim.time:.4f} s from {checkpoint}")
     segment: dict[str, Any] = {
         "start_time": sim.time,
@@ -141,6 +157,11 @@ def run_case(
             timers=sim.timers(),
             peak_memory_mb=peak_memory_mb(),
         )
+        # The checkpoint of this mark holds this state: a run killed later resumes from it,
+        # and counts this segment up to here.
+        k = round(sim.time / interval)
+        if k >= 1 and round(k * interval / sim.time_step) == sim.steps:
+            segment["at_checkpoint"] = {k: v for k, v in segment.items() if k != "at_checkpoint"}
         text = json.dumps({"scene": this_scene, "log": log, "segments": segments})
         tmp = log_file.with_suffix(".tmp")
         tmp.write_text(text)
@@ -174,6 +195,7 @@ def run_case(
         "series": str(series.index),
         "segments": segments,
         "wall_seconds": sum(seg.get("wall_seconds", 0.0) for seg in segments),
+        "discarded_wall_seconds": sum(seg.get("discarded_wall_seconds", 0.0) for seg in segments),
         "steps": sim.steps,
         "gas_steps": (sim.gas_stats() or {}).get("steps", 0.0),
         "timers": timers,

@@ -124,6 +124,7 @@ def test_die_filling_case_stopped_by_ctrl_c_resumes_with_the_same_log(tmp_path: 
     assert len(resumed["segments"]) == 2
     assert resumed["log"] == whole["log"]
     assert resumed["steps"] == whole["steps"]
+    assert sum(s["steps"] for s in resumed["segments"]) == whole["steps"]
     whole_xmf = (tmp_path / "whole" / "with_air.xmf").read_text()
     assert (out / "with_air.xmf").read_text() == whole_xmf
     again = example.run_case(scene, bed, out, interval, resume=True)
@@ -131,3 +132,30 @@ def test_die_filling_case_stopped_by_ctrl_c_resumes_with_the_same_log(tmp_path: 
     other = scenes.small_die_filling(end_time=0.012, punch_speed=0.3, threads=1)
     with pytest.raises(demcfd.InputError, match="another scene"):
         example.run_case(other, bed, out, interval, resume=True)
+
+    # Killed (no checkpoint at the stop) between the second and third checkpoints, at the
+    # tenth log save (callbacks every interval / 4): the resumed case counts the killed
+    # segment up to its last checkpoint, and what it ran after that as discarded.
+    killed = tmp_path / "killed"
+    saves = 0
+
+    def dies_at_tenth_save() -> float:
+        nonlocal saves
+        saves += 1
+        if saves == 10:
+            raise RuntimeError("killed")
+        return 0.0
+
+    original = example.peak_memory_mb
+    example.peak_memory_mb = dies_at_tenth_save
+    try:
+        with pytest.raises(RuntimeError, match="killed"):
+            example.run_case(scene, bed, killed, interval)
+    finally:
+        example.peak_memory_mb = original
+    resumed = example.run_case(scene, bed, killed, interval, resume=True)
+    first, second = resumed["segments"]
+    assert first["end_time"] == pytest.approx(2 * interval, rel=1e-3)  # on the step grid
+    assert first["discarded_wall_seconds"] > 0
+    assert first["steps"] + second["steps"] == resumed["steps"] == whole["steps"]
+    assert resumed["log"] == whole["log"]
