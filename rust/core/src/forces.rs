@@ -686,14 +686,16 @@ pub struct NextDrift<'a> {
 
 /// Sums for each particle F = m g + Σ_pairs ± F_pair + Σ_walls F_wall (the pairs of its own
 /// block already summed by the pair stage, those of earlier blocks from their results) and
-/// T = −r Σ (n × F_t) + Σ_walls T_wall, stores them (unless fused, below), and takes the second half kick
-/// v(t+Δt) = v(t+Δt/2) + Δt/2 F/m, ω(t+Δt) = ω(t+Δt/2) + Δt/2 T/I.
+/// T = −r Σ (n × F_t) + Σ_walls T_wall, stores them (unless fused, below), and takes the
+/// second half kick v(t+Δt) = v(t+Δt/2) + Δt/2 F/m, ω(t+Δt) = ω(t+Δt/2) + Δt/2 T/I.
 ///
 /// With `drift.take`, the same pass goes on with the next step's first half kick and drift
 /// ([`crate::integrate::kick_and_drift`]): one sweep over the particle arrays instead of two,
-/// with the same operations in the same order, so the same bits as the two stages apart, and
-/// F and T are then not stored (but for a particle that is not finite). The caller does this only when nothing reads the state between the two steps (no gas step,
-/// no return to the user).
+/// with the same operations in the same order, so the same bits as the two stages apart; F
+/// and T are then not stored (but for a particle that is not finite). The caller fuses only
+/// where nothing reads the state between the two steps (no gas step, no return to the
+/// caller). A non-finite force found in a fused sweep is reported with the particles already
+/// drifted into the next step.
 ///
 /// Returns the first slot whose force or velocity is not finite, if any, and the drift's
 /// bounds when it was taken.
