@@ -508,14 +508,7 @@ impl Simulation {
 
     /// Advances `n` steps on this simulation's thread pool.
     pub fn step_n(&mut self, n: u64) -> Result<()> {
-        let pool = self.pool.clone();
-        pool.install(|| {
-            let mut drifted = None;
-            for k in 0..n {
-                drifted = self.advance(drifted, k + 1 < n)?;
-            }
-            Ok(())
-        })
+        self.step_n_checked(n, Duration::MAX, || true).map(|_| ())
     }
 
     /// Advances up to `n` steps as [`Self::step_n`], in batches of about `check_interval` of
