@@ -275,6 +275,24 @@ fn empty_die(
     dt: f64,
     forcing: Forcing,
 ) -> DieRun {
+    die_with_plug(h, offset, wall, top, speed, time, dt, forcing, 0.0)
+}
+
+/// [`empty_die`] with a plug of powder `plug` (m) high riding on the punch face: particles of
+/// r = 125 µm on a simple cubic lattice (solid fraction π/6) across the die, moved with the
+/// punch before every gas step.
+#[allow(clippy::too_many_arguments)]
+fn die_with_plug(
+    h: f64,
+    offset: f64,
+    wall: Option<f64>,
+    top: f64,
+    speed: f64,
+    time: f64,
+    dt: f64,
+    forcing: Forcing,
+    plug: f64,
+) -> DieRun {
     let side = 10e-3;
     let depth = 20e-3;
     let n_xy = (24e-3 / h).round() as usize;
@@ -318,12 +336,38 @@ fn empty_die(
         stop: f64::INFINITY,
     });
     gas.set_walls(vec![die, punch]);
+    let r = 125e-6;
+    let across = (side / (2.0 * r)).round() as usize;
+    let layers = (plug / (2.0 * r)).round() as usize;
+    let mut x: Vec<Vec3> = (0..layers * across * across)
+        .map(|m| {
+            let (i, j, k) = (m % across, (m / across) % across, m / (across * across));
+            let at = |n: usize| (2 * n + 1) as f64 * r - side / 2.0;
+            c + Vec3::new(at(i), at(j), top + (2 * k + 1) as f64 * r)
+        })
+        .collect();
+    let v = vec![Vec3::new(0.0, 0.0, -speed); x.len()];
+    let radii = vec![r; x.len()];
+    let mut forces = vec![Vec3::zeros(); x.len()];
+    gas.start(&ParticleView {
+        positions: &x,
+        velocities: &v,
+        radii: &radii,
+    });
     let g = gas.config.grid.clone();
     let mouth = (depth / h).round() as usize;
     let mut run = DieRun::default();
     let steps = (time / dt).round() as usize;
     for _ in 0..steps {
-        gas.step(&NO_PARTICLES, dt, &mut []).unwrap();
+        for p in &mut x {
+            p.z -= speed * dt;
+        }
+        let view = ParticleView {
+            positions: &x,
+            velocities: &v,
+            radii: &radii,
+        };
+        gas.step(&view, dt, &mut forces).unwrap();
         let mut flux = 0.0;
         for j in 0..n_xy {
             for i in 0..n_xy {
@@ -405,6 +449,29 @@ fn f4_thin_die_wall_does_not_leak_and_uncovering_is_smooth() {
         );
         assert!(leak < 5e-3, "{forcing:?}: {leak}");
         assert!(swing < speed * speed, "{forcing:?}: {swing}");
+    }
+}
+
+/// F4 with powder on the punch: a plug of particles 3 mm high rides on the descending punch
+/// (the die's cells pass from wall to powder as the punch face crosses them). The wall and
+/// the plug sweep the same volume, so the gas through the die mouth is still the punch area ×
+/// speed at every gas step, with either forcing: the walls carry their whole volume (a wall
+/// holds no particles), not the void fraction of the powder next to them.
+#[test]
+fn f4_die_mouth_flux_equals_punch_displacement_with_powder_on_the_punch() {
+    for forcing in [Forcing::Interpolated, Forcing::VolumeFraction] {
+        let run = die_with_plug(1e-3, 0.3, None, 14e-3, 0.083, 0.072, 1e-3, forcing, 3e-3);
+        let worst = run
+            .mouth_flux
+            .iter()
+            .map(|q| (q / run.punch_flux - 1.0).abs())
+            .fold(0.0, f64::max);
+        let mean = run.mouth_flux.iter().sum::<f64>() / run.mouth_flux.len() as f64 / run.punch_flux;
+        println!(
+            "die with a powder plug, {forcing:?}: mean mouth flux {mean:.4} of the punch flux, worst deviation {worst:.2e} over {} gas steps",
+            run.mouth_flux.len()
+        );
+        assert!(worst < 5e-3, "{forcing:?}: {worst}");
     }
 }
 

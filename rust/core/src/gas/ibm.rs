@@ -569,6 +569,36 @@ impl ImmersedBoundary {
         self.role[a][f] == FaceRole::Solid
     }
 
+    /// The wall's share α_p of face `f` normal to `a` \[-\]: 1 inside a wall, the face's solid
+    /// fraction at an open face under volume-fraction forcing, 0 at a gas face. The face's
+    /// velocity is u = (1 − α_p) u_gas + α_p U_B.
+    #[inline]
+    pub fn wall_share(&self, a: usize, f: usize) -> f64 {
+        match self.role[a][f] {
+            FaceRole::Solid => 1.0,
+            FaceRole::Open if self.forcing == Forcing::VolumeFraction => self.solid[a][f],
+            _ => 0.0,
+        }
+    }
+
+    /// The part of the volume flux per unit area through face `f` normal to `a` that ε_f u
+    /// leaves out \[m/s\]: α_p (1 − ε_f) U_B, with ε_f \[-\] the face's void fraction. A wall
+    /// holds no particles, so its share of the face carries its whole volume, U_B, not the
+    /// void fraction of the powder beside it; the flux of the mixture of gas and walls,
+    ///
+    ///   F = ε_f (u − α_p U_B) + α_p U_B = ε_f u + α_p (1 − ε_f) U_B,
+    ///
+    /// is what the continuity equation balances (with ε_f u alone, powder resting on a
+    /// descending punch made the die draw ~10 % less gas than the punch sweeps).
+    #[inline]
+    pub fn wall_flux_excess(&self, a: usize, f: usize, face_eps: f64) -> f64 {
+        let share = self.wall_share(a, f);
+        if share == 0.0 {
+            return 0.0;
+        }
+        share * (1.0 - face_eps) * self.wall_velocity[a][f]
+    }
+
     /// Imposes the walls on the predictor `u` of the faces normal to `a` for which `solved`
     /// holds, and scales the correction coefficients `coefficient` (a = ε/(ερ/Δt + K)) of the
     /// projection by the open part of each face (solid faces get none). `pressure_gradient(f)`

@@ -268,15 +268,17 @@ impl GasSolver {
     /// cell volume (the equations') and per open volume (the drag's).
     ///
     /// Next to walls each particle's weights are scaled by the open fraction 1 − α of their
-    /// cells and renormalised, so its volume lands in open space only (Σ over cells of solid
-    /// volume = Σ of particle volumes still holds); a cut cell's solid volume is clipped at
+    /// cells and renormalised, so its volume lands in open, solved cells only (Σ over cells of
+    /// solid volume = Σ of particle volumes still holds); a cut cell's solid volume is clipped at
     /// (1 − ε_min)(1 − α) V_cell, the same clip for both fractions.
     fn compute_void_fraction(&mut self, particles: &ParticleView<'_>) -> (Vec<f64>, Vec<f64>) {
         let g = &self.config.grid;
         self.stencils = particles.positions.par_iter().map(|x| stencil(g, x)).collect();
         if let Some(ibm) = &self.immersed {
-            let alpha = ibm.cell_solid();
-            self.stencils.par_iter_mut().for_each(|s| open_weights(s, alpha));
+            let (alpha, excluded) = (ibm.cell_solid(), &ibm.excluded);
+            self.stencils
+                .par_iter_mut()
+                .for_each(|s| open_weights(s, alpha, excluded));
         }
         let mut solid = vec![0.0; g.cell_count()];
         for (s, r) in self.stencils.iter().zip(particles.radii) {
@@ -519,6 +521,7 @@ impl GasSolver {
         }
         let mut rhs = vec![0.0; n];
         let [nx, ny, _] = g.cells;
+        let ibm = self.immersed.as_ref();
         rhs.par_chunks_mut(nx * ny).enumerate().for_each(|(k, plane)| {
             for j in 0..ny {
                 for i in 0..nx {
@@ -530,9 +533,9 @@ impl GasSolver {
                         hi[a] += 1;
                         let (flo, fhi) = (g.face(a, lo[0], lo[1], lo[2]), g.face(a, hi[0], hi[1], hi[2]));
                         let (clo, chi) = (face_cells(&g, a, lo), face_cells(&g, a, hi));
-                        let elo = face_eps_of(eps, clo.0, clo.1);
-                        let ehi = face_eps_of(eps, chi.0, chi.1);
-                        div += (ehi * u_star[a][fhi] - elo * u_star[a][flo]) / h;
+                        div += (face_volume_flux(eps, ibm, a, fhi, chi, u_star[a][fhi])
+                            - face_volume_flux(eps, ibm, a, flo, clo, u_star[a][flo]))
+                            / h;
                     }
                     plane[i + nx * j] = -(div + (eps[c] - eps_old[c]) / dt);
                 }
@@ -655,8 +658,10 @@ impl GasSolver {
                         let mut hi = lo;
                         hi[a] += 1;
                         let (clo, chi) = (face_cells(g, a, lo), face_cells(g, a, hi));
-                        div += (face_eps_of(eps, chi.0, chi.1) * self.velocity[a][g.face(a, hi[0], hi[1], hi[2])]
-                            - face_eps_of(eps, clo.0, clo.1) * self.velocity[a][g.face(a, lo[0], lo[1], lo[2])])
+                        let (flo, fhi) = (g.face(a, lo[0], lo[1], lo[2]), g.face(a, hi[0], hi[1], hi[2]));
+                        let ibm = self.immersed.as_ref();
+                        div += (face_volume_flux(eps, ibm, a, fhi, chi, self.velocity[a][fhi])
+                            - face_volume_flux(eps, ibm, a, flo, clo, self.velocity[a][flo]))
                             / h;
                     }
                     worst = worst.max(div.abs());
@@ -706,7 +711,9 @@ impl GasSolver {
 
     /// Gas volume flux ε_f u_f h² through each face of the face plane `index` normal to axis
     /// `a` \[m³/s\] (superficial: the interstitial velocity times the face's ε), shape (n_b,
-    /// n_c) for the other two axes b < c, b fastest.
+    /// n_c) for the other two axes b < c, b fastest. A face in a moving wall gives the flux the
+    /// continuity equation balances there, the wall's share at its whole volume
+    /// ([`ImmersedBoundary::wall_flux_excess`]).
     pub fn face_flux(&self, a: usize, index: usize) -> Result<Vec<f64>> {
         let g = &self.config.grid;
         if index > g.cells[a] {
@@ -729,9 +736,17 @@ impl GasSolver {
                 idx[a] = index;
                 idx[b] = jb;
                 idx[c] = jc;
-                let (lo, hi) = face_cells(g, a, idx);
-                let eps = face_eps_of(&self.void_fraction, lo, hi);
-                out.push(eps * self.velocity[a][g.face(a, idx[0], idx[1], idx[2])] * h2);
+                let f = g.face(a, idx[0], idx[1], idx[2]);
+                let cells = face_cells(g, a, idx);
+                let flux = face_volume_flux(
+                    &self.void_fraction,
+                    self.immersed.as_ref(),
+                    a,
+                    f,
+                    cells,
+                    self.velocity[a][f],
+                );
+                out.push(flux * h2);
             }
         }
         Ok(out)
@@ -822,6 +837,22 @@ pub fn face_cells(g: &Grid, a: usize, idx: [usize; 3]) -> (Option<usize>, Option
         None
     };
     (lo, hi)
+}
+
+/// Volume flux per unit area through face `f` normal to `a` at velocity `u` \[m/s\] of
+/// the face between cells `lo` and `hi`: ε_f u, plus the part the walls carry whole
+/// ([`ImmersedBoundary::wall_flux_excess`]).
+#[inline]
+fn face_volume_flux(
+    eps: &[f64],
+    ibm: Option<&ImmersedBoundary>,
+    a: usize,
+    f: usize,
+    (lo, hi): (Option<usize>, Option<usize>),
+    u: f64,
+) -> f64 {
+    let e = face_eps_of(eps, lo, hi);
+    e * u + ibm.map_or(0.0, |b| b.wall_flux_excess(a, f, e))
 }
 
 fn face_eps_of(eps: &[f64], lo: Option<usize>, hi: Option<usize>) -> f64 {
@@ -959,12 +990,15 @@ fn pressure_gradient(g: &Grid, p: &[f64], solid: Option<&ImmersedBoundary>) -> V
     out
 }
 
-/// Scales the weights of `s` by the open fraction 1 − α of their cells and renormalises
-/// them (unchanged if every cell is solid).
-fn open_weights(s: &mut Stencil, cell_solid: &[f64]) {
+/// Scales the weights of `s` by the open fraction 1 − α of their cells (0 for a cell left out
+/// of the pressure solve: its continuity is not solved, so particle volume there would leave
+/// the gas's balance, and a punch would draw that much less gas) and renormalises them
+/// (unchanged if every cell is solid or left out).
+fn open_weights(s: &mut Stencil, cell_solid: &[f64], excluded: &[bool]) {
     let mut open = s.weights;
     for (w, &c) in open.iter_mut().zip(&s.cells) {
-        *w *= 1.0 - cell_solid[c as usize];
+        let c = c as usize;
+        *w *= if excluded[c] { 0.0 } else { 1.0 - cell_solid[c] };
     }
     let total: f64 = open.iter().sum();
     if total > 0.0 && total < 1.0 {
