@@ -66,7 +66,8 @@ def test_die_filling_reduced_case_shows_the_suction_effect(tmp_path: Path) -> No
     """The reduced die-filling case at 0.3 m/s (4,000 particles of 0.5 mm, about 2 minutes):
     no particle lost or inside a wall, the die never beyond its capacity, more powder in the
     die with air than without, and the gas and powder entering the die together make up the
-    punch-swept volume."""
+    punch-swept volume (0.998 of it, measured; within 2 %: the powder is counted by centres
+    and the gas's void fraction is smoothed over cells, which differ at the mouth)."""
     r = load("die_filling").main(
         ["--particles", "4000", "--speed", "0.3", "--output", str(tmp_path)]
     )
@@ -82,7 +83,7 @@ def test_die_filling_reduced_case_shows_the_suction_effect(tmp_path: Path) -> No
         for t, g, p in zip(log["time"], log["gas_flux"], log["powder_flux"], strict=True)
         if 0.3 * stop < t < 0.9 * stop
     ]
-    assert abs(float(np.mean(during)) - 1.0) < 0.05, during
+    assert abs(float(np.mean(during)) - 1.0) < 0.02, during
     for name in ("fill.png", "section.png", "with_air.xmf", "without_air.xmf", "bed.h5"):
         assert (tmp_path / name).exists(), name
 
