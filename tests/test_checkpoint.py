@@ -96,6 +96,23 @@ def _small() -> demcfd.Simulation:
     return demcfd.Simulation(x, [125e-6, 125e-6], walls=[demcfd.PlaneWall((0, 0, 0), (0, 0, 1))])
 
 
+def test_summary_of_a_restarted_run_rates_the_steps_since_the_restart(tmp_path: Path) -> None:
+    """The summary's rate divides the steps this process ran by its own wall time, not the
+    whole run's steps (a resumed long case showed twice its true rate)."""
+    first = _small()
+    first.step(300)
+    first.save_checkpoint(tmp_path / "c.h5")
+    sim = _small()
+    sim.load_checkpoint(tmp_path / "c.h5")
+    sim.step(50)
+    summary = sim.summary()
+    assert "for 50 steps since the restart from step 300" in summary, summary
+    total = sum(sim.timers().values())
+    rate = float(summary.split(" particle-steps/s")[0].rsplit(", ", 1)[1])
+    assert rate == pytest.approx(sim.particle_count * 50 / total, rel=1e-3)
+    assert "since the restart" not in first.summary()
+
+
 def test_damaged_and_foreign_checkpoints_are_refused(tmp_path: Path) -> None:
     sim = _small()
     sim.step(20)

@@ -218,6 +218,9 @@ class Simulation:
         self._gas = gas
         self._materials = all_mats
         self._walls = wall_list
+        # Steps this object did not time (those a checkpoint brought): the summary's rate
+        # divides the timed steps only by the timers' seconds.
+        self._untimed_steps = 0
         self._core = _core.DemSystem(
             pos,
             rad,
@@ -274,7 +277,9 @@ class Simulation:
         the same bits as one that never stopped. Refuses a damaged file or another scene's."""
         from . import checkpoint
 
+        timed = self.steps - self._untimed_steps
         checkpoint.load(self, path)
+        self._untimed_steps = self.steps - timed
 
     # --- state --------------------------------------------------------------------------
     @property
@@ -484,6 +489,7 @@ class Simulation:
         nl = self.neighbor_stats()
         timers = self.timers()
         total = sum(timers.values())
+        timed = self.steps - self._untimed_steps
         lines = [
             f"demcfd run summary: t = {self.time:.6g} s after {self.steps} steps "
             f"(dt = {self.time_step:.4g} s = t_c/{self.contact_time / self.time_step:.1f})",
@@ -513,8 +519,13 @@ class Simulation:
             f"({nl['pairs'] / self.particle_count:.2f} per particle), skin {nl['skin']:.3g} m",
             f"  wall time {total:.3f} s on {self.threads} thread(s)"
             + (
-                f", {self.particle_count * self.steps / total:.3e} particle-steps/s"
-                if total > 0 and self.steps
+                f" for {timed} steps since the restart from step {self._untimed_steps}"
+                if self._untimed_steps
+                else ""
+            )
+            + (
+                f", {self.particle_count * timed / total:.3e} particle-steps/s"
+                if total > 0 and timed > 0
                 else ""
             ),
         ]
