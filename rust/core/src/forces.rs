@@ -37,8 +37,13 @@ pub struct PairBuffers {
     /// Per slot: Σ ±F over the pairs of its own block \[N\] (`force`) and Σ n × F_t
     /// (`normal_cross_tangential`).
     pub sums: Vec<PairResult>,
-    /// Normal dashpot η = 2ζ sqrt(m* k) of each pair \[N s/m\], set by [`pair_damping`].
+    /// Normal dashpot η = 2ζ sqrt(m* k) of each pair \[N s/m\], set by [`pair_damping`];
+    /// empty when every pair has the same η (`single_damping`).
     pub damping: Vec<f64>,
+    /// The one η of every pair \[N s/m\] when all particles share a material and a mass (a
+    /// monodisperse powder, set by [`pair_damping`]): the kernel splats it instead of reading
+    /// it per contact, and the lists carry no per-pair array for it.
+    pub single_damping: Option<f64>,
     /// The one law of every pair when all particles share a material (set by
     /// [`pair_damping`]): the kernel then splats it instead of looking it up per contact.
     pub single_law: Option<crate::material::PairLaw>,
@@ -163,11 +168,26 @@ fn transpose(rows: [f64x4; 4]) -> [f64x4; 4] {
 pub fn pair_damping(particles: &Particles, neighbors: &NeighborList, laws: &PairTable, buffers: &mut PairBuffers) {
     let n = particles.len();
     let (inv_m, mat) = (&particles.inverse_mass, &particles.material);
-    buffers.damping.resize(neighbors.pair_count(), 0.0);
     buffers.results.clear();
     buffers
         .results
         .resize(neighbors.cross_pair.len(), PairResult::default());
+    let first = mat.first().copied().unwrap_or(0);
+    buffers.single_law = mat
+        .iter()
+        .all(|&m| m == first)
+        .then(|| *laws.get(first as usize, first as usize));
+    // Every pair's η from the same formula and the same inputs: the same bits as per pair.
+    let first_inv_m = inv_m.first().copied().unwrap_or(0.0);
+    buffers.single_damping = buffers
+        .single_law
+        .filter(|_| inv_m.iter().all(|&m| m == first_inv_m))
+        .map(|law| normal_damping(&law, effective_mass(first_inv_m, first_inv_m)));
+    if buffers.single_damping.is_some() {
+        buffers.damping.clear();
+        return;
+    }
+    buffers.damping.resize(neighbors.pair_count(), 0.0);
     let bounds = &neighbors.pair_chunk_bounds;
     split_at_bounds(&mut buffers.damping, bounds)
         .into_par_iter()
@@ -182,11 +202,13 @@ pub fn pair_damping(particles: &Particles, neighbors: &NeighborList, laws: &Pair
                 }
             }
         });
-    let first = mat.first().copied().unwrap_or(0);
-    buffers.single_law = mat
-        .iter()
-        .all(|&m| m == first)
-        .then(|| *laws.get(first as usize, first as usize));
+}
+
+impl PairBuffers {
+    /// The normal dashpot η of pair `q` \[N s/m\] (see [`pair_damping`]).
+    pub fn damping_of(&self, q: usize) -> f64 {
+        self.single_damping.unwrap_or_else(|| self.damping[q])
+    }
 }
 
 /// Evaluates the linear spring–dashpot law (see [`spring_dashpot_contact`]) for every pair of
@@ -227,6 +249,7 @@ pub fn pair_forces(
         shift_rows: neighbors.periodicity.shift_rows().map(f64x4::new),
         laws,
         single_law: buffers.single_law.as_ref().map(LawLanes::from),
+        single_damping: buffers.single_damping,
         time_step,
         window: time_step * max_speed,
         at_start,
@@ -238,11 +261,15 @@ pub fn pair_forces(
         .enumerate()
         .for_each(|(b, ((hist, out), sums))| {
             let offset = bounds[b];
-            let damping = &damping[offset..offset + hist.len()];
+            let damping = if damping.is_empty() {
+                damping
+            } else {
+                &damping[offset..offset + hist.len()]
+            };
             let block = BlockOutput {
                 first: b * block,
+                cross_slot: &cross_slot[offset..offset + hist.len()],
                 hist,
-                cross_slot: &cross_slot[offset..offset + damping.len()],
                 cross_offset: cross_bounds[b],
                 out,
                 sums,
@@ -267,6 +294,8 @@ struct PairChunkInputs<'a> {
     shift_rows: [f64x4; 27],
     laws: &'a PairTable,
     single_law: Option<LawLanes<f64>>,
+    /// η of every pair when they share one (`damping` is then empty).
+    single_damping: Option<f64>,
     time_step: f64,
     window: f64,
     at_start: bool,
@@ -415,10 +444,12 @@ fn contact_batch<const PERIODIC: bool>(
         let idx: [(usize, usize, usize); 4] = std::array::from_fn(|l| {
             let (i, j, k) = group[l.min(group.len() - 1)];
             debug_assert!((i as usize) < n && (j as usize) < n && (k as usize) < block.hist.len());
+            debug_assert!(a.single_damping.is_some() || (k as usize) < damping.len());
             (i as usize, j as usize, k as usize)
         });
         // SAFETY: every index was checked against the array lengths above (debug) and is
-        // guaranteed in range by the neighbour-list build; hist, out and damping share length.
+        // guaranteed in range by the neighbour-list build; hist, out and damping (unless
+        // empty, and then unread) share length.
         let (sep, radius_sum, dv, spin, h0, eta0, law) = unsafe {
             // Rows of the four contacts transposed into (x, y, z, w) lanes.
             let rows = |f: &dyn Fn(usize, usize, usize) -> f64x4| {
@@ -440,7 +471,10 @@ fn contact_batch<const PERIODIC: bool>(
             let (dv, _) = rows(&|_, i, j| *pv.get_unchecked(i) - *pv.get_unchecked(j));
             let (spin, _) = rows(&|_, i, j| *ps.get_unchecked(i) + *ps.get_unchecked(j));
             let h0 = pack(idx.map(|(_, _, k)| *block.hist.get_unchecked(k)));
-            let eta0 = f64x4::new(idx.map(|(_, _, k)| *damping.get_unchecked(k)));
+            let eta0 = match a.single_damping {
+                Some(eta) => f64x4::splat(eta),
+                None => f64x4::new(idx.map(|(_, _, k)| *damping.get_unchecked(k))),
+            };
             let law = single_law.unwrap_or_else(|| {
                 LawLanes::pack(idx.map(|(i, j, _)| {
                     a.laws
@@ -925,7 +959,7 @@ mod tests {
                 };
                 with_history += usize::from(h != Vec3::zeros());
                 let law = sim.laws.get(p.material[i] as usize, p.material[j] as usize);
-                let damping = weight * sim.workspace.pairs.damping[q];
+                let damping = weight * sim.workspace.pairs.damping_of(q);
                 let fc = spring_dashpot_contact(law, normal, overlap, v_rel, damping, dt, &mut h);
                 let want = PairResult {
                     force: fc.force,
