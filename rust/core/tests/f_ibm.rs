@@ -259,30 +259,16 @@ fn f3_cavity_with_immersed_walls_128() {
     assert!(rms < 0.01, "{rms}");
 }
 
-/// The empty die of issue 5 / F4 at cells of h: a plate of thickness 20 mm with a 10 × 10 mm
-/// hole (walls `wall` thick, open gas around them when `wall` is finite), the punch filling
-/// the hole and descending at `speed` from `top` (m, its upper face), an outlet at the top
-/// of the box. Returns the flux through the die mouth and the punch flux at every gas step
-/// (m³/s), and the pressure in the die just above the punch at every step (Pa).
+/// The die of issue 5 / F4 at cells of h: a plate of thickness 20 mm with a 10 × 10 mm hole
+/// (walls `wall` thick, open gas around them when `wall` is finite), the punch filling the
+/// hole and descending at `speed` from `top` (m, its upper face), an outlet at the top of the
+/// box; empty, or with a plug of powder `plug` (m) high riding on the punch face (particles
+/// of r = 125 µm on a simple cubic lattice, solid fraction π/6, across the die, moved with
+/// the punch before every gas step). Returns the flux through the die mouth and the punch
+/// flux at every gas step (m³/s), and the pressure in the die just above the punch at every
+/// step (Pa).
 #[allow(clippy::too_many_arguments)]
-fn empty_die(
-    h: f64,
-    offset: f64,
-    wall: Option<f64>,
-    top: f64,
-    speed: f64,
-    time: f64,
-    dt: f64,
-    forcing: Forcing,
-) -> DieRun {
-    die_with_plug(h, offset, wall, top, speed, time, dt, forcing, 0.0)
-}
-
-/// [`empty_die`] with a plug of powder `plug` (m) high riding on the punch face: particles of
-/// r = 125 µm on a simple cubic lattice (solid fraction π/6) across the die, moved with the
-/// punch before every gas step.
-#[allow(clippy::too_many_arguments)]
-fn die_with_plug(
+fn die(
     h: f64,
     offset: f64,
     wall: Option<f64>,
@@ -405,7 +391,7 @@ struct DieRun {
 fn f4_empty_die_mouth_flux_equals_punch_displacement() {
     let h = 1e-3;
     for offset in [0.0, 0.3] {
-        let run = empty_die(h, offset, None, 17.3e-3, 0.083, 0.072, 1e-3, Forcing::Interpolated);
+        let run = die(h, offset, None, 17.3e-3, 0.083, 0.072, 1e-3, Forcing::Interpolated, 0.0);
         let worst = run
             .mouth_flux
             .iter()
@@ -433,7 +419,7 @@ fn f4_empty_die_mouth_flux_equals_punch_displacement() {
 fn f4_thin_die_wall_does_not_leak_and_uncovering_is_smooth() {
     let (h, speed) = (1e-3, 0.083);
     for forcing in [Forcing::Interpolated, Forcing::VolumeFraction] {
-        let run = empty_die(h, 0.3, Some(2.0 * h), 17.3e-3, speed, 0.072, 1e-3, forcing);
+        let run = die(h, 0.3, Some(2.0 * h), 17.3e-3, speed, 0.072, 1e-3, forcing, 0.0);
         let leak = run
             .mouth_flux
             .iter()
@@ -460,7 +446,7 @@ fn f4_thin_die_wall_does_not_leak_and_uncovering_is_smooth() {
 #[test]
 fn f4_die_mouth_flux_equals_punch_displacement_with_powder_on_the_punch() {
     for forcing in [Forcing::Interpolated, Forcing::VolumeFraction] {
-        let run = die_with_plug(1e-3, 0.3, None, 14e-3, 0.083, 0.072, 1e-3, forcing, 3e-3);
+        let run = die(1e-3, 0.3, None, 14e-3, 0.083, 0.072, 1e-3, forcing, 3e-3);
         let worst = run
             .mouth_flux
             .iter()
@@ -520,7 +506,7 @@ fn immersed_walls_are_thread_count_independent() {
             .build()
             .unwrap()
             .install(|| {
-                empty_die(
+                die(
                     1e-3,
                     0.3,
                     Some(2e-3),
@@ -529,6 +515,7 @@ fn immersed_walls_are_thread_count_independent() {
                     0.005,
                     1e-3,
                     Forcing::Interpolated,
+                    0.0,
                 )
             })
     };
@@ -542,7 +529,17 @@ fn immersed_walls_are_thread_count_independent() {
 #[test]
 #[ignore = "14 s: F4 at the seed's 0.5 mm cells (2026-12-13: worst deviation 1.3e-9, ≤ 8 CG iterations)"]
 fn f4_seed_grid_mouth_flux_equals_punch_displacement() {
-    let run = empty_die(0.5e-3, 0.3, None, 17.3e-3, 0.083, 0.072, 1e-3, Forcing::Interpolated);
+    let run = die(
+        0.5e-3,
+        0.3,
+        None,
+        17.3e-3,
+        0.083,
+        0.072,
+        1e-3,
+        Forcing::Interpolated,
+        0.0,
+    );
     let worst = run
         .mouth_flux
         .iter()
