@@ -11,6 +11,9 @@
 //!
 //! so the drag is implicit in the momentum and in the pressure equation: a dense bed, where
 //! K ≫ ερ/Δt, gives Darcy's law ε u = −(ε²/K) ∇p whatever the gas step (SPEC §2, C5).
+//! At a face in a moving wall, ε u in the continuity is the flux of the mixture of gas and
+//! wall, ε u + α_p (1 − ε) U_B: the wall carries its whole volume
+//! ([`ImmersedBoundary::wall_flux_excess`]).
 //! A: ∇·(ε u u) in flux form with van Leer–limited upwind reconstruction (second order,
 //! bounded); D: the viscous term, central. Both explicit (the step is limited by CFL and the
 //! viscous number, [`GasSolver::stable_time_step`]).
@@ -639,8 +642,9 @@ impl GasSolver {
         check_faces(&g, &self.velocity, step, "gas projection", "velocity")
     }
 
-    /// max over the cells of |∇·(ε u)| \[1/s\] for the current fields: the continuity residual of
-    /// the last projection where ε does not change (tests).
+    /// max over the cells of |∇·(ε u)| \[1/s\] for the current fields (the mixture flux at faces
+    /// in moving walls): the continuity residual of the last projection where ε does not change
+    /// (tests).
     pub fn max_divergence(&self) -> f64 {
         let g = &self.config.grid;
         let h = g.spacing;
