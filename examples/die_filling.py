@@ -10,11 +10,14 @@ run records the mass and fill ratio in the die, the punch force, the gas pressur
 punch and the gas and powder fluxes through the die mouth; writes an XDMF/HDF5 series and,
 every 1/24 of the run, a checkpoint; and the example saves the fill curves with and without air
 (with the punch-swept mass ρ_bulk A U t) and a cross-section of pressure and gas velocity as
-PNGs. A run that was stopped goes on from its last checkpoint with ``--resume``.
+PNGs. A run that was stopped goes on from its last checkpoint with ``--resume``; ``--case``
+runs one of the two cases (the other is plotted beside it if it finished earlier in the same
+output folder, its ``*_result.json`` there).
 
     python examples/die_filling.py                        # reduced case
     python examples/die_filling.py --speed 0.3 --output out/die_0.3
     python examples/die_filling.py --full --resume        # the paper's case (hours; resumable)
+    python examples/die_filling.py --full --resume --case without_air
 """
 
 from __future__ import annotations
@@ -108,25 +111,48 @@ def segments_to(saved: list[dict[str, Any]], steps: int) -> list[dict[str, Any]]
     return kept
 
 
+def case_name(scene: scenes.DieFilling) -> str:
+    return "with_air" if scene.with_air else "without_air"
+
+
+def scene_key(scene: scenes.DieFilling) -> str:
+    """What a case's files must match to be resumed or read back."""
+    return repr(replace(scene, threads=None))  # the thread count changes no bit
+
+
+def finished_case(scene: scenes.DieFilling, out: Path) -> dict[str, Any] | None:
+    """The result of `scene` that finished earlier in `out`, or None (refused if the file
+    there belongs to another scene)."""
+    result_file = out / f"{case_name(scene)}_result.json"
+    if not result_file.exists():
+        return None
+    result = dict(json.loads(result_file.read_text()))
+    if result.get("scene") != scene_key(scene):
+        raise demcfd.InputError(
+            f"invalid --resume: {result_file} belongs to another scene (allowed: the same "
+            "parameters, or a run without --resume, which starts again)"
+        )
+    return result
+
+
 def run_case(
     scene: scenes.DieFilling, bed: scenes.Bed, out: Path, interval: float, resume: bool = False
 ) -> dict[str, Any]:
     """Runs one case. Every `interval` it writes a checkpoint and its log; with `resume`, a
     case killed part-way goes on from its last checkpoint and a finished one is read back
     from its result file (both refused if they belong to another scene)."""
-    name = "with_air" if scene.with_air else "without_air"
+    name = case_name(scene)
     result_file = out / f"{name}_result.json"
     checkpoint, log_file = out / f"{name}.checkpoint.h5", out / f"{name}.log.json"
-    this_scene = repr(replace(scene, threads=None))  # the thread count changes no bit
-    for path in (result_file, log_file):
-        if resume and path.exists() and json.loads(path.read_text()).get("scene") != this_scene:
-            raise demcfd.InputError(
-                f"invalid --resume: {path} belongs to another scene (allowed: the same "
-                "parameters, or a run without --resume, which starts again)"
-            )
-    if resume and result_file.exists():
+    this_scene = scene_key(scene)
+    if resume and (done := finished_case(scene, out)) is not None:
         print(f"{name}: finished earlier, read from {result_file}")
-        return dict(json.loads(result_file.read_text()))
+        return done
+    if resume and log_file.exists() and json.loads(log_file.read_text()).get("scene") != this_scene:
+        raise demcfd.InputError(
+            f"invalid --resume: {log_file} belongs to another scene (allowed: the same "
+            "parameters, or a run without --resume, which starts again)"
+        )
     sim = scene.simulation(bed.positions)
     log: dict[str, list[float]] = {k: [] for k in LOG_KEYS}
     segments: list[dict[str, Any]] = []
@@ -229,6 +255,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         action="store_true",
         help="go on from the checkpoints of an earlier run of the same scene in --output",
     )
+    parser.add_argument(
+        "--case",
+        choices=("both", "with_air", "without_air"),
+        default="both",
+        help="run one case only; the other is read back if it finished in --output",
+    )
     parser.add_argument("--output", default=None, help="default out/die_filling[_full]")
     parser.add_argument("--threads", type=int, default=None)
     args = parser.parse_args(argv)
@@ -255,23 +287,24 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         f"{bed.solid_fraction:.3f}"
     )
     interval = base.end_time / 24
-    results = {}
+    results: dict[str, Any] = {}
     for with_air in (True, False):
         scene = scenes.DieFilling(**{**base.__dict__, "with_air": with_air})
-        key = "with_air" if with_air else "without_air"
-        results[key] = run_case(scene, bed, out, interval, resume=args.resume)
-    air, dry = results["with_air"]["log"], results["without_air"]["log"]
+        key = case_name(scene)
+        if args.case in ("both", key):
+            results[key] = run_case(scene, bed, out, interval, resume=args.resume)
+        elif (done := finished_case(scene, out)) is not None:
+            results[key] = done
+    logs = {key: r["log"] for key, r in results.items()}
     rho_bulk = base.material.density * bed.solid_fraction
     area = base.die_width * base.die_depth
-    swept = [rho_bulk * area * min(base.stroke, base.punch_speed * t) * 1e3 for t in air["time"]]
+    times = next(iter(logs.values()))["time"]
+    swept = [rho_bulk * area * min(base.stroke, base.punch_speed * t) * 1e3 for t in times]
+    curves = {key.replace("_", " "): [m * 1e3 for m in log["mass"]] for key, log in logs.items()}
     plots.time_series(
         out / "fill.png",
-        air["time"],
-        {
-            "with air": [m * 1e3 for m in air["mass"]],
-            "without air": [m * 1e3 for m in dry["mass"]],
-            "punch-swept ρ_bulk A U t": swept,
-        },
+        times,
+        {**curves, "punch-swept ρ_bulk A U t": swept},
         ylabel="mass in the die [g]",
         title=f"die filling at {base.punch_speed} m/s",
     )
@@ -279,15 +312,20 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "speed": base.punch_speed,
         "particles": len(bed.positions),
         "bed_solid_fraction": bed.solid_fraction,
-        "fill_with_air": air["fill_ratio"][-1],
-        "fill_without_air": dry["fill_ratio"][-1],
-        "max_fill": max(max(air["fill_ratio"]), max(dry["fill_ratio"])),
+        "fill_with_air": logs["with_air"]["fill_ratio"][-1] if "with_air" in logs else None,
+        "fill_without_air": (
+            logs["without_air"]["fill_ratio"][-1] if "without_air" in logs else None
+        ),
+        "max_fill": max(max(log["fill_ratio"]) for log in logs.values()),
         "punch_flux": area * base.punch_speed,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(
-        f"fill ratio at the end: {summary['fill_with_air']:.3f} with air, "
-        f"{summary['fill_without_air']:.3f} without; results in {out}"
+        "fill ratio at the end: "
+        + ", ".join(
+            f"{log['fill_ratio'][-1]:.3f} {key.replace('_', ' ')}" for key, log in logs.items()
+        )
+        + f"; results in {out}"
     )
     results["summary"] = summary  # type: ignore[assignment]
     return results

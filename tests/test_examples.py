@@ -68,9 +68,14 @@ def test_die_filling_reduced_case_shows_the_suction_effect(tmp_path: Path) -> No
     die with air than without, and the gas and powder entering the die together make up the
     punch-swept volume (0.998 of it, measured; within 2 %: the powder is counted by centres
     and the gas's void fraction is smoothed over cells, which differ at the mouth)."""
-    r = load("die_filling").main(
-        ["--particles", "4000", "--speed", "0.3", "--output", str(tmp_path)]
-    )
+    example = load("die_filling")
+    case = ["--particles", "4000", "--speed", "0.3", "--output", str(tmp_path)]
+    # One case at a time (as a long case is run, a session each): the second reads the first
+    # back from the output folder and plots and sums up both.
+    dry = example.main([*case, "--case", "without_air"])
+    assert "with_air" not in dry and dry["summary"]["fill_with_air"] is None
+    r = example.main([*case, "--case", "with_air", "--resume"])
+    assert r["without_air"]["log"] == dry["without_air"]["log"]
     s = r["summary"]
     for case in ("with_air", "without_air"):
         assert r[case]["particles"] == 4000 and r[case]["inside_walls"] == 0, case
