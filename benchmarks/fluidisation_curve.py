@@ -112,14 +112,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             density=RHO_F,
             viscosity=NU * RHO_F,
         )
-        # A new gas for each velocity, the particles carried over from the last one.
+        # A new gas for each velocity, the particles carried over from the last one (positions,
+        # velocities and angular velocities; the contacts' tangential histories start again
+        # from zero, which a bed at rest re-establishes within a few contact times).
         state = settled if sim is None else sim.positions
         vel = pour.velocities if sim is None else sim.velocities
+        spin = None if sim is None else sim.angular_velocities
         sim = demcfd.Simulation(
             state,
             np.full(n, D / 2),
             material=material,
             velocities=vel,
+            angular_velocities=spin,
             walls=walls,
             gas=air,
             threads=args.threads,
