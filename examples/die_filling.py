@@ -194,16 +194,22 @@ def run_case(
         tmp.replace(log_file)
 
     series = output.XdmfSeries(out, name=name, resume=resumed)
-    report = demcfd.run(
-        sim,
-        scene.end_time,
-        output=series,
-        output_interval=interval,
-        callbacks=[record(scene, bed.solid_fraction, log), save_log],
-        callback_interval=interval / 4,
-        checkpoint=checkpoint,
-        checkpoint_interval=interval,
-    )
+    try:
+        report = demcfd.run(
+            sim,
+            scene.end_time,
+            output=series,
+            output_interval=interval,
+            callbacks=[record(scene, bed.solid_fraction, log), save_log],
+            callback_interval=interval / 4,
+            checkpoint=checkpoint,
+            checkpoint_interval=interval,
+        )
+    except KeyboardInterrupt:
+        # Stopped (Ctrl-C, SIGTERM) with a checkpoint of this very state: the segment ends
+        # here, so that a resumed case counts every step and second up to it.
+        save_log(sim)
+        raise
     save_log(sim)
     d = sim.diagnostics()
     timers: dict[str, float] = {}

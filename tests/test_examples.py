@@ -97,6 +97,7 @@ def test_die_filling_case_stopped_by_ctrl_c_resumes_with_the_same_log(tmp_path: 
     """A die-filling case stopped part-way (Ctrl-C here; a kill loses at most the time since
     its last periodic checkpoint) goes on with ``resume`` to the log and series of a run that
     never stopped; a finished case is read back; another scene's files are refused."""
+    import json
     import os
     import signal
     import threading
@@ -138,6 +139,35 @@ def test_die_filling_case_stopped_by_ctrl_c_resumes_with_the_same_log(tmp_path: 
     other = scenes.small_die_filling(end_time=0.012, punch_speed=0.3, threads=1)
     with pytest.raises(demcfd.InputError, match="another scene"):
         example.run_case(other, bed, out, interval, resume=True)
+
+    # Stopped between two steps of a stretch (a Ctrl-C while the engine steps, not at a
+    # mark): the stopped segment ends at the checkpoint of its stop, and the two segments
+    # count every step and all of their wall time.
+    midway = tmp_path / "midway"
+    original_run_until = demcfd.Simulation.run_until
+    runs = 0
+
+    def stops_midway(self: demcfd.Simulation, end_time: float) -> None:
+        nonlocal runs
+        runs += 1
+        if runs == 7:
+            self.step(max(1, self.steps_until(end_time) // 2))
+            raise KeyboardInterrupt
+        original_run_until(self, end_time)
+
+    demcfd.Simulation.run_until = stops_midway  # type: ignore[method-assign]
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            example.run_case(scene, bed, midway, interval)
+    finally:
+        demcfd.Simulation.run_until = original_run_until  # type: ignore[method-assign]
+    stopped_at = json.loads((midway / "with_air.log.json").read_text())["segments"][-1]
+    resumed = example.run_case(scene, bed, midway, interval, resume=True)
+    first, second = resumed["segments"]
+    assert first["start_steps"] + first["steps"] == second["start_steps"]
+    assert first == stopped_at and "discarded_wall_seconds" not in first
+    assert first["steps"] + second["steps"] == resumed["steps"] == whole["steps"]
+    assert resumed["log"] == whole["log"]
 
     # Killed (no checkpoint at the stop) between the second and third checkpoints, at the
     # tenth log save (callbacks every interval / 4): the resumed case counts the killed
