@@ -94,6 +94,16 @@ fn main() {
         sim.neighbors().builds - builds,
         sim.diagnostics().pair_contacts
     );
+    // A digest of the final state by particle id, so that two builds meant to give the same
+    // bits can be compared.
+    let p = sim.particles();
+    let digest = p.slots_by_id().iter().fold(0u64, |h, &slot| {
+        [p.position[slot], p.velocity[slot], p.angular_velocity[slot]]
+            .iter()
+            .flat_map(|v| v.iter())
+            .fold(h, |h, c| (h ^ c.to_bits()).wrapping_mul(0x100000001b3))
+    });
+    println!("  state digest {digest:016x}");
     for stage in Stage::ALL {
         let dt = (sim.timers().elapsed[stage as usize] - before.elapsed[stage as usize]).as_secs_f64();
         println!(
