@@ -100,8 +100,9 @@ def memory_kb(field: str) -> int:
     return 0
 
 
-def measure(count: int, threads: int, steps: int) -> dict[str, float]:
-    """Runs in a child process: build the bed, warm up, time `steps` steps."""
+def measure(count: int, threads: int, steps: int, skin: float) -> dict[str, float]:
+    """Runs in a child process: build the bed, warm up, time `steps` steps (Verlet skin
+    `skin` × r)."""
     baseline = memory_kb("VmRSS")
     positions, sx, sy = tiled_bed(count)
     n = len(positions)
@@ -112,6 +113,7 @@ def measure(count: int, threads: int, steps: int) -> dict[str, float]:
         walls=box_walls(sx, sy),
         threads=threads,
         time_step_fraction=0.05,
+        skin=skin * DIAMETER / 2,
     )
     del positions
     sim.step(200)  # the mirrored tile faces settle against each other (nm overlaps)
@@ -146,11 +148,14 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[50_000, 500_000, 2_000_000])
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--steps", type=int, default=400)
+    parser.add_argument(
+        "--skin", type=float, default=0.2, help="Verlet skin in particle radii (default 0.2)"
+    )
     parser.add_argument("--child", type=str, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         count, threads, steps = (int(v) for v in args.child.split(","))
-        print(json.dumps(measure(count, threads, steps)))
+        print(json.dumps(measure(count, threads, steps, args.skin)))
         return
     settled_tile()
     rows = []
@@ -159,7 +164,7 @@ def main() -> None:
             env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
             child = f"{count},{threads},{args.steps}"
             result = subprocess.run(
-                [sys.executable, __file__, "--child", child],
+                [sys.executable, __file__, "--child", child, "--skin", str(args.skin)],
                 capture_output=True,
                 text=True,
                 env=env,
@@ -174,7 +179,8 @@ def main() -> None:
                 f"{row['particle_steps_per_s'] / 1e6:6.2f} M particle-steps/s, "
                 f"{row['ns_per_particle_step']:6.1f} ns/particle-step, "
                 f"{row['pairs_per_particle']:.2f} pairs and {row['contacts_per_particle']:.2f} "
-                f"contacts per particle, rebuild every {row['steps_per_rebuild']:.0f} steps, "
+                f"contacts per particle, skin {args.skin:g} r, "
+                f"rebuild every {row['steps_per_rebuild']:.0f} steps, "
                 f"peak {row['peak_rss_mb']:.0f} MB ({row['bytes_per_particle']:.0f} B/particle)",
                 flush=True,
             )
