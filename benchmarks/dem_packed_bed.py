@@ -153,6 +153,8 @@ def main() -> None:
     )
     parser.add_argument("--child", type=str, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if not args.skin > 0:
+        parser.error(f"--skin: got {args.skin} (allowed: > 0, in particle radii)")
     if args.child:
         count, threads, steps = (int(v) for v in args.child.split(","))
         print(json.dumps(measure(count, threads, steps, args.skin)))
