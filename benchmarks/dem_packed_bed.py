@@ -10,6 +10,7 @@ stage and peak memory (max RSS over the process's baseline, per particle).
 
     python benchmarks/dem_packed_bed.py                      # N = 50k, 500k, 2M; 1 and 2 threads
     python benchmarks/dem_packed_bed.py --sizes 50000 --steps 300
+    python benchmarks/dem_packed_bed.py --sizes 500000 --threads 2 --skin 0.1   # skin in radii
 """
 
 from __future__ import annotations
@@ -130,6 +131,7 @@ def measure(count: int, threads: int, steps: int, skin: float) -> dict[str, floa
         "particles": n,
         "threads": threads,
         "steps": steps,
+        "skin_radii": skin,
         "wall_s": wall,
         "particle_steps_per_s": n * steps / wall,
         "ns_per_particle_step": wall * 1e9 / (n * steps),
