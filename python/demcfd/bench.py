@@ -14,6 +14,7 @@ case                knob                          error against
 ==================  ============================  ============================================
 normal_impact       DEM step Δt / t_c             e = 0.9 (D1, pair)
 oblique_impact      DEM step Δt / t_c             v_t' = v_t − μ (1+e) v_n (D6, 75° from normal)
+micro_slip_impact   DEM step Δt / t_c             v_t', ω'r at t_c/10⁴ (20°, stick and slip)
 ergun_bed           pressure tolerance            β U/ε² at the code's ε (C1 consistency)
 fluidised_plateau   gas step (DEM steps per gas)  net weight per area (C2, 2 U_mf)
 terminal_settling   cell size / d, two-way        1.3395 m/s, Schiller–Naumann (C4)
@@ -125,6 +126,39 @@ def oblique_impact(fraction: float) -> float:
     sim.run_until(3 * sim.contact_time)
     expected = vt - 0.3 * 1.9 * vn
     return float(np.max(np.abs(sim.velocities[:, 0] / expected - 1.0)))
+
+
+def _micro_slip_rebound(fraction: float, copies: int) -> np.ndarray:
+    """Seed particles (k_t = k, η_t = η, μ = 0.3) strike a plane at 0.2 m/s, 20° from the
+    normal (stick, then slip, then stick again within the contact), 0.37 of a step into the
+    third; returns (v_t', ω' r) of the first copy."""
+    theta = math.radians(20.0)
+    vn, vt = 0.2 * math.cos(theta), 0.2 * math.sin(theta)
+    floor = PlaneWall((0, 0, 0), (0, 0, 1))
+    probe = Simulation([[0.0, 0.0, 2 * R_SEED]], [R_SEED], walls=[floor], gravity=(0, 0, 0),
+                       time_step_fraction=min(fraction, 0.2))  # fmt: skip
+    dt = probe.contact_time * fraction
+    z = R_SEED + 2.37 * vn * dt
+    x = np.column_stack([np.zeros(copies), np.arange(copies) * 4 * R_SEED, np.full(copies, z)])
+    sim = Simulation(x, np.full(copies, R_SEED), velocities=np.tile([vt, 0.0, -vn], (copies, 1)),
+                     walls=[floor], gravity=(0, 0, 0), time_step=dt)  # fmt: skip
+    sim.run_until(3 * sim.contact_time)
+    return np.array([sim.velocities[0, 0], sim.angular_velocities[0, 1] * R_SEED])
+
+
+def _micro_slip_reference() -> None:
+    if "micro_slip_reference" not in _STATE:
+        _STATE["micro_slip_reference"] = _micro_slip_rebound(1e-4, 1)
+
+
+def micro_slip_impact(fraction: float) -> float:
+    """The tangential spring in stick and micro-slip: the larger relative error of v_t' and
+    ω' r of `_micro_slip_rebound` against the same impact at Δt = t_c/10⁴ (second order; see
+    benchmarks/RESULTS.md, "Tangential spring", for the table against an independent
+    integration)."""
+    _micro_slip_reference()
+    got, ref = _micro_slip_rebound(fraction, _PAIRS), _STATE["micro_slip_reference"]
+    return float(np.max(np.abs(got / ref - 1.0)))
 
 
 # --- coupled -----------------------------------------------------------------------------
@@ -374,6 +408,9 @@ def cases() -> list[Case]:
              [1 / 10, 1 / 20, 1 / 50, 1 / 100, 1 / 200], [1 / 10, 1 / 20, 1 / 50]),
         Case("oblique_impact", "Δt / t_c", "relative error of v_t'", oblique_impact,
              [1 / 10, 1 / 20, 1 / 50, 1 / 100, 1 / 200], [1 / 10, 1 / 20, 1 / 50]),
+        Case("micro_slip_impact", "Δt / t_c", "relative error of v_t' and ω'r (worse)",
+             micro_slip_impact, [1 / 10, 1 / 20, 1 / 50, 1 / 100, 1 / 200], [1 / 10, 1 / 20, 1 / 50],
+             prepare=_micro_slip_reference),
         Case("ergun_bed", "pressure tolerance", "relative error of −∇p", ergun_bed,
              [1e-3, 1e-4, 1e-6, 1e-8, 1e-10], [1e-3, 1e-6, 1e-8]),
         Case("fluidised_plateau", "largest gas step [s]", "relative error of Δp", fluidised_plateau,

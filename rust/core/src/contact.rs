@@ -35,37 +35,65 @@ pub struct ContactForce {
 
 /// Linear spring–dashpot contact with a Cundall–Strack tangential spring and Coulomb slider.
 ///
-/// Normal:      F_n = (k s − w η (v_rel·n)) n,   η = 2ζ sqrt(m* k) ([`normal_damping`])
-/// Tangential:  δ_t ← R(δ_t) + v_t Δt,   F_t = −k_t δ_t − w η_t v_t,   |F_t| ≤ μ max(F_n, 0)
-/// where R rotates the old history into the current tangent plane keeping its length and, when
-/// the slider slips, δ_t is reset to −(F_t + w η_t v_t)/k_t so that it stays on the limit.
+/// Normal:      F_n = (k s − w η (v*·n)) n,   η = 2ζ sqrt(m* k) ([`normal_damping`])
+/// Tangential:  δ_t ← R(δ_t) + Δs_t,   F_t = −k_t δ_t − w η_t v*_t,   |F_t| ≤ μ max(F_n, 0)
+///
+/// - **The spring is advanced like a position.** Δs is the relative displacement of the two
+///   contact points over the step, Δt times the relative velocity at the half step
+///   t + Δt/2 ([`pair_slip_increment`], [`wall_slip_increment`]): the velocity the drift moves
+///   the centres with. The tangential spring is then integrated by the same leapfrog as the
+///   positions, second order in Δt and without numerical dissipation. (Advancing it with the
+///   predicted end-of-step velocity v* instead adds Δt²/2 · a_t per step, a spurious
+///   tangential dashpot of about k_t Δt/2: first order, the rebound spin of a sticking impact
+///   wrong by a factor of three at t_c/20.) Δs_t is its part in the tangent plane.
+/// - **History rotation**: R turns the old history into the current tangent plane keeping
+///   its length (projection and rescaling; exact to second order in the normal's turn).
+/// - **Dashpots** act on the predicted v* (v_t* its tangential part), as the normal dashpot
+///   does, which keeps them second order.
+/// - **Coulomb truncation**: when |−k_t δ_t − w η_t v*_t| exceeds μ max(F_n, 0) at time t,
+///   δ_t is reset to −(F_t + w η_t v*_t)/k_t so that it stays on the limit (its state at t).
+/// - **Friction over the kick window**: the force kicks the window [t − Δt/2, t + Δt/2]. Where
+///   the limit μ F_n crosses zero or the trial force within it (a contact that sticks until
+///   its normal force turns tensile, which happens before the overlap ends when there is a
+///   normal dashpot, would otherwise lose its whole tangential force in one step, a first
+///   order impulse error), the magnitude applied is the window average of
+///   max(0, min(|F_t,trial|(t′), μ F_n(t′))) with both taken linear across the window
+///   ([`window_friction`], `friction_window`: the window length, Δt, or Δt/2 at the start);
+///   away from such crossings it is the usual min(|F_t,trial|, μ F_n), to the bit.
 ///
 /// w is the dashpot's share of the kick window, [`dashpot_window_weight`]: 1 inside a contact,
 /// the in-contact fraction of the window in the step where a contact begins or ends; the caller
-/// passes the weighted dashpot w η as `damping`. With `spring_displacement <= 0` (the window
-/// straddles the start or end of a contact but the overlap at the step is not positive) only
-/// the weighted dashpots act and the history is left untouched.
+/// passes η as `damping` and w as `weight`. With `spring_displacement <= 0` (the window
+/// straddles the start or end of a contact but the overlap at the step is not positive) the
+/// weighted dashpots act, the history passed in (the contact's, in the step after it ended)
+/// acts for the share of the window before the end, and the history is erased.
 ///
 /// | argument | symbol | unit |
 /// |---|---|---|
 /// | `law` | k, k_t, 2ζ sqrt(k), η_t/η, μ | N/m, N/m, N s m⁻¹ kg^-½, -, - |
 /// | `normal` | n (unit, towards i) | - |
 /// | `spring_displacement` | s = δ_n for a pair, δ_n \|∇φ\| for an SDF wall | m |
-/// | `relative_velocity` | v_rel (contact point of i relative to the other) | m/s |
-/// | `damping` | w η, the weighted normal dashpot | N s/m |
-/// | `time_step` | Δt | s |
+/// | `relative_velocity` | v* (contact point of i relative to the other, predicted at t) | m/s |
+/// | `slip` | Δs = Δt v_rel(t − Δt/2) (0 at the start of a run) | m |
+/// | `damping` | η, the normal dashpot | N s/m |
+/// | `weight` | w, its share of the kick window | - |
+/// | `friction_window` | length of the kick window (Δt; Δt/2 at t = 0) | s |
 /// | `history` | δ_t, updated in place | m |
 ///
 /// References: Cundall & Strack, Géotechnique 29 (1979); Tsuji et al., Powder Technol. 71
-/// (1992); the tangential update follows LAMMPS `pair gran/hooke/history`.
+/// (1992); the history rotation follows LAMMPS `pair gran/hooke/history`; docs/contact.md
+/// gives the derivation and the convergence study.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn spring_dashpot_contact(
     law: &PairLaw,
     normal: Vec3,
     spring_displacement: f64,
     relative_velocity: Vec3,
+    slip: Vec3,
     damping: f64,
-    time_step: f64,
+    weight: f64,
+    friction_window: f64,
     history: &mut Vec3,
 ) -> ContactForce {
     let mut h = V3::from(*history);
@@ -74,8 +102,10 @@ pub fn spring_dashpot_contact(
         V3::from(normal),
         spring_displacement,
         V3::from(relative_velocity),
+        V3::from(slip),
         damping,
-        time_step,
+        weight,
+        friction_window,
         &mut h,
     );
     *history = h.into();
@@ -86,6 +116,147 @@ pub fn spring_dashpot_contact(
     }
 }
 
+/// The relative displacement Δs \[m\] of the contact points of a pair over the step that ends
+/// at t, from the half-step velocities (the ones the drift moved the centres with) and the
+/// half-step geometry:
+///
+///   Δs = Δt [Δv − (r_i ω_i + r_j ω_j) × n_½]_{t − Δt/2},   tangent at n_½,
+///
+/// with v(t − Δt/2) = v* − Δv_kick, r ω(t − Δt/2) = r ω* − r Δω_kick (the kick Δt/2 · F/m,
+/// Δt/2 · T/I that the prediction added) and the half-step normal n_½ = n − ε d ṅ,
+/// ε = Δt/(2 |x_i − x_j|), d ṅ = Δv − n (n·Δv) the normal's turn. To second order, and with
+/// the component along n left for the kernel's projection into the plane at t:
+///
+///   Δs/Δt = v*_rel − Δv_kick + r Δω_kick × n + ε [(r_i ω*_i + r_j ω*_j) × d ṅ + v_n d ṅ],
+///
+/// d ṅ = v*_rel − v_n n + (r_i ω*_i + r_j ω*_j) × n. The ε terms are what the turn of the
+/// normal over half a step makes of the spin and of the approach (without them the pair
+/// impact of the convergence test is order 1.83 instead of 2.06: the approach v_n taken along
+/// the normal at t leaves v_n Δt²/2 ṅ in the tangent plane each step). The midpoint rule
+/// makes Δs second-order accurate.
+///
+/// | argument | symbol | unit |
+/// |---|---|---|
+/// | `normal`, `inverse_distance` | n, 1/\|x_i − x_j\| at t | -, 1/m |
+/// | `relative_velocity`, `normal_velocity` | v*_rel (as the kernel's), v_n = v*_rel·n | m/s |
+/// | `surface_spin_sum` | r_i ω*_i + r_j ω*_j | m/s |
+/// | `kick_difference` | Δv_kick,i − Δv_kick,j | m/s |
+/// | `kick_spin_sum` | r_i Δω_kick,i + r_j Δω_kick,j | m/s |
+/// | `time_step` | Δt | s |
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn pair_slip_increment<T: Real>(
+    normal: V3<T>,
+    inverse_distance: T,
+    relative_velocity: V3<T>,
+    normal_velocity: T,
+    surface_spin_sum: V3<T>,
+    kick_difference: V3<T>,
+    kick_spin_sum: V3<T>,
+    time_step: T,
+) -> V3<T> {
+    let half_step = relative_velocity - kick_difference + kick_spin_sum.cross(normal);
+    let turn = relative_velocity - normal.scale(normal_velocity) + surface_spin_sum.cross(normal);
+    let turned = surface_spin_sum.cross(turn) + turn.scale(normal_velocity);
+    let epsilon = T::splat(0.5) * time_step * inverse_distance;
+    (half_step + turned.scale(epsilon)).scale(time_step)
+}
+
+/// The relative displacement Δs \[m\] of a particle's contact point against a wall over the
+/// step that ends at t: Δs = Δt [v(t − Δt/2) − V_wall(x_c) − r ω(t − Δt/2) × n], with the
+/// half-step velocities as in [`pair_slip_increment`] and the wall's material velocity at the
+/// contact point now. The normal is the one at t: exact on a plane; on a curved wall of radius
+/// R_w the half-step normal would differ by O(Δt |v_t|/R_w), which this leaves out (walls are
+/// far flatter than a pair contact, whose normal turns at |v_t|/(r_i + r_j)).
+///
+/// `relative_velocity` v* − V_wall − r ω* × n, `kick`, `kick_spin` the particle's Δv_kick,
+/// r Δω_kick \[m/s\], `normal` n, `time_step` Δt \[s\].
+#[inline(always)]
+pub fn wall_slip_increment(relative_velocity: Vec3, kick: Vec3, kick_spin: Vec3, normal: Vec3, time_step: f64) -> Vec3 {
+    (relative_velocity - kick + kick_spin.cross(&normal)) * time_step
+}
+
+/// The average over the kick window of the friction force magnitude max(0, min(T, L)), with
+/// the trial force T and the Coulomb limit L both taken linear in time across the window
+/// τ ∈ [−½, ½] (in steps): T(τ) = `trial` + `trial_change` τ, L(τ) = `limit` + `limit_change` τ.
+///
+/// Exact for the piecewise-linear integrand: the window splits where T and L cross, and each
+/// part averages the positive part of its line. Where neither crosses the other nor zero
+/// within the window it is min(T, L) at the centre, to the bit. This is what makes the
+/// friction second order at the events of a contact: a spring that sticks until the normal
+/// force turns tensile loses its force within one step (L crosses 0), and at the end of an
+/// impact the limit sweeps through the trial force in a step or two (L crosses T fast); the
+/// slow stick–slip transitions, where L and T meet at nearly equal rates, come out the same.
+/// (Units: N, all four.)
+#[inline(always)]
+pub fn window_friction<T: Real>(trial: T, trial_change: T, limit: T, limit_change: T) -> T {
+    let (zero, half) = (T::splat(0.0), T::splat(0.5));
+    // Neither crossing within the window (the common case): the smaller at the centre.
+    let gap = trial - limit;
+    let gap_change = trial_change - limit_change;
+    let (gap_low, gap_high) = (gap - half * gap_change, gap + half * gap_change);
+    let same_side = (gap_low * gap_high).ge(zero);
+    // (The trial force's own line may dip below zero where the spring passes through zero in
+    // stick: its magnitude is V-shaped there, but its vector is linear and averages to the
+    // trial itself, so that is regular too. No trial force, as for a pair within reach but
+    // not touching, is regular whatever its limit.)
+    let regular = T::or(
+        T::and(same_side, (limit - half * limit_change.abs()).ge(zero)),
+        zero.ge(trial),
+    );
+    let at_centre = T::select(trial.gt(limit), limit, trial);
+    if T::all(regular) {
+        return at_centre;
+    }
+    let general = window_friction_across(trial, trial_change, limit, limit_change);
+    T::select(regular, at_centre, general)
+}
+
+/// The general case of [`window_friction`], where a crossing lies within the window: kept out
+/// of line, so that the common case carries none of its registers.
+#[cold]
+#[inline(never)]
+fn window_friction_across<T: Real>(trial: T, trial_change: T, limit: T, limit_change: T) -> T {
+    let (zero, half, one) = (T::splat(0.0), T::splat(0.5), T::splat(1.0));
+    let gap = trial - limit;
+    let gap_change = trial_change - limit_change;
+    let gap_low = gap - half * gap_change;
+    let same_side = (gap_low * (gap + half * gap_change)).ge(zero);
+    // Integral over [p, q] of the positive part of y(τ) = c + k τ.
+    let positive_integral = |c: T, k: T, p: T, q: T| {
+        let (yp, yq) = (c + k * p, c + k * q);
+        let len = q - p;
+        let both_above = T::and(yp.ge(zero), yq.ge(zero));
+        let both_below = T::and(zero.ge(yp), zero.ge(yq));
+        let top = yp.max(yq);
+        let triangle = top * top * len / (T::splat(2.0) * (yq - yp).abs());
+        T::select(
+            both_above,
+            half * (yp + yq) * len,
+            T::select(both_below, zero, triangle),
+        )
+    };
+    // D = T − L at the window's ends and centre; the limit is the smaller where D > 0.
+    let crossing = -gap / gap_change;
+    let crossing = T::select(
+        crossing.ge(half),
+        half,
+        T::select((-half).ge(crossing), -half, crossing),
+    );
+    let split = T::select(same_side, half, crossing);
+    let limit_first = T::select(
+        same_side,
+        T::select(gap.gt(zero), one, zero),
+        T::select(gap_low.gt(zero), one, zero),
+    )
+    .gt(half);
+    let first_limit = positive_integral(limit, limit_change, -half, split);
+    let first_trial = positive_integral(trial, trial_change, -half, split);
+    let then_limit = positive_integral(limit, limit_change, split, half);
+    let then_trial = positive_integral(trial, trial_change, split, half);
+    T::select(limit_first, first_limit + then_trial, first_trial + then_limit)
+}
+
 /// The parameters of [`PairLaw`] that the kernel reads, per lane.
 #[derive(Debug, Clone, Copy)]
 pub struct LawLanes<T> {
@@ -93,6 +264,8 @@ pub struct LawLanes<T> {
     pub stiffness: T,
     /// k_t \[N/m\].
     pub tangential_stiffness: T,
+    /// 1/k_t \[m/N\].
+    pub tangential_compliance: T,
     /// η_t/η \[-\].
     pub tangential_damping_ratio: T,
     /// μ \[-\].
@@ -105,8 +278,23 @@ impl From<&PairLaw> for LawLanes<f64> {
         LawLanes {
             stiffness: l.stiffness,
             tangential_stiffness: l.tangential_stiffness,
+            tangential_compliance: 1.0 / l.tangential_stiffness,
             tangential_damping_ratio: l.tangential_damping_ratio,
             friction: l.friction,
+        }
+    }
+}
+
+impl LawLanes<f64x4> {
+    /// One law in every lane.
+    #[inline(always)]
+    pub fn splat(l: &LawLanes<f64>) -> Self {
+        LawLanes {
+            stiffness: f64x4::splat(l.stiffness),
+            tangential_stiffness: f64x4::splat(l.tangential_stiffness),
+            tangential_compliance: f64x4::splat(l.tangential_compliance),
+            tangential_damping_ratio: f64x4::splat(l.tangential_damping_ratio),
+            friction: f64x4::splat(l.friction),
         }
     }
 }
@@ -119,6 +307,7 @@ impl LawLanes<f64x4> {
         LawLanes {
             stiffness: get(|l| l.stiffness),
             tangential_stiffness: get(|l| l.tangential_stiffness),
+            tangential_compliance: get(|l| 1.0 / l.tangential_stiffness),
             tangential_damping_ratio: get(|l| l.tangential_damping_ratio),
             friction: get(|l| l.friction),
         }
@@ -127,18 +316,21 @@ impl LawLanes<f64x4> {
 
 /// [`spring_dashpot_contact`] for one contact (`f64`) or four at once (`f64x4`), written with
 /// selects instead of branches; returns (F, n × F_t, F_n). Arguments as there.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn spring_dashpot<T: Real>(
     law: &LawLanes<T>,
     normal: V3<T>,
     spring_displacement: T,
     relative_velocity: V3<T>,
+    slip: V3<T>,
     damping: T,
-    time_step: T,
+    weight: T,
+    friction_window: T,
     history: &mut V3<T>,
 ) -> (V3<T>, V3<T>, T) {
     let (zero, one) = (T::splat(0.0), T::splat(1.0));
-    let eta = damping;
+    let eta = weight * damping;
     let vn = relative_velocity.dot(normal);
     let normal_force = law.stiffness * spring_displacement.max(zero) - eta * vn;
     let vt = relative_velocity - normal.scale(vn);
@@ -154,7 +346,17 @@ pub fn spring_dashpot<T: Real>(
     let new_len2 = projected.norm_squared();
     let rescale = T::and((along * along).gt(T::splat(1e-16) * old_len2), new_len2.gt(zero));
     let factor = T::select(rescale, (old_len2 / new_len2).sqrt(), one);
-    let rotated = projected.scale(factor) + vt.scale(time_step);
+    // A contact that began within this step (no history yet, approaching) slips only over its
+    // part of the step: the overlap s was gained at −v_n, so over about s/(−v_n Δt) of it.
+    let fresh = T::and(old_len2.le(zero), zero.gt(vn));
+    let share = if T::any(fresh) {
+        let share = spring_displacement / (-vn * friction_window);
+        T::select(T::and(fresh, one.gt(share)), share, one)
+    } else {
+        one
+    };
+    let slip_t = (slip - normal.scale(slip.dot(normal))).scale(share);
+    let rotated = projected.scale(factor) + slip_t;
     let h = V3::select(in_contact, rotated, h);
 
     let kt = law.tangential_stiffness;
@@ -162,10 +364,31 @@ pub fn spring_dashpot<T: Real>(
     let trial = -h.scale(kt) - vt.scale(eta_t);
     let limit = law.friction * normal_force.max(zero);
     let trial2 = trial.norm_squared();
-    let slip = trial2.gt(limit * limit);
-    let ft = trial.scale(T::select(slip, limit / trial2.sqrt(), one));
-    let on_limit = -(ft + vt.scale(eta_t)).scale(one / kt);
-    *history = V3::select(T::and(slip, in_contact), on_limit, h);
+    let trial_len = trial2.sqrt();
+    let inverse_len = one / trial_len;
+    let slip_now = trial2.gt(limit * limit);
+    // The state at t: on the limit while slipping.
+    let ft_now = trial.scale(T::select(slip_now, limit * inverse_len, one));
+    let on_limit = -(ft_now + vt.scale(eta_t)).scale(law.tangential_compliance);
+    let kept = V3::select(slip_now, on_limit, h);
+    *history = V3::select(in_contact, kept, V3::zero());
+    // The force over the kick window (see [`window_friction`]): the limit μ F_n changes at
+    // dF_n/dt ≈ −k v_n (F_n continued linearly past the end of the contact, k s − η v_n for
+    // s ≤ 0 with the whole dashpot, so that in the step after a contact ends the history it
+    // had acts for the part of the window before its limit reached zero), the trial force's
+    // length at d|F|/dt = F̂·(−k_t v_t).
+    let continued = T::select(
+        in_contact,
+        normal_force,
+        law.stiffness * spring_displacement - damping * vn,
+    );
+    let limit_change = -(law.friction * law.stiffness * vn * friction_window);
+    let trial_rate = -(trial.dot(vt) * kt) * inverse_len;
+    let trial_change = T::select(trial2.gt(zero), trial_rate * friction_window, zero);
+    let applied = window_friction(trial_len, trial_change, law.friction * continued, limit_change);
+    // A sticking spring (applied = |trial|; also no trial force at all) acts in full.
+    let reduced = T::and(trial2.gt(zero), trial_len.gt(applied));
+    let ft = trial.scale(T::select(reduced, applied * inverse_len, one));
     (normal.scale(normal_force) + ft, normal.cross(ft), normal_force)
 }
 
@@ -279,7 +502,9 @@ mod tests {
             Vec3::z(),
             1e-6,
             Vec3::zeros(),
+            Vec3::zeros(),
             normal_damping(&law(), 1e-8),
+            1.0,
             1e-6,
             &mut h,
         );
@@ -299,7 +524,9 @@ mod tests {
                 Vec3::z(),
                 1e-6,
                 Vec3::new(0.1, 0.0, 0.0),
+                Vec3::new(0.1 * dt, 0.0, 0.0),
                 normal_damping(&l, 1e-8),
+                1.0,
                 dt,
                 &mut h,
             );
@@ -311,7 +538,9 @@ mod tests {
             Vec3::z(),
             1e-6,
             Vec3::new(0.1, 0.0, 0.0),
+            Vec3::new(0.1 * dt, 0.0, 0.0),
             normal_damping(&l, 1e-8),
+            1.0,
             dt,
             &mut h,
         );
@@ -327,7 +556,9 @@ mod tests {
             n,
             1e-5,
             Vec3::zeros(),
+            Vec3::zeros(),
             normal_damping(&law(), 1e-8),
+            1.0,
             1e-6,
             &mut h,
         );
@@ -344,8 +575,10 @@ mod tests {
         let v = Vec3::new(0.01, -0.3, 0.2);
         let mut hi = Vec3::new(1e-8, 2e-8, -1e-8);
         let mut hj = -hi;
-        let fi = spring_dashpot_contact(&l, n, 2e-6, v, 0.7 * normal_damping(&l, 1e-8), 1e-6, &mut hi);
-        let fj = spring_dashpot_contact(&l, -n, 2e-6, -v, 0.7 * normal_damping(&l, 1e-8), 1e-6, &mut hj);
+        let s = Vec3::new(1e-8, -3e-9, 2e-9);
+        let eta = normal_damping(&l, 1e-8);
+        let fi = spring_dashpot_contact(&l, n, 2e-6, v, s, eta, 0.7, 1e-6, &mut hi);
+        let fj = spring_dashpot_contact(&l, -n, 2e-6, -v, -s, eta, 0.7, 1e-6, &mut hj);
         assert_eq!(fi.force, -fj.force);
         assert_eq!(hi, -hj);
         assert_eq!(fi.normal_cross_tangential, fj.normal_cross_tangential);
@@ -387,7 +620,7 @@ mod tests {
                 let n = sep / sep.norm();
                 let vrel = pair_relative_velocity(n, rot * Vec3::from(vi), rot * Vec3::from(vj), ri, rot * Vec3::from(wi), rj, rot * Vec3::from(wj));
                 let mut h = rot * Vec3::from(h0);
-                let f = spring_dashpot_contact(&law(), n, ri + rj - sep.norm(), vrel, normal_damping(&law(), 5e-9), 1e-6, &mut h);
+                let f = spring_dashpot_contact(&law(), n, ri + rj - sep.norm(), vrel, vrel * 1e-6, normal_damping(&law(), 5e-9), 1.0, 1e-6, &mut h);
                 (f, h)
             };
             let (f0, h0r) = eval(&nalgebra::Rotation3::identity(), Vec3::zeros());

@@ -6,11 +6,12 @@
 //! fixed orders make the result bit-identical for any thread count.
 
 use crate::contact::{
-    dashpot_window_weight, dashpot_window_weight_at_start, effective_mass, normal_damping, spring_dashpot_contact,
+    dashpot_window_weight, dashpot_window_weight_at_start, effective_mass, normal_damping, pair_slip_increment,
+    spring_dashpot_contact, wall_slip_increment,
 };
 use crate::contact::{spring_dashpot, LawLanes};
 use crate::integrate::{Drift, DriftBounds};
-use crate::lanes::{lane, pack, Real, V3};
+use crate::lanes::{lane, pack, V3};
 use crate::material::PairTable;
 use crate::neighbor::{block_size, split_at_bounds, NeighborList, CHUNK, WALL_CHUNK};
 use crate::particles::Particles;
@@ -47,7 +48,7 @@ pub struct PairBuffers {
     /// The one law of every pair when all particles share a material (set by
     /// [`pair_damping`]): the kernel then splats it instead of looking it up per contact.
     pub single_law: Option<crate::material::PairLaw>,
-    /// Per-particle inputs of the contact kernel (three 32-byte rows each), written by every
+    /// Per-particle inputs of the contact kernel (four 32-byte rows each), written by every
     /// half kick and drift: the one copy of the predicted velocities.
     pub inputs: ContactInputs,
 }
@@ -55,27 +56,52 @@ pub struct PairBuffers {
 /// What the contact kernel reads of each particle, as rows of four lanes (32-byte aligned)
 /// so that four contacts are loaded with one load per particle and row and transposed into
 /// lanes, instead of twelve scalar loads per row.
+///
+/// Besides the predicted velocities v*, ω* (which the dashpots use), the rows carry the kick
+/// Δv = Δt/2 · F/m, Δω = Δt/2 · T/I that the prediction added to the half-step velocities, so
+/// that the tangential spring can be advanced with the half-step velocities v* − Δv
+/// ([`crate::contact::pair_slip_increment`]). Δv_x and r Δω_x ride in the fourth lanes of the
+/// velocity and spin rows (which the kernel subtracts and adds across a pair, as Δv and r Δω
+/// must be); the rest fill a fourth row.
 #[derive(Debug, Clone, Default)]
 pub struct ContactInputs {
     /// (x, y, z, r) \[m\].
     pub position_radius: Vec<f64x4>,
-    /// (v*_x, v*_y, v*_z, 0) \[m/s\].
+    /// (v*_x, v*_y, v*_z, Δv_x) \[m/s\].
     pub velocity: Vec<f64x4>,
-    /// r ω* as (x, y, z, 0) \[m/s\].
+    /// (r ω*_x, r ω*_y, r ω*_z, r Δω_x) \[m/s\].
     pub surface_spin: Vec<f64x4>,
+    /// (Δv_y, Δv_z, r Δω_y, r Δω_z) \[m/s\].
+    pub kick: Vec<f64x4>,
 }
 
+/// Signs that combine the kick rows of a pair as i's row plus this times j's: the Δv lanes
+/// differ, the r Δω lanes add.
+pub const KICK_ROW_SIGNS: [f64; 4] = [-1.0, -1.0, 1.0, 1.0];
+
 impl ContactInputs {
-    /// The three rows of a particle at x \[m\] of radius r \[m\] with predicted velocities
-    /// v* \[m/s\] and ω* \[rad/s\]: (x, r), (v*, 0), (r ω*, 0).
+    /// The four rows of a particle at x \[m\] of radius r \[m\] with predicted velocities
+    /// v* \[m/s\] and ω* \[rad/s\] that include the kick Δv \[m/s\], Δω \[rad/s\]:
+    /// (x, r), (v*, Δv_x), (r ω*, r Δω_x), (Δv_y, Δv_z, r Δω_y, r Δω_z).
     #[inline(always)]
-    pub fn rows_of(x: Vec3, r: f64, v: Vec3, w: Vec3) -> [f64x4; 3] {
+    pub fn rows_of(x: Vec3, r: f64, v: Vec3, w: Vec3, dv: Vec3, dw: Vec3) -> [f64x4; 4] {
         let spin = w * r;
+        let dspin = dw * r;
         [
             f64x4::new([x.x, x.y, x.z, r]),
-            f64x4::new([v.x, v.y, v.z, 0.0]),
-            f64x4::new([spin.x, spin.y, spin.z, 0.0]),
+            f64x4::new([v.x, v.y, v.z, dv.x]),
+            f64x4::new([spin.x, spin.y, spin.z, dspin.x]),
+            f64x4::new([dv.y, dv.z, dspin.y, dspin.z]),
         ]
+    }
+
+    /// The kick of slot `i`: Δv \[m/s\] and r Δω \[m/s\] (see the type's documentation).
+    #[inline(always)]
+    pub fn kick_of(&self, i: usize) -> (Vec3, Vec3) {
+        let [_, _, _, vx] = self.velocity[i].to_array();
+        let [_, _, _, sx] = self.surface_spin[i].to_array();
+        let [vy, vz, sy, sz] = self.kick[i].to_array();
+        (Vec3::new(vx, vy, vz), Vec3::new(sx, sy, sz))
     }
 
     /// Moves the position row of slot `i` to `x` \[m\] (radius `r` \[m\]), as a periodic wrap
@@ -103,7 +129,12 @@ impl ContactInputs {
     /// Reorders the rows as the particles: new slot k takes old slot `order[k]` (nothing to
     /// do before the rows are first filled).
     pub fn permute(&mut self, order: &[u32]) {
-        for rows in [&mut self.position_radius, &mut self.velocity, &mut self.surface_spin] {
+        for rows in [
+            &mut self.position_radius,
+            &mut self.velocity,
+            &mut self.surface_spin,
+            &mut self.kick,
+        ] {
             if !rows.is_empty() {
                 *rows = order.iter().map(|&o| rows[o as usize]).collect();
             }
@@ -113,14 +144,19 @@ impl ContactInputs {
     /// Sizes the rows for `n` particles (their values are then to be filled).
     pub fn resize(&mut self, n: usize) {
         let zero = f64x4::splat(0.0);
-        for rows in [&mut self.position_radius, &mut self.velocity, &mut self.surface_spin] {
+        for rows in [
+            &mut self.position_radius,
+            &mut self.velocity,
+            &mut self.surface_spin,
+            &mut self.kick,
+        ] {
             rows.resize(n, zero);
         }
     }
 
-    /// Fills the rows from the particles, with their velocities as the predicted ones (the
-    /// state at the start, or restored from a checkpoint). The half kick and drift writes the
-    /// rows every step ([`crate::integrate::kick_and_drift`]).
+    /// Fills the rows from the particles, with their velocities as the predicted ones and no
+    /// kick (the state at the start, or restored from a checkpoint). The half kick and drift
+    /// writes the rows every step ([`crate::integrate::kick_and_drift`]).
     pub fn fill(&mut self, particles: &Particles) {
         self.resize(particles.len());
         let (velocity, angular_velocity) = (&particles.velocity, &particles.angular_velocity);
@@ -129,11 +165,13 @@ impl ContactInputs {
             .par_chunks_mut(CHUNK)
             .zip(self.velocity.par_chunks_mut(CHUNK))
             .zip(self.surface_spin.par_chunks_mut(CHUNK))
+            .zip(self.kick.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(c, ((xr, v), s))| {
+            .for_each(|(c, (((xr, v), s), kick))| {
                 for k in 0..xr.len() {
                     let i = c * CHUNK + k;
-                    [xr[k], v[k], s[k]] = Self::rows_of(x[i], r[i], velocity[i], angular_velocity[i]);
+                    let (v_i, w_i, none) = (velocity[i], angular_velocity[i], Vec3::zeros());
+                    [xr[k], v[k], s[k], kick[k]] = Self::rows_of(x[i], r[i], v_i, w_i, none, none);
                 }
             });
     }
@@ -425,21 +463,25 @@ fn contact_batch<const PERIODIC: bool>(
         position_radius: xr,
         velocity: pv,
         surface_spin: ps,
+        kick: pk,
     } = a.inputs;
     let n = xr.len();
-    debug_assert!(mat.len() == n && pv.len() == n && ps.len() == n);
+    debug_assert!(mat.len() == n && pv.len() == n && ps.len() == n && pk.len() == n);
     let dt = f64x4::splat(a.time_step);
     let zero = f64x4::splat(0.0);
+    // The spring's increment over the step (none at the start of a run) and the length of the
+    // kick window its friction acts over.
+    let (spring_dt, friction_window) = if a.at_start {
+        (zero, f64x4::splat(0.5 * a.time_step))
+    } else {
+        (dt, dt)
+    };
+    let kick_signs = f64x4::new(KICK_ROW_SIGNS);
     let a_shift = &a.shift_rows;
     let pair_offset = a.start[block.first] as usize;
     // Lane 3 of a separation row: the sum of the radii, the other lanes the difference.
     let radius_lane = f64x4::new([0.0, 0.0, 0.0, 1.0]).simd_gt(zero);
-    let single_law = a.single_law.map(|l| LawLanes {
-        stiffness: f64x4::splat(l.stiffness),
-        tangential_stiffness: f64x4::splat(l.tangential_stiffness),
-        tangential_damping_ratio: f64x4::splat(l.tangential_damping_ratio),
-        friction: f64x4::splat(l.friction),
-    });
+    let single_law = a.single_law.as_ref().map(LawLanes::splat);
     for group in batch.chunks(4) {
         let idx: [(usize, usize, usize); 4] = std::array::from_fn(|l| {
             let (i, j, k) = group[l.min(group.len() - 1)];
@@ -450,7 +492,7 @@ fn contact_batch<const PERIODIC: bool>(
         // SAFETY: every index was checked against the array lengths above (debug) and is
         // guaranteed in range by the neighbour-list build; hist, out and damping (unless
         // empty, and then unread) share length.
-        let (sep, radius_sum, dv, spin, h0, eta0, law) = unsafe {
+        let (sep, radius_sum, (dv, kick_dv_x), (spin, kick_spin_x), kick, h0, eta0, law) = unsafe {
             // Rows of the four contacts transposed into (x, y, z, w) lanes.
             let rows = |f: &dyn Fn(usize, usize, usize) -> f64x4| {
                 let [x, y, z, w] = transpose(std::array::from_fn(|l| f(l, idx[l].0, idx[l].1)));
@@ -468,8 +510,12 @@ fn contact_batch<const PERIODIC: bool>(
                 }
                 radius_lane.select(a + b, a - b)
             });
-            let (dv, _) = rows(&|_, i, j| *pv.get_unchecked(i) - *pv.get_unchecked(j));
-            let (spin, _) = rows(&|_, i, j| *ps.get_unchecked(i) + *ps.get_unchecked(j));
+            let dv = rows(&|_, i, j| *pv.get_unchecked(i) - *pv.get_unchecked(j));
+            let spin = rows(&|_, i, j| *ps.get_unchecked(i) + *ps.get_unchecked(j));
+            let kick = transpose(std::array::from_fn(|l| {
+                let (i, j, _) = idx[l];
+                *pk.get_unchecked(i) + *pk.get_unchecked(j) * kick_signs
+            }));
             let h0 = pack(idx.map(|(_, _, k)| *block.hist.get_unchecked(k)));
             let eta0 = match a.single_damping {
                 Some(eta) => f64x4::splat(eta),
@@ -481,20 +527,50 @@ fn contact_batch<const PERIODIC: bool>(
                         .get(*mat.get_unchecked(i) as usize, *mat.get_unchecked(j) as usize)
                 }))
             });
-            (sep, radius_sum, dv, spin, h0, eta0, law)
+            (sep, radius_sum, dv, spin, kick, h0, eta0, law)
         };
         let dist = sep.norm_squared().sqrt();
         let overlap = radius_sum - dist;
-        let normal = sep.scale(f64x4::splat(1.0) / dist);
+        let inverse_dist = f64x4::splat(1.0) / dist;
+        let normal = sep.scale(inverse_dist);
         let v_rel = dv - spin.cross(normal);
+        let vn = v_rel.dot(normal);
         let weight = if a.at_start {
-            dashpot_window_weight_at_start(overlap, v_rel.dot(normal), dt)
+            dashpot_window_weight_at_start(overlap, vn, dt)
         } else {
-            dashpot_window_weight(overlap, v_rel.dot(normal), dt)
+            dashpot_window_weight(overlap, vn, dt)
         };
-        // Out of contact (only the dashpot's window share acts): no history.
-        let mut h = V3::select(overlap.gt(zero), h0, V3::zero());
-        let (force, lever, _) = spring_dashpot(&law, normal, overlap, v_rel, weight * eta0, dt, &mut h);
+        let slip = pair_slip_increment(
+            normal,
+            inverse_dist,
+            v_rel,
+            vn,
+            spin,
+            V3 {
+                x: kick_dv_x,
+                y: kick[0],
+                z: kick[1],
+            },
+            V3 {
+                x: kick_spin_x,
+                y: kick[2],
+                z: kick[3],
+            },
+            spring_dt,
+        );
+        // Out of contact, the kernel erases the history after its window share has acted.
+        let mut h = h0;
+        let (force, lever, _) = spring_dashpot(
+            &law,
+            normal,
+            overlap,
+            v_rel,
+            slip,
+            eta0,
+            weight,
+            friction_window,
+            &mut h,
+        );
         for (l, &(i, j, k)) in group.iter().enumerate() {
             block.hist[k as usize] = lane(&h, l);
             let result = PairResult {
@@ -622,6 +698,13 @@ fn wall_chunk(
         *load = WallLoad::default();
     }
     let window = w.time_step * w.max_speed;
+    // As in the pair stage: no spring increment at the start of a run, whose kick window is
+    // the first half step.
+    let (spring_dt, friction_window) = if w.at_start {
+        (0.0, 0.5 * w.time_step)
+    } else {
+        (w.time_step, w.time_step)
+    };
     for (n, &slot) in slots.iter().enumerate() {
         // Near-wall particles lie strided through the cell-ordered arrays: each one is a few
         // cache misses, so ask for the particle a few places ahead while this one computes.
@@ -630,6 +713,7 @@ fn wall_chunk(
             prefetch(&p.position[a]);
             prefetch(&w.predicted.velocity[a]);
             prefetch(&w.predicted.surface_spin[a]);
+            prefetch(&w.predicted.kick[a]);
             prefetch(&p.radius[a]);
             prefetch(&p.mass[a]);
         }
@@ -642,15 +726,13 @@ fn wall_chunk(
             let wall = &w.walls[wi];
             let sdf = wall.evaluate(&xi);
             let overlap = ri + sdf.value;
-            if overlap <= 0.0 {
-                hist[k] = Vec3::zeros();
-            }
             let wall_window = if wall.is_moving() {
                 w.time_step * (w.max_speed + wall.velocity_at(&xi).norm() + wall.pose.angular_velocity.norm() * ri)
             } else {
                 window
             };
             if overlap <= -wall_window {
+                hist[k] = Vec3::zeros();
                 continue;
             }
             let grad_len = sdf.gradient.norm();
@@ -665,16 +747,21 @@ fn wall_chunk(
                 dashpot_window_weight(overlap, v_rel.dot(&normal), w.time_step)
             };
             if overlap <= 0.0 && weight == 0.0 {
+                hist[k] = Vec3::zeros();
                 continue;
             }
             let law = w.laws.get(p.material[i] as usize, wall.wall.material as usize);
+            let (kick, kick_spin) = w.predicted.kick_of(i);
+            let slip = wall_slip_increment(v_rel, kick, kick_spin, normal, spring_dt);
             let fc = spring_dashpot_contact(
                 law,
                 normal,
                 overlap * grad_len,
                 v_rel,
-                weight * normal_damping(law, p.mass[i]),
-                w.time_step,
+                slip,
+                normal_damping(law, p.mass[i]),
+                weight,
+                friction_window,
                 &mut hist[k],
             );
             out[k] = WallResult {
@@ -773,8 +860,9 @@ pub fn gather_and_kick(
         .zip(rows.position_radius.par_chunks_mut(CHUNK))
         .zip(rows.velocity.par_chunks_mut(CHUNK))
         .zip(rows.surface_spin.par_chunks_mut(CHUNK))
+        .zip(rows.kick.par_chunks_mut(CHUNK))
         .enumerate()
-        .map(|(c, (((((((v, w), f), t), x), xr_row), v_row), s_row))| {
+        .map(|(c, ((((((((v, w), f), t), x), xr_row), v_row), s_row), k_row))| {
             let first = c * CHUNK;
             let mut bad = None;
             let mut bounds = DriftBounds::default();
@@ -819,7 +907,7 @@ pub fn gather_and_kick(
                         radius: radius[i],
                         position_at_build: &position_at_build[i],
                     };
-                    let rows = (&mut xr_row[k], &mut v_row[k], &mut s_row[k]);
+                    let rows = (&mut xr_row[k], &mut v_row[k], &mut s_row[k], &mut k_row[k]);
                     next.kick_and_drift_one(i, (&mut x[k], &mut v[k], &mut w[k]), (dv, dw), rows, &mut bounds);
                     if !finite || bounds.first_non_finite == Some(i) {
                         // Kept for the error report of this particle.
@@ -948,19 +1036,29 @@ mod tests {
                 }
                 let dist = sep.norm();
                 let overlap = p.radius[i] + p.radius[j] - dist;
-                let normal = sep * (1.0 / dist);
+                let inverse_dist = 1.0 / dist;
+                let normal = sep * inverse_dist;
                 let spin = rows.surface_spin_of(i) + rows.surface_spin_of(j);
                 let v_rel = (rows.velocity_of(i) - rows.velocity_of(j)) - spin.cross(&normal);
                 let weight = dashpot_window_weight(overlap, v_rel.dot(&normal), dt);
-                let mut h = if overlap > 0.0 {
-                    history_before[q]
-                } else {
-                    Vec3::zeros()
-                };
-                with_history += usize::from(h != Vec3::zeros());
+                let mut h = history_before[q];
+                with_history += usize::from(h != Vec3::zeros() && overlap > 0.0);
                 let law = sim.laws.get(p.material[i] as usize, p.material[j] as usize);
-                let damping = weight * sim.workspace.pairs.damping_of(q);
-                let fc = spring_dashpot_contact(law, normal, overlap, v_rel, damping, dt, &mut h);
+                let (kick_i, kick_spin_i) = rows.kick_of(i);
+                let (kick_j, kick_spin_j) = rows.kick_of(j);
+                let slip: Vec3 = crate::contact::pair_slip_increment(
+                    V3::from(normal),
+                    inverse_dist,
+                    V3::from(v_rel),
+                    v_rel.dot(&normal),
+                    V3::from(spin),
+                    V3::from(kick_i - kick_j),
+                    V3::from(kick_spin_i + kick_spin_j),
+                    dt,
+                )
+                .into();
+                let damping = sim.workspace.pairs.damping_of(q);
+                let fc = spring_dashpot_contact(law, normal, overlap, v_rel, slip, damping, weight, dt, &mut h);
                 let want = PairResult {
                     force: fc.force,
                     normal_cross_tangential: fc.normal_cross_tangential,

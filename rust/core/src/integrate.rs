@@ -7,9 +7,11 @@
 //!                ω*(t+Δt) likewise
 //!   v(t+Δt)   = v(t+Δt/2) + Δt/2 · F(t+Δt)/m  ω(t+Δt) = ω(t+Δt/2) + Δt/2 · T(t+Δt)/I
 //!
-//! The dashpots and the tangential spring depend on velocity; evaluating them with the
-//! second-order prediction v* instead of the half-step velocity keeps the damped contact second
-//! order in Δt (a half-step lag would make it first order). Reference: Allen & Tildesley,
+//! The dashpots depend on velocity; evaluating them with the second-order prediction v*
+//! instead of the half-step velocity keeps the damped contact second order in Δt (a half-step
+//! lag would make it first order). The tangential spring is a displacement: it is advanced with
+//! the half-step velocities, as the positions are (see [`crate::contact::spring_dashpot_contact`]),
+//! so the contact rows carry both (v* and the kick Δt/2 · F/m). Reference: Allen & Tildesley,
 //! Computer Simulation of Liquids, 2nd ed., §3.2.
 
 use crate::forces::ContactInputs;
@@ -100,15 +102,16 @@ pub fn kick_and_drift(a: KickDrift<'_>, time_step: f64) -> DriftBounds {
         .zip(rows.position_radius.par_chunks_mut(CHUNK))
         .zip(rows.velocity.par_chunks_mut(CHUNK))
         .zip(rows.surface_spin.par_chunks_mut(CHUNK))
+        .zip(rows.kick.par_chunks_mut(CHUNK))
         .enumerate()
-        .map(|(c, (((((x, v), w), xr_row), v_row), s_row))| {
+        .map(|(c, ((((((x, v), w), xr_row), v_row), s_row), k_row))| {
             let base = c * CHUNK;
             let mut bounds = DriftBounds::default();
             for k in 0..x.len() {
                 let i = base + k;
                 let dv = a.force[i] * (half * a.inverse_mass[i]);
                 let dw = a.torque[i] * (half * a.inverse_inertia[i]);
-                let rows = (&mut xr_row[k], &mut v_row[k], &mut s_row[k]);
+                let rows = (&mut xr_row[k], &mut v_row[k], &mut s_row[k], &mut k_row[k]);
                 let drift = Drift {
                     time_step,
                     radius: a.radius[i],
@@ -133,15 +136,16 @@ pub(crate) struct Drift<'a> {
 
 impl Drift<'_> {
     /// The first half kick v += Δv, ω += Δω (Δv = Δt/2 F/m, Δω = Δt/2 T/I, in [m/s],
-    /// [rad/s]) and the drift x += Δt v of particle `slot`; writes its contact rows (x, r),
-    /// (v*, 0), (r ω*, 0) with v* = v + Δv, ω* = ω + Δω, and takes it into `bounds`.
+    /// [rad/s]) and the drift x += Δt v of particle `slot`; writes its contact rows
+    /// ([`ContactInputs::rows_of`]) with v* = v + Δv, ω* = ω + Δω and the kick Δv, Δω, and
+    /// takes it into `bounds`.
     #[inline(always)]
     pub fn kick_and_drift_one(
         &self,
         slot: usize,
         (x, v, w): (&mut Vec3, &mut Vec3, &mut Vec3),
         (dv, dw): (Vec3, Vec3),
-        (xr_row, v_row, s_row): (&mut f64x4, &mut f64x4, &mut f64x4),
+        (xr_row, v_row, s_row, k_row): (&mut f64x4, &mut f64x4, &mut f64x4, &mut f64x4),
         bounds: &mut DriftBounds,
     ) {
         *v += dv;
@@ -149,7 +153,7 @@ impl Drift<'_> {
         *x += *v * self.time_step;
         let pv = *v + dv;
         let pw = *w + dw;
-        [*xr_row, *v_row, *s_row] = ContactInputs::rows_of(*x, self.radius, pv, pw);
+        [*xr_row, *v_row, *s_row, *k_row] = ContactInputs::rows_of(*x, self.radius, pv, pw, dv, dw);
         let d2 = (*x - self.position_at_build).norm_squared();
         bounds.max_displacement_squared = bounds.max_displacement_squared.max(d2);
         let speed2 = pv.norm_squared();

@@ -30,8 +30,15 @@ pub trait Real:
     fn le(self, other: Self) -> Self::Mask;
     /// Lane-wise `a && b`.
     fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// Lane-wise `a || b`.
+    fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     /// Lane-wise `if mask { if_true } else { if_false }`.
     fn select(mask: Self::Mask, if_true: Self, if_false: Self) -> Self;
+    /// Whether every lane of `mask` is true (a shortcut for work whose result every lane
+    /// would discard).
+    fn all(mask: Self::Mask) -> bool;
+    /// Whether any lane of `mask` is true.
+    fn any(mask: Self::Mask) -> bool;
 }
 
 impl Real for f64 {
@@ -69,12 +76,24 @@ impl Real for f64 {
         a && b
     }
     #[inline(always)]
+    fn or(a: bool, b: bool) -> bool {
+        a || b
+    }
+    #[inline(always)]
     fn select(mask: bool, if_true: Self, if_false: Self) -> Self {
         if mask {
             if_true
         } else {
             if_false
         }
+    }
+    #[inline(always)]
+    fn all(mask: bool) -> bool {
+        mask
+    }
+    #[inline(always)]
+    fn any(mask: bool) -> bool {
+        mask
     }
 }
 
@@ -113,8 +132,20 @@ impl Real for f64x4 {
         a & b
     }
     #[inline(always)]
+    fn or(a: f64x4, b: f64x4) -> f64x4 {
+        a | b
+    }
+    #[inline(always)]
     fn select(mask: f64x4, if_true: Self, if_false: Self) -> Self {
         mask.select(if_true, if_false)
+    }
+    #[inline(always)]
+    fn all(mask: f64x4) -> bool {
+        mask.all()
+    }
+    #[inline(always)]
+    fn any(mask: f64x4) -> bool {
+        mask.any()
     }
 }
 

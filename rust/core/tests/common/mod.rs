@@ -1,6 +1,8 @@
 //! Helpers shared by the verification tests: the seed particle and small scenes.
 #![allow(dead_code)]
 
+pub mod oblique;
+
 use demcfd_core::{ContactParameters, Material, ParticleInput, Simulation, SimulationConfig, TimeStep, Wall};
 
 /// Seed particle radius \[m\].
