@@ -21,7 +21,7 @@ use crate::Vec3;
 use nalgebra::{Quaternion, UnitQuaternion};
 
 /// Format of the state; a checkpoint of another version is refused.
-pub const STATE_VERSION: u64 = 1;
+pub const STATE_VERSION: u64 = 2;
 
 /// The dynamic state of a run: named arrays of reals and of integers.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -173,6 +173,7 @@ impl Simulation {
         s.put("pair_history", flat(&nl.pair_history));
         s.put_int("wall_start", nl.wall_start.iter().map(|&x| x as u64).collect());
         s.put_int("wall_index", nl.wall_index.iter().map(|&x| x as u64).collect());
+        s.put_int("wall_face", nl.wall_face.iter().map(|&x| x as u64).collect());
         s.put("wall_history", flat(&nl.wall_history));
         s.put("position_at_build", flat(&nl.position_at_build));
         let pl = &self.placement;
@@ -300,6 +301,12 @@ impl Simulation {
         let wall_start = state.small("wall_start", Some(n + 1), u32::MAX as u64)?;
         let entries = *wall_start.last().expect("n + 1 entries") as usize;
         let wall_index = state.small("wall_index", Some(entries), walls.saturating_sub(1) as u64)?;
+        let wall_face = state.small("wall_face", Some(entries), crate::sdf::MAX_CONTACT_FACES as u64 - 1)?;
+        for (k, (&w, &f)) in wall_index.iter().zip(&wall_face).enumerate() {
+            if f as usize >= self.walls[w as usize].faces().len() {
+                return Err(damaged("wall_face", format!("entry {k}: face {f} of wall {w}")));
+            }
+        }
         let wall_history = state.vectors("wall_history", Some(entries))?;
         let position_at_build = vec3("position_at_build")?;
         let at_build = state.real("wall_pose_at_build", None)?;
@@ -375,6 +382,7 @@ impl Simulation {
             pair_history,
             wall_start,
             wall_index.iter().map(|&w| w as u16).collect(),
+            wall_face.iter().map(|&f| f as u16).collect(),
             wall_history,
             position_at_build,
             state.count("neighbor_builds")?,

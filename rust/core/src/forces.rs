@@ -632,6 +632,7 @@ pub fn wall_forces(
     let NeighborList {
         wall_start,
         wall_index,
+        wall_face,
         wall_history,
         wall_particles,
         wall_particle_bounds,
@@ -650,7 +651,14 @@ pub fn wall_forces(
         .for_each(|(c, ((hist, out), loads))| {
             let slots = &wall_particles[c * WALL_CHUNK..((c + 1) * WALL_CHUNK).min(wall_particles.len())];
             wall_chunk(
-                particles, &w, wall_start, wall_index, slots, bounds[c], hist, out, loads,
+                particles,
+                &w,
+                (wall_start, wall_index, wall_face),
+                slots,
+                bounds[c],
+                hist,
+                out,
+                loads,
             );
         });
     for load in wall_loads.iter_mut() {
@@ -686,8 +694,7 @@ fn prefetch<T>(value: &T) {
 fn wall_chunk(
     p: &Particles,
     w: &WallInputs<'_>,
-    wall_start: &[u32],
-    wall_index: &[u16],
+    (wall_start, wall_index, wall_face): (&[u32], &[u16], &[u16]),
     slots: &[u32],
     offset: usize,
     hist: &mut [Vec3],
@@ -705,6 +712,8 @@ fn wall_chunk(
     } else {
         (w.time_step, w.time_step)
     };
+    let mut evals = [crate::sdf::Evaluation::default(); crate::sdf::MAX_CONTACT_FACES];
+    let mut live = [true; crate::sdf::MAX_CONTACT_FACES];
     for (n, &slot) in slots.iter().enumerate() {
         // Near-wall particles lie strided through the cell-ordered arrays: each one is a few
         // cache misses, so ask for the particle a few places ahead while this one computes.
@@ -719,12 +728,37 @@ fn wall_chunk(
         }
         let i = slot as usize;
         let (xi, ri) = (p.position[i], p.radius[i]);
-        for e in wall_start[i] as usize..wall_start[i + 1] as usize {
+        let (first, end) = (wall_start[i] as usize, wall_start[i + 1] as usize);
+        // The entries of one wall (its faces within reach) are consecutive: a wall with
+        // several faces near the particle decides which of them touch it (see
+        // [`PlacedWall::face_contacts`]).
+        let mut group = first..first;
+        for e in first..end {
             let k = e - offset;
             out[k] = WallResult::default();
             let wi = wall_index[e] as usize;
             let wall = &w.walls[wi];
-            let sdf = wall.evaluate(&xi);
+            if e >= group.end {
+                let mut stop = e + 1;
+                while stop < end && wall_index[stop] as usize == wi {
+                    stop += 1;
+                }
+                group = e..stop;
+                if group.len() > 1 {
+                    let n = group.len();
+                    wall.face_contacts(&wall_face[group.clone()], &xi, ri, &mut evals[..n], &mut live[..n]);
+                }
+            }
+            let (sdf, touches) = if group.len() > 1 {
+                (evals[e - group.start], live[e - group.start])
+            } else {
+                (wall.evaluate_face(wall_face[e], &xi), true)
+            };
+            if !touches {
+                // A buried part of a face, or the same surface as another face's.
+                hist[k] = Vec3::zeros();
+                continue;
+            }
             let overlap = ri + sdf.value;
             let wall_window = if wall.is_moving() {
                 w.time_step * (w.max_speed + wall.velocity_at(&xi).norm() + wall.pose.angular_velocity.norm() * ri)

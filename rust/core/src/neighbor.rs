@@ -177,6 +177,9 @@ pub struct NeighborList {
     pub wall_start: Vec<u32>,
     /// Wall index of each entry.
     pub wall_index: Vec<u16>,
+    /// Contact face of each entry within its wall ([`crate::walls::Wall::faces`]); a particle
+    /// has one entry per face within reach, the faces of one wall consecutive.
+    pub wall_face: Vec<u16>,
     /// Tangential history of each particle–wall entry \[m\].
     pub wall_history: Vec<Vec3>,
     /// Positions at the last build \[m\].
@@ -201,8 +204,17 @@ pub struct NeighborList {
 pub const WALL_CHUNK: usize = 256;
 
 /// Lists of one chunk of particles, built in parallel and then concatenated in order:
-/// (pair counts, partners, pair histories, wall counts, wall indices, wall histories).
-type ChunkLists = (Vec<u32>, Vec<u32>, Vec<u8>, Vec<Vec3>, Vec<u32>, Vec<u16>, Vec<Vec3>);
+/// (pair counts, partners, pair histories, wall counts, (wall, face) of each wall entry,
+/// wall histories).
+type ChunkLists = (
+    Vec<u32>,
+    Vec<u32>,
+    Vec<u8>,
+    Vec<Vec3>,
+    Vec<u32>,
+    Vec<(u16, u16)>,
+    Vec<Vec3>,
+);
 
 /// Splits `data` into consecutive mutable pieces at the offsets `bounds` (first 0, last len).
 pub fn split_at_bounds<'a, T>(mut data: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
@@ -362,9 +374,13 @@ impl NeighborList {
     pub fn build(&mut self, particles: &Particles, walls: &[PlacedWall<'_>], order: &[u32]) {
         let n = particles.len();
         let skin = self.skin;
-        let wall_reach: Vec<(crate::sdf::Aabb, bool)> = walls
+        let wall_reach: Vec<Vec<(crate::sdf::Aabb, bool)>> = walls
             .iter()
-            .map(|w| (w.surface_bounds(), w.wall.shape.exterior_is_solid()))
+            .map(|w| {
+                (0..w.wall.faces().len())
+                    .map(|f| (w.face_surface_bounds(f as u16), w.wall.faces()[f].exterior_is_solid()))
+                    .collect()
+            })
             .collect();
         let grid = &self.grid;
         let periodic_axes = self.periodicity.axes;
@@ -489,20 +505,22 @@ impl NeighborList {
                     counts.push((partners.len() - before) as u32);
 
                     let wall_before = wall_ids.len();
-                    for (w, (wall, (bounds, exterior_solid))) in walls.iter().zip(&wall_reach).enumerate() {
+                    for (w, (wall, faces)) in walls.iter().zip(&wall_reach).enumerate() {
                         let reach = ra + skin;
-                        let near = if bounds.distance_squared(&xa) >= reach * reach {
-                            *exterior_solid
-                        } else {
-                            wall.evaluate(&xa).value + reach > 0.0
-                        };
-                        if near {
-                            wall_ids.push(w as u16);
-                            wall_hist.push(if old_has_lists {
-                                old.old_wall_history(oa, w as u16)
+                        for (f, (bounds, exterior_solid)) in faces.iter().enumerate() {
+                            let near = if bounds.distance_squared(&xa) >= reach * reach {
+                                *exterior_solid
                             } else {
-                                Vec3::zeros()
-                            });
+                                wall.evaluate_face(f as u16, &xa).value + reach > 0.0
+                            };
+                            if near {
+                                wall_ids.push((w as u16, f as u16));
+                                wall_hist.push(if old_has_lists {
+                                    old.old_wall_history(oa, w as u16, f as u16)
+                                } else {
+                                    Vec3::zeros()
+                                });
+                            }
                         }
                     }
                     wall_counts.push((wall_ids.len() - wall_before) as u32);
@@ -521,6 +539,7 @@ impl NeighborList {
         let mut pair_image = Vec::with_capacity(if periodic_any { total_pairs } else { 0 });
         let mut pair_history = Vec::with_capacity(total_pairs);
         let mut wall_index = Vec::with_capacity(total_walls);
+        let mut wall_face = Vec::with_capacity(total_walls);
         let mut wall_history = Vec::with_capacity(total_walls);
         for (counts, partners, images, histories, wall_counts, wall_ids, wall_hist) in chunks {
             for c in counts {
@@ -534,7 +553,8 @@ impl NeighborList {
             pair_partner.extend_from_slice(&partners);
             pair_image.extend_from_slice(&images);
             pair_history.extend_from_slice(&histories);
-            wall_index.extend_from_slice(&wall_ids);
+            wall_index.extend(wall_ids.iter().map(|e| e.0));
+            wall_face.extend(wall_ids.iter().map(|e| e.1));
             wall_history.extend_from_slice(&wall_hist);
         }
 
@@ -544,6 +564,7 @@ impl NeighborList {
         self.pair_history = pair_history;
         self.wall_start = wall_start;
         self.wall_index = wall_index;
+        self.wall_face = wall_face;
         self.wall_history = wall_history;
         self.position_at_build = particles.position.clone();
         self.derive();
@@ -561,6 +582,7 @@ impl NeighborList {
         pair_history: Vec<Vec3>,
         wall_start: Vec<u32>,
         wall_index: Vec<u16>,
+        wall_face: Vec<u16>,
         wall_history: Vec<Vec3>,
         position_at_build: Vec<Vec3>,
         builds: u64,
@@ -570,6 +592,7 @@ impl NeighborList {
         self.pair_history = pair_history;
         self.wall_start = wall_start;
         self.wall_index = wall_index;
+        self.wall_face = wall_face;
         self.wall_history = wall_history;
         self.position_at_build = position_at_build;
         self.builds = builds;
@@ -664,12 +687,12 @@ impl NeighborList {
         Vec3::zeros()
     }
 
-    /// History of (old slot `a`, wall `w`) before a rebuild.
+    /// History of (old slot `a`, wall `w`, face `f`) before a rebuild.
     #[inline]
-    fn old_wall_history(&self, a: usize, w: u16) -> Vec3 {
+    fn old_wall_history(&self, a: usize, w: u16, f: u16) -> Vec3 {
         let (s, e) = (self.wall_start[a] as usize, self.wall_start[a + 1] as usize);
         for k in s..e {
-            if self.wall_index[k] == w {
+            if self.wall_index[k] == w && self.wall_face[k] == f {
                 return self.wall_history[k];
             }
         }
@@ -796,12 +819,13 @@ mod tests {
             list.pair_partner.clone(),
             list.pair_history.clone(),
         );
-        let (ws, wi, wh) = (
+        let (ws, wi, wf, wh) = (
             list.wall_start.clone(),
             list.wall_index.clone(),
+            list.wall_face.clone(),
             list.wall_history.clone(),
         );
-        list.restore(ps, pp, ph, ws, wi, wh, p.position.clone(), 1);
+        list.restore(ps, pp, ph, ws, wi, wf, wh, p.position.clone(), 1);
         assert_eq!(list.pair_image, codes);
     }
 

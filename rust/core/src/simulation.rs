@@ -870,9 +870,8 @@ impl Simulation {
                 }
             }
             let mut inside = false;
-            for k in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
+            for_each_face_contact(nl, &walls, i, &p.position[i], p.radius[i], |k, e| {
                 let wall = &walls[nl.wall_index[k] as usize];
-                let e = wall.evaluate(&p.position[i]);
                 inside |= e.value > 0.0;
                 let overlap = p.radius[i] + e.value;
                 if overlap > 0.0 {
@@ -884,7 +883,7 @@ impl Simulation {
                     d.max_overlap = d.max_overlap.max(overlap);
                     d.max_relative_overlap = d.max_relative_overlap.max(overlap / p.radius[i]);
                 }
-            }
+            });
             inside_walls += inside as usize;
         }
         d.elastic_energy = elastic;
@@ -913,13 +912,13 @@ impl Simulation {
                     );
                 }
             }
-            for k in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
+            for_each_face_contact(nl, &walls, i, &p.position[i], p.radius[i], |k, e| {
                 let w = nl.wall_index[k];
-                let rel = (p.radius[i] + walls[w as usize].evaluate(&p.position[i]).value) / p.radius[i];
+                let rel = (p.radius[i] + e.value) / p.radius[i];
                 if rel > best.0 {
                     best = (rel, format!("{} and wall {w}", p.id[i]), "particle and wall");
                 }
-            }
+            });
         }
         (best.1, best.2)
     }
@@ -1159,4 +1158,35 @@ fn shortest_contact(particles: &Particles, walls: &[Wall], laws: &PairTable) -> 
         }
     }
     best
+}
+
+/// Calls `f(entry, φ and ∇φ)` for each wall entry of slot `i` (at `x` \[m\], radius `r`
+/// \[m\]) that is a contact face of its wall ([`PlacedWall::face_contacts`]; buried faces are
+/// left out), as the wall stage sees them.
+fn for_each_face_contact(
+    nl: &NeighborList,
+    walls: &[PlacedWall<'_>],
+    i: usize,
+    x: &Vec3,
+    r: f64,
+    mut f: impl FnMut(usize, crate::sdf::Evaluation),
+) {
+    let (mut e, end) = (nl.wall_start[i] as usize, nl.wall_start[i + 1] as usize);
+    let mut evals = [crate::sdf::Evaluation::default(); crate::sdf::MAX_CONTACT_FACES];
+    let mut live = [true; crate::sdf::MAX_CONTACT_FACES];
+    while e < end {
+        let w = nl.wall_index[e];
+        let mut stop = e + 1;
+        while stop < end && nl.wall_index[stop] == w {
+            stop += 1;
+        }
+        let n = stop - e;
+        walls[w as usize].face_contacts(&nl.wall_face[e..stop], x, r, &mut evals[..n], &mut live[..n]);
+        for k in 0..n {
+            if live[k] {
+                f(e + k, evals[k]);
+            }
+        }
+        e = stop;
+    }
 }

@@ -21,16 +21,31 @@ pub struct Wall {
     pub material: u16,
     /// Prescribed rigid motion.
     pub motion: Motion,
+    /// The shape split into its contact faces ([`Shape::contact_faces`]): a particle gets one
+    /// contact per face within reach, so that it rests in a concave edge of a single CSG wall
+    /// as between two walls. Set by [`Wall::new`] from `shape`.
+    faces: Vec<Shape>,
 }
+
+/// How far inside another face of the same wall the foot point of a face contact may lie
+/// before that contact is taken as buried, relative to the particle radius \[-\].
+pub const BURIED_TOLERANCE: f64 = 1e-6;
 
 impl Wall {
     /// A static wall.
     pub fn new(shape: Shape, material: u16) -> Self {
+        let faces = shape.contact_faces();
         Wall {
             shape,
             material,
             motion: Motion::Static,
+            faces,
         }
+    }
+
+    /// The contact faces of the wall (one, the shape itself, for most walls).
+    pub fn faces(&self) -> &[Shape] {
+        &self.faces
     }
 
     /// The half-space behind the plane through `point` \[m\] whose normal `normal` points out
@@ -93,13 +108,53 @@ impl<'a> PlacedWall<'a> {
     /// φ \[m\] and ∇φ at world point `x` \[m\].
     #[inline]
     pub fn evaluate(&self, x: &Vec3) -> Evaluation {
+        self.evaluate_shape(&self.wall.shape, x)
+    }
+
+    /// φ \[m\] and ∇φ of contact face `face` at world point `x` \[m\].
+    #[inline]
+    pub fn evaluate_face(&self, face: u16, x: &Vec3) -> Evaluation {
+        self.evaluate_shape(&self.wall.faces[face as usize], x)
+    }
+
+    #[inline]
+    fn evaluate_shape(&self, shape: &Shape, x: &Vec3) -> Evaluation {
         if !self.displaced {
-            return self.wall.shape.evaluate(x);
+            return shape.evaluate(x);
         }
-        let e = self.wall.shape.evaluate(&self.pose.inverse_apply(x));
+        let e = shape.evaluate(&self.pose.inverse_apply(x));
         Evaluation {
             value: e.value,
             gradient: self.pose.rotation.transform_vector(&e.gradient),
+        }
+    }
+
+    /// The contacts of a particle of radius `radius` \[m\] at `x` \[m\] with the faces
+    /// `faces` of this wall (those within its reach, from the near-wall list): `evals[k]` is
+    /// face k's φ and ∇φ at x, and `live[k]` whether it acts. A face acts unless the foot
+    /// point of its contact, x − φ ∇φ/|∇φ|, lies within another listed face's solid or on its
+    /// surface (up to [`BURIED_TOLERANCE`] r): that part of the face is buried, or it is the
+    /// same surface as the other's. The face nearest x always acts (the first of equals), so
+    /// that a wall acts at least as its whole shape does. `evals` and `live` are as long as
+    /// `faces`.
+    pub fn face_contacts(&self, faces: &[u16], x: &Vec3, radius: f64, evals: &mut [Evaluation], live: &mut [bool]) {
+        let mut primary = 0;
+        for (k, &f) in faces.iter().enumerate() {
+            evals[k] = self.evaluate_face(f, x);
+            if evals[k].value > evals[primary].value {
+                primary = k;
+            }
+        }
+        let tolerance = BURIED_TOLERANCE * radius;
+        for k in 0..faces.len() {
+            let e = &evals[k];
+            live[k] = k == primary || {
+                let foot = x - e.gradient * (e.value / e.gradient.norm());
+                faces
+                    .iter()
+                    .enumerate()
+                    .all(|(j, &f)| j == k || self.evaluate_face(f, &foot).value < -tolerance)
+            };
         }
     }
 
@@ -117,7 +172,15 @@ impl<'a> PlacedWall<'a> {
 
     /// A world box holding the wall's surface now (infinite for unbounded surfaces).
     pub fn surface_bounds(&self) -> Aabb {
-        let b = self.wall.shape.surface_bounds();
+        self.bounds_of(self.wall.shape.surface_bounds())
+    }
+
+    /// A world box holding contact face `face`'s surface now.
+    pub fn face_surface_bounds(&self, face: u16) -> Aabb {
+        self.bounds_of(self.wall.faces[face as usize].surface_bounds())
+    }
+
+    fn bounds_of(&self, b: Aabb) -> Aabb {
         if !self.displaced {
             return b;
         }

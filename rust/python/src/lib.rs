@@ -160,11 +160,9 @@ impl PyDemSystem {
             .enumerate()
             .map(|(k, (shape, material, motion))| {
                 let field = format!("walls[{k}]");
-                Ok(Wall {
-                    shape: shapes::shape_from_py(shape, &field)?,
-                    material: *material,
-                    motion: shapes::motion_from_py(motion, &format!("{field}.motion"))?,
-                })
+                let shape = shapes::shape_from_py(shape, &field)?;
+                let motion = shapes::motion_from_py(motion, &format!("{field}.motion"))?;
+                Ok(Wall::new(shape, *material).moving(motion))
             })
             .collect::<PyResult<Vec<_>>>()?;
         let config = SimulationConfig {
