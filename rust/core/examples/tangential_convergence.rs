@@ -40,17 +40,7 @@ fn rebound(case: &ObliqueImpact, material: Material, n: f64, phase: f64) -> (f64
 }
 
 fn order(errors: &[f64]) -> f64 {
-    let pts: Vec<(f64, f64)> = RESOLUTIONS[1..6]
-        .iter()
-        .zip(&errors[1..6])
-        .map(|(n, e)| ((1.0 / n).ln(), e.ln()))
-        .collect();
-    let k = pts.len() as f64;
-    let (mx, my) = (
-        pts.iter().map(|p| p.0).sum::<f64>() / k,
-        pts.iter().map(|p| p.1).sum::<f64>() / k,
-    );
-    pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>()
+    oblique::fitted_order(&RESOLUTIONS[1..6], &errors[1..6])
 }
 
 fn main() {

@@ -7,7 +7,7 @@
 //! whole table) are in benchmarks/RESULTS.md, "Tangential spring".
 
 mod common;
-use common::oblique::{ObliqueImpact, Rebound};
+use common::oblique::{fitted_order, ObliqueImpact, Rebound};
 use common::*;
 use demcfd_core::{PairLaw, Simulation, TimeStep};
 
@@ -80,23 +80,6 @@ fn errors(kt_ratio: f64, friction: f64, theta_deg: f64, resolutions: &[f64]) -> 
             })
         })
         .collect()
-}
-
-/// Least-squares slope of log(error) against log(Δt).
-fn fitted_order(resolutions: &[f64], errors: &[f64]) -> f64 {
-    let pts: Vec<(f64, f64)> = resolutions
-        .iter()
-        .zip(errors)
-        .map(|(n, e)| ((1.0 / n).ln(), e.ln()))
-        .collect();
-    let k = pts.len() as f64;
-    let (mx, my) = (
-        pts.iter().map(|p| p.0).sum::<f64>() / k,
-        pts.iter().map(|p| p.1).sum::<f64>() / k,
-    );
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    sxy / sxx
 }
 
 /// The resolutions Δt = t_c/n of the convergence study.

@@ -179,3 +179,21 @@ impl ObliqueImpact {
         }
     }
 }
+
+/// Least-squares slope of log(error) against log(Δt) for Δt = t_c/`resolutions` (the order
+/// of convergence over the range).
+pub fn fitted_order(resolutions: &[f64], errors: &[f64]) -> f64 {
+    let pts: Vec<(f64, f64)> = resolutions
+        .iter()
+        .zip(errors)
+        .map(|(n, e)| ((1.0 / n).ln(), e.ln()))
+        .collect();
+    let k = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / k,
+        pts.iter().map(|p| p.1).sum::<f64>() / k,
+    );
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
+}
