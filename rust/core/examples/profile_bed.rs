@@ -3,7 +3,7 @@
 //! number of steps, then times further steps and prints the cost per stage.
 //!
 //!     cargo run --release --example profile_bed -- 20000 30000 2000 2
-//!     (particles, settle steps, timed steps, threads)
+//!     (particles, settle steps, timed steps, threads[, csg: the box as one CSG wall])
 //!
 //! The settled bed is cached in `target/profile_bed_{N}_{settle}.f64`; later runs with the
 //! same arguments start from it (after 200 warm-up steps) instead of settling again.
@@ -15,6 +15,7 @@ use std::time::Instant;
 fn main() {
     let args: Vec<usize> = std::env::args()
         .skip(1)
+        .take(4)
         .map(|a| a.parse().expect("integer argument"))
         .collect();
     let (n, settle, timed, threads) = (args[0], args[1], args[2], args[3]);
@@ -41,7 +42,28 @@ fn main() {
             }
         }
     }
-    let walls = open_box(side, side, 0);
+    // A fifth argument `csg`: the same box as one CSG wall, the complement of a tall box
+    // cavity joined with the floor (its concave edges and corners then need a contact per face).
+    let walls = if std::env::args().nth(5).as_deref() == Some("csg") {
+        use demcfd_core::{Shape, Vec3};
+        let cavity = Shape::Box {
+            half_extents: Vec3::new(side / 2.0, side / 2.0, 1.0),
+        }
+        .transformed(
+            nalgebra::UnitQuaternion::identity(),
+            Vec3::new(side / 2.0, side / 2.0, 0.0),
+        );
+        let floor = Shape::HalfSpace {
+            point: Vec3::zeros(),
+            normal: Vec3::z(),
+        };
+        vec![demcfd_core::Wall::new(
+            Shape::Union(vec![Shape::Complement(Box::new(cavity)), floor]),
+            0,
+        )]
+    } else {
+        open_box(side, side, 0)
+    };
     let config = SimulationConfig {
         materials: vec![Material::seed()],
         walls,
