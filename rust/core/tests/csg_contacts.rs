@@ -146,3 +146,54 @@ fn no_energy_is_gained_in_a_concave_edge() {
     assert!(floor_max <= 2.0 * floor_static * 1.01 && wall_max <= 2.0 * wall_static * 1.01);
     assert!(both > 19_000);
 }
+
+/// Flowing and with friction: 1,200 particles poured into a corner of a box cavity built as
+/// one CSG wall (concave edges and corners on every side) give the same bits on 1 and 2
+/// threads (the particles in the edges and corners touching several faces).
+#[test]
+fn pour_into_a_one_wall_box_is_thread_count_independent() {
+    let h = 8.0 * R;
+    let cavity = Shape::Box {
+        half_extents: Vec3::new(h, h, 200.0 * R),
+    };
+    let run = |threads: usize| {
+        let wall = Wall::new(
+            Shape::Union(vec![Shape::Complement(Box::new(cavity.clone())), floor()]),
+            0,
+        );
+        let mut cfg = config(
+            material(0.9, 0.3),
+            vec![wall],
+            [0.0, 0.0, -G],
+            TimeStep::FractionOfContactTime(0.05),
+        );
+        cfg.threads = Some(threads);
+        let (mut positions, mut velocities) = (Vec::new(), Vec::new());
+        for k in 0..1200 {
+            let (i, j, l) = (k % 6, (k / 6) % 6, k / 36);
+            positions.push([
+                (i as f64 - 2.5) * 2.5 * R,
+                (j as f64 - 2.5) * 2.5 * R,
+                (l as f64 + 1.0) * 2.5 * R,
+            ]);
+            velocities.push([
+                0.01 * ((k * 7) % 5) as f64 - 0.02,
+                0.01 * ((k * 3) % 5) as f64 - 0.02,
+                0.0,
+            ]);
+        }
+        let mut sim = Simulation::new(&input(&positions, &velocities), cfg).unwrap();
+        sim.step_n(12_000).unwrap();
+        let faces_at_once = sim.diagnostics().wall_contacts;
+        (
+            sim.particles().position.clone(),
+            sim.particles().velocity.clone(),
+            faces_at_once,
+        )
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.0, b.0);
+    assert_eq!(a.1, b.1);
+    assert!(a.2 > 0);
+    println!("wall contacts after 12,000 steps: {}", a.2);
+}
