@@ -232,7 +232,10 @@ class DieFilling:
         pos = np.concatenate([np.column_stack([layer, np.full(len(layer), zk)]) for zk in z])
         pos = pos[: self.particles]
         rng = np.random.default_rng(seed)
-        return pos + rng.uniform(-jitter, jitter, pos.shape)
+        jittered: FloatArray = np.asarray(
+            pos + rng.uniform(-jitter, jitter, pos.shape), dtype=np.float64
+        )
+        return jittered
 
     def prepare_bed(
         self,
