@@ -142,3 +142,21 @@ def test_the_ergun_reference_gives_the_verification_numbers() -> None:
         gas.ergun_pressure_gradient(0.01, 0.0, D)
     with pytest.raises(demcfd.InputError, match="diameter"):
         gas.ergun_pressure_gradient(0.01, 0.4, -D)
+
+
+def test_a_packed_plug_gives_ergun_to_its_ends() -> None:
+    """docs/coupling.md: a 20 d plug of touching particles with air drawn through it, held by
+    a Simulation (its contacts from the neighbour list): on 2 d cells its pressure drop within
+    2 % of Ergun × depth (measured −0.04 %); with every particle's drag at its smooth void
+    fraction 12.7 % short (about 1.3 h / depth at this ε of 0.476, 1.6 h / depth at 0.4)."""
+    from demcfd import bench
+
+    on, off = bench.packed_plug(2), bench.packed_plug_smooth(2)
+    print(f"20 d plug, 2 d cells: {on:+.4f} with packed surfaces, {off:+.4f} without")
+    assert abs(on) < 0.02
+    assert off < -0.10
+
+
+def test_packed_surfaces_must_be_a_bool() -> None:
+    with pytest.raises(demcfd.InputError, match="gas.packed_surfaces"):
+        dataclasses.replace(_column(0.01), packed_surfaces=1)  # type: ignore[arg-type]

@@ -16,6 +16,8 @@ normal_impact       DEM step Δt / t_c             e = 0.9 (D1, pair)
 oblique_impact      DEM step Δt / t_c             v_t' = v_t − μ (1+e) v_n (D6, 75° from normal)
 micro_slip_impact   DEM step Δt / t_c             v_t', ω'r at t_c/10⁴ (20°, stick and slip)
 ergun_bed           pressure tolerance            β U/ε² at the code's ε (C1 consistency)
+packed_plug         cell size / d                 Ergun × depth, a 20 d plug (bed ends)
+packed_plug_smooth  cell size / d                 the same without the packed-surface drag
 fluidised_plateau   gas step (DEM steps per gas)  net weight per area (C2, 2 U_mf)
 terminal_settling   cell size / d, two-way        1.3395 m/s, Schiller–Naumann (C4)
 poiseuille          cells across the channel      G y (H − y)/(2 μ) (F1, grid walls)
@@ -186,6 +188,46 @@ def ergun_bed(tolerance: float) -> float:
     eps = float(f["void_fraction"][:, :, 12:21].mean())
     grad = -(p[20] - p[12]) / (8 * 0.5e-3)
     return float(grad / gas.ergun_pressure_gradient(u, eps, d)) - 1.0
+
+
+def packed_plug(cell_diameters: float, *, packed_surfaces: bool = True) -> float:
+    """A plug 20 d deep of seed particles touching on a cubic lattice (ε = 0.476, 8 × 8 d
+    across, periodic sides, both ends free) held in air drawn through it at a superficial
+    0.083 m/s (the seed's suction), on cells of `cell_diameters` d; relative error of its
+    pressure drop against Ergun × depth at the void fraction the code computes in its core
+    (docs/coupling.md: without the packed-surface drag about −1.6 h/depth)."""
+    d = 2 * R_SEED
+    h = cell_diameters * d
+    depth, margin, u = 20 * d, round(8 * d / h) * h, 0.083
+    idx = np.stack(np.meshgrid(np.arange(8), np.arange(8), np.arange(20), indexing="ij"), -1)
+    x = (idx.reshape(-1, 3) + 0.5) * d + np.array([0.0, 0.0, margin + 0.3 * h])
+    periodic = {f: "periodic" for f in ("x-", "x+", "y-", "y+")}
+    nz = int(np.ceil((depth + 2 * margin) / h)) + 1
+    air = gas.Gas(
+        cells=(round(8 * d / h), round(8 * d / h), nz),
+        cell_size=h,
+        boundaries={**periodic, "z-": gas.Inlet((0, 0, u)), "z+": gas.Outlet(0.0)},
+        gravity=(0, 0, 0),
+        packed_surfaces=packed_surfaces,
+    )
+    heavy = Material(density=1.5e8, stiffness=50.0, restitution=0.9, friction=0.3)
+    sim = Simulation(x, np.full(len(x), R_SEED), material=heavy, gravity=(0, 0, 0), gas=air)
+    sim.step(20)
+    f = sim.gas_fields()
+    assert f is not None
+    p = f["pressure"].mean(axis=(0, 1))
+    z = f["z"]
+    core = (z > x[:, 2].min() + depth / 3) & (z < x[:, 2].min() + 2 * depth / 3)
+    eps = float(f["void_fraction"][:, :, core].mean())
+    equivalent_depth = len(x) * math.pi / 6 * d**3 / ((8 * d) ** 2 * (1 - eps))
+    drop = float(p[1] - p[-2])
+    return drop / float(gas.ergun_pressure_gradient(u, eps, d) * equivalent_depth) - 1.0
+
+
+def packed_plug_smooth(cell_diameters: float) -> float:
+    """:func:`packed_plug` with every particle's drag at its smooth void fraction
+    (``packed_surfaces=False``)."""
+    return packed_plug(cell_diameters, packed_surfaces=False)
 
 
 def fluidised_plateau(gas_step: float, particles: int = 2000) -> float:
@@ -413,6 +455,10 @@ def cases() -> list[Case]:
              prepare=_micro_slip_reference),
         Case("ergun_bed", "pressure tolerance", "relative error of −∇p", ergun_bed,
              [1e-3, 1e-4, 1e-6, 1e-8, 1e-10], [1e-3, 1e-6, 1e-8]),
+        Case("packed_plug", "cell size / d", "Δp against Ergun × depth (20 d plug)", packed_plug,
+             [1, 2, 4], [2, 4]),
+        Case("packed_plug_smooth", "cell size / d", "the same, smooth ε alone", packed_plug_smooth,
+             [1, 2, 4], [2, 4]),
         Case("fluidised_plateau", "largest gas step [s]", "relative error of Δp", fluidised_plateau,
              [5e-5, 1e-4, 2e-4, 5e-4], [1e-4, 5e-4]),
         Case("terminal_settling", "cell size / d (two-way)", "relative error of the slip",

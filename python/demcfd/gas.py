@@ -150,6 +150,12 @@ class Gas:
         wall_subdivisions: times a control volume cut by a wall is split into 2³ for its solid
             fraction (0–4; default 1: spheres to 0.2 %, rotated boxes to 0.4 % at 6 cells per
             radius).
+        packed_surfaces: whether a particle in a packing (three or more contacts) takes its
+            drag at the packing's void fraction and converts it into pressure gradient with
+            the faces' (docs/coupling.md; default True): a packed bed's pressure drop is then
+            Ergun's to its ends on cells of a few diameters, where the smooth void fraction
+            alone loses about 0.8 cells of depth at each end. False: every particle's drag at
+            the void fraction gathered at its centre.
     """
 
     cells: Sequence[int]
@@ -168,6 +174,7 @@ class Gas:
     immersed_walls: bool = True
     wall_forcing: str = "interpolated"
     wall_subdivisions: int = 1
+    packed_surfaces: bool = True
 
     def __post_init__(self) -> None:
         cells = tuple(self.cells)
@@ -219,6 +226,11 @@ class Gas:
         s = self.wall_subdivisions
         if not (isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= 4):
             raise InputError(f"invalid gas.wall_subdivisions: {s!r} (allowed: an integer 0 to 4)")
+        for name in ("two_way", "immersed_walls", "packed_surfaces"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(
+                    f"invalid gas.{name}: {getattr(self, name)!r} (allowed: True or False)"
+                )
 
     @classmethod
     def box(
@@ -277,6 +289,7 @@ class Gas:
             bool(self.immersed_walls),
             int(self.wall_subdivisions),
             self.wall_forcing,
+            bool(self.packed_surfaces),
         )
 
     def describe(self) -> str:

@@ -1,8 +1,10 @@
 //! Profiling harness of the gas: times the pressure solve on n³ boxes and the parts of a gas
 //! step with seed particles filling the lower half of an nx × ny × nz grid of 0.5 mm cells.
 //!
-//!     cargo run --release --example gas_step -- 80 40 80 500000 5 2
-//!     (cells x y z, particles, gas steps, threads)
+//!     cargo run --release --example gas_step -- 80 40 80 500000 5 2 [contacts]
+//!     (cells x y z, particles, gas steps, threads; optionally the contacts every particle
+//!     is given, 0 by default: 2 or more puts them all in a packing, so the packed-surface
+//!     drag of docs/coupling.md is evaluated for each)
 
 use demcfd_core::gas::{Boundary, GasConfig, GasSolver, Grid, ParticleView};
 use demcfd_core::Vec3;
@@ -11,6 +13,7 @@ use std::time::Instant;
 fn main() {
     let a: Vec<usize> = std::env::args().skip(1).map(|s| s.parse().expect("integer")).collect();
     let (nx, ny, nz, count, steps, threads) = (a[0], a[1], a[2], a[3], a[4], a[5]);
+    let contacts = vec![a.get(6).copied().unwrap_or(0) as u32; count];
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build_global()
@@ -43,6 +46,7 @@ fn main() {
         positions: &x,
         velocities: &v,
         radii: &r,
+        contacts: &contacts,
     };
     let mut f = vec![Vec3::zeros(); count];
     gas.start(&view);
@@ -60,8 +64,9 @@ fn main() {
     let tm = gas.timers;
     let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3 / steps as f64;
     println!(
-        "{nx}x{ny}x{nz} cells ({}), {count} particles, {threads} thread(s): {:.1} ms per gas step = void fraction {:.1} + coupling {:.1} + momentum {:.1} + pressure {:.1} ms (solve {:.1} ms); {:.1} CG iterations per solve",
+        "{nx}x{ny}x{nz} cells ({}), {count} particles ({} contacts each), {threads} thread(s): {:.1} ms per gas step = void fraction {:.1} + coupling {:.1} + momentum {:.1} + pressure {:.1} ms (solve {:.1} ms); {:.1} CG iterations per solve",
         nx * ny * nz,
+        contacts[0],
         per * 1e3,
         ms(tm.void_fraction),
         ms(tm.coupling),

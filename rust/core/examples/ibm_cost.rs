@@ -20,6 +20,7 @@ const NO_PARTICLES: ParticleView<'static> = ParticleView {
     positions: &[],
     velocities: &[],
     radii: &[],
+    contacts: &[],
 };
 
 fn walls(moving: bool) -> Vec<Wall> {

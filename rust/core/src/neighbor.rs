@@ -251,6 +251,24 @@ impl NeighborList {
         }
     }
 
+    /// Particle–particle contacts of every slot at `positions` with `radii` \[m\]: the pairs
+    /// of the list whose centres are no farther apart than r_i + r_j (to 1 ppm, so that
+    /// spheres placed touching count whatever the rounding).
+    pub fn contact_counts(&self, positions: &[Vec3], radii: &[f64]) -> Vec<u32> {
+        let mut counts = vec![0u32; positions.len()];
+        for i in 0..self.pair_start.len().saturating_sub(1) {
+            for q in self.pair_start[i] as usize..self.pair_start[i + 1] as usize {
+                let j = self.pair_partner[q] as usize;
+                let reach = (radii[i] + radii[j]) * (1.0 + 1e-6);
+                if self.separation(positions, i, q).norm_squared() <= reach * reach {
+                    counts[i] += 1;
+                    counts[j] += 1;
+                }
+            }
+        }
+        counts
+    }
+
     /// Number of pairs in the list.
     pub fn pair_count(&self) -> usize {
         self.pair_partner.len()

@@ -447,6 +447,7 @@ impl Simulation {
                 positions: &self.particles.position,
                 velocities: &self.particles.velocity,
                 radii: &self.particles.radius,
+                contacts: &[],
             });
             self.step_gas()?;
         }
@@ -465,10 +466,14 @@ impl Simulation {
         let Some(gas) = &mut self.gas else { return Ok(()) };
         let stable = gas.solver.stable_time_step().min(gas.max_step);
         gas.interval = ((stable / dt).floor() as u64).max(1);
+        let contacts = self
+            .neighbors
+            .contact_counts(&self.particles.position, &self.particles.radius);
         let view = ParticleView {
             positions: &self.particles.position,
             velocities: &self.particles.velocity,
             radii: &self.particles.radius,
+            contacts: &contacts,
         };
         let forces = &mut self.workspace.gas_force;
         forces.resize(view.positions.len(), Vec3::zeros());

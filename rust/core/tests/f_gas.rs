@@ -9,6 +9,7 @@ use demcfd_core::Vec3;
 
 mod common;
 use common::ghia_rms;
+use common::plug::packed_column;
 
 fn fluid(grid: Grid, density: f64, viscosity: f64, gravity: Vec3) -> GasConfig {
     GasConfig {
@@ -45,6 +46,7 @@ fn f1_plane_poiseuille_is_second_order() {
             positions: &x,
             velocities: &v,
             radii: &r,
+            contacts: &[],
         };
         let dt = gas.stable_time_step();
         let steps = (60.0 / dt) as usize;
@@ -90,6 +92,7 @@ pub fn cavity(n: usize) -> (f64, f64) {
         positions: &x,
         velocities: &v,
         radii: &r,
+        contacts: &[],
     };
     while gas.time < 25.0 {
         let dt = 0.9 * gas.stable_time_step();
@@ -161,6 +164,7 @@ fn run_fixed(gas: &mut GasSolver, x: &[Vec3], r: &[f64], dt: f64, steps: usize) 
         positions: x,
         velocities: &v,
         radii: r,
+        contacts: &[],
     };
     let mut forces = vec![Vec3::zeros(); x.len()];
     gas.start(&view);
@@ -243,20 +247,6 @@ fn inlet_prescribes_superficial_velocity_at_a_bed() {
     assert!((grad / exact - 1.0).abs() < 1e-6, "{grad} vs {exact}");
 }
 
-/// A random packing of 8,538 seed particles, 4 × 4 mm across and 7.4 mm deep (solid fraction
-/// 0.60 in its core): the central column of the settled 50,000-particle bed of
-/// `benchmarks/dem_packed_bed.py`, stored as f32 (x, y, z) \[m\] in tests/data.
-fn packed_column() -> Vec<Vec3> {
-    let bytes = include_bytes!("data/packed_column_4mm.f32");
-    bytes
-        .chunks(12)
-        .map(|c| {
-            let f = |k: usize| f32::from_le_bytes(c[4 * k..4 * k + 4].try_into().unwrap()) as f64;
-            Vec3::new(f(0), f(1), f(2))
-        })
-        .collect()
-}
-
 /// C1 on a random packing (the settled bed above, lifted 4 mm above the inlet, its sides
 /// made periodic): −dp/dz in the core of the bed within 2 % of Ergun at the mean ε the code
 /// computes there, U = 1, 10, 100 mm/s.
@@ -330,6 +320,7 @@ fn momentum_exchange_sums_to_zero() {
         positions: &x,
         velocities: &v,
         radii: &r,
+        contacts: &[],
     };
     let mut forces = vec![Vec3::zeros(); x.len()];
     gas.step(&view, 1e-4, &mut forces).unwrap();

@@ -27,6 +27,7 @@ const NO_PARTICLES: ParticleView<'static> = ParticleView {
     positions: &[],
     velocities: &[],
     radii: &[],
+    contacts: &[],
 };
 
 /// Periodic along x and z, free slip on the box's y faces: a column across which immersed
@@ -339,6 +340,7 @@ fn die(
         positions: &x,
         velocities: &v,
         radii: &radii,
+        contacts: &[],
     });
     let g = gas.config.grid.clone();
     let mouth = (depth / h).round() as usize;
@@ -352,6 +354,7 @@ fn die(
             positions: &x,
             velocities: &v,
             radii: &radii,
+            contacts: &[],
         };
         gas.step(&view, dt, &mut forces).unwrap();
         let mut flux = 0.0;
@@ -589,6 +592,7 @@ fn void_fraction_of_cut_cells_is_taken_over_their_open_volume() {
         positions: &x,
         velocities: &v,
         radii: &radii,
+        contacts: &[],
     };
     gas.start(&view);
     let ibm = gas.immersed.as_ref().unwrap();

@@ -1,6 +1,7 @@
 //! The gas of a scene from its Python description (`demcfd.Gas._spec()`):
 //! `(cells, cell_size, origin, [boundary × 6], density, viscosity, gravity, drag,
-//! min_void_fraction, pressure_tolerance, max_iterations, two_way)`, each boundary
+//! min_void_fraction, pressure_tolerance, max_iterations, two_way, pressure_solver,
+//! immersed_walls, wall_subdivisions, wall_forcing, packed_surfaces)`, each boundary
 //! `("wall", velocity)`, `("free_slip",)`, `("inlet", velocity)`, `("outlet", pressure)` or
 //! `("periodic",)`.
 
@@ -96,6 +97,7 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> PyResult<GasConfig> {
                 ))
             }
         },
+        packed_surfaces: t.get_item(16)?.extract()?,
     };
     config.validate().map_err(to_py_err)?;
     Ok(config)

@@ -116,6 +116,158 @@ impl DragLaw {
     }
 }
 
+/// Whether a particle is part of a packing, from its particle–particle contacts: two or more
+/// (one is a particle in flight in a binary collision or touching down; a cut through a random
+/// packing leaves 3 % of the particles at its faces with one contact or none).
+pub fn in_packing(contacts: u32) -> bool {
+    contacts >= 2
+}
+
+/// Relative gradient |∇s| h / s of the solid fraction, gathered at the particle, on cells of
+/// two diameters above which a particle in a packing starts to sample the packing up the
+/// gradient, and the width over which the sample reaches its full distance. Inside the random
+/// packing of the tests the noise gives a median 0.017 and a 99th percentile 0.055 on 2 d cells
+/// (0.06 and 0.18 on 1 d cells: it grows as (d/h)^{3/2}, the particles per cell going as
+/// (h/d)³, and so does the onset); a free surface gives ≈ 1 on any cells.
+pub const SURFACE_GRADIENT: (f64, f64) = (0.05, 0.05);
+
+/// How far up the solid-fraction gradient a particle at a packing's surface samples the
+/// packing \[cells\]: beyond the reach of the cloud-in-cell spread and gather (one cell
+/// each), so the sample sees the packing whole.
+pub const SURFACE_REACH: f64 = 2.0;
+
+/// The void fraction of the packing a particle belongs to (docs/coupling.md).
+///
+/// On cells of a few diameters, the cloud-in-cell void fraction spreads a packing's sharp
+/// surface over about two cells, and the closure β(ε)/(1 − ε) and the conversion of drag into
+/// pressure gradient (1/ε²) are both convex in 1 − ε, so each end of a bed loses about 0.8 h of
+/// its depth (8 % of a 40 d bed on 2 d cells). A particle in a packing ([`in_packing`]) takes
+/// its closure at the packing's void fraction ε_pk: the solid fraction s = 1 − ε sampled at
+/// x + 2 h g ∇s/|∇s| (g rising smoothly from 0 to 1 over [`SURFACE_GRADIENT`] of the relative
+/// gradient |∇s| h / s), never below its own — the packing's interior where the particle sits
+/// in its surface, its own place inside — weighted by (1 − s_o/s_pk)², s_o sampled 4 h the
+/// other way: all of it at a surface, little at an interface between two packings. The gas solver converts its drag into pressure gradient
+/// as the faces where the packing was sampled would, wherever the drag lands
+/// ([`crate::gas::GasSolver::step`]).
+#[derive(Debug, Clone, Default)]
+pub struct PackedSurface {
+    /// Solid fraction of the drag's void fraction, 1 − ε \[-\].
+    solid: Vec<f64>,
+    /// ∇s by central differences \[1/m\].
+    gradient: Vec<Vec3>,
+    /// Mean of ε_f^−2 over the cell's six faces, ε_f from the equations' void fraction \[-\].
+    conversion: Vec<f64>,
+}
+
+impl PackedSurface {
+    /// The fields on `grid` from the drag's void fraction `open_void` and the equations' `void`
+    /// \[-\] per cell.
+    pub fn new(grid: &Grid, open_void: &[f64], void: &[f64]) -> Self {
+        let solid: Vec<f64> = open_void.iter().map(|e| 1.0 - e).collect();
+        let [nx, ny, nz] = grid.cells;
+        let neighbour = |idx: [usize; 3], a: usize, up: bool| -> Option<usize> {
+            let n = grid.cells[a];
+            let mut x = idx;
+            if up {
+                if x[a] + 1 < n {
+                    x[a] += 1;
+                } else if grid.periodic(a) {
+                    x[a] = 0;
+                } else {
+                    return None;
+                }
+            } else if x[a] > 0 {
+                x[a] -= 1;
+            } else if grid.periodic(a) {
+                x[a] = n - 1;
+            } else {
+                return None;
+            }
+            Some(grid.cell(x[0], x[1], x[2]))
+        };
+        let mut gradient = vec![Vec3::zeros(); solid.len()];
+        let mut conversion = vec![0.0; solid.len()];
+        let h = grid.spacing;
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let idx = [i, j, k];
+                    let c = grid.cell(i, j, k);
+                    for a in 0..3 {
+                        let (lo, hi) = (neighbour(idx, a, false), neighbour(idx, a, true));
+                        let (s_lo, s_hi) = (lo.map_or(solid[c], |n| solid[n]), hi.map_or(solid[c], |n| solid[n]));
+                        let span = if lo.is_some() && hi.is_some() { 2.0 } else { 1.0 };
+                        gradient[c][a] = (s_hi - s_lo) / (span * h);
+                        let face = |other: Option<usize>| other.map_or(void[c], |n| 0.5 * (void[c] + void[n]));
+                        conversion[c] += (face(lo).powi(-2) + face(hi).powi(-2)) / 6.0;
+                    }
+                }
+            }
+        }
+        PackedSurface {
+            solid,
+            gradient,
+            conversion,
+        }
+    }
+
+    /// (ε_pk \[-\], q_pk \[-\]) of a particle in a packing, of diameter `d` \[m\] at `x` \[m\]
+    /// with stencil `s` and gathered void fraction `void` \[-\]; `sample_weights` turns a stencil
+    /// into the one the drag gathers with (open weights next to walls). q_pk is the mean of
+    /// ε_f^−2 over the faces where the packing is sampled, the conversion of drag into pressure
+    /// gradient the particle would have inside its packing: ε_pk^−2 where the packing is
+    /// uniform, noise and all as the faces around a particle inside a packing convert it.
+    pub fn packing_void(
+        &self,
+        grid: &Grid,
+        s: &Stencil,
+        x: &Vec3,
+        d: f64,
+        void: f64,
+        sample_weights: impl Fn(&mut Stencil),
+    ) -> (f64, f64, f64) {
+        let h = grid.spacing;
+        let own_solid = 1.0 - void;
+        let gather = |st: &Stencil, f: &[f64]| -> f64 {
+            st.cells.iter().zip(&st.weights).map(|(&c, &w)| w * f[c as usize]).sum()
+        };
+        let grad = s
+            .cells
+            .iter()
+            .zip(&s.weights)
+            .fold(Vec3::zeros(), |acc, (&c, &w)| acc + self.gradient[c as usize] * w);
+        let norm = grad.norm();
+        let relative = norm * h / own_solid.max(1e-12);
+        let onset = SURFACE_GRADIENT.0 * (2.0 * d / h).powf(1.5);
+        let t = ((relative - onset) / SURFACE_GRADIENT.1).clamp(0.0, 1.0);
+        let reach = t * t * (3.0 - 2.0 * t);
+        if reach <= 0.0 {
+            return (void, 0.0, 0.0);
+        }
+        let step = grad * (SURFACE_REACH * h * reach / norm);
+        let sample = |y: Vec3| {
+            let mut sy = stencil(grid, &y);
+            sample_weights(&mut sy);
+            sy
+        };
+        let (inward, outward) = (sample(x + step), sample(x - grad * (2.0 * SURFACE_REACH * h / norm)));
+        let (dense, other) = (
+            gather(&inward, &self.solid).max(own_solid),
+            gather(&outward, &self.solid),
+        );
+        // A surface (gas on the other side, sampled 4 h out, past the smeared cells of a
+        // particle deep in them) takes all of it; an interface between two packings as much as
+        // the smooth void fraction loses there, (contrast)².
+        let contrast = (1.0 - other / dense.max(1e-12)).clamp(0.0, 1.0);
+        let surface = contrast * contrast;
+        (
+            void - surface * (dense - own_solid),
+            gather(&inward, &self.conversion),
+            reach * surface,
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -23,7 +23,7 @@
 //! van Leer, J. Comput. Phys. 14 (1974).
 
 use crate::error::{require_positive, DemError, Result};
-use crate::gas::coupling::{stencil, DragLaw, Stencil};
+use crate::gas::coupling::{in_packing, stencil, DragLaw, PackedSurface, Stencil};
 use crate::gas::grid::{Boundary, Grid};
 use crate::gas::ibm::{Forcing, ImmersedBoundary};
 use crate::gas::poisson::{CholeskySolver, Level, Multigrid, SolveReport};
@@ -61,6 +61,11 @@ pub struct GasConfig {
     pub wall_subdivisions: u32,
     /// How the walls impose their velocity on the gas.
     pub wall_forcing: Forcing,
+    /// Whether a particle in a packing takes its drag at the packing's void fraction,
+    /// converted into pressure gradient with it where the drag lands ([`PackedSurface`],
+    /// docs/coupling.md): a packed bed's pressure drop right to its ends on cells of a few
+    /// diameters.
+    pub packed_surfaces: bool,
 }
 
 /// The solver of the pressure equation.
@@ -92,6 +97,7 @@ impl GasConfig {
             immersed_walls: true,
             wall_subdivisions: 1,
             wall_forcing: Forcing::Interpolated,
+            packed_surfaces: true,
         }
     }
 
@@ -136,6 +142,9 @@ pub struct ParticleView<'a> {
     pub velocities: &'a [Vec3],
     /// Radii \[m\].
     pub radii: &'a [f64],
+    /// Particle–particle contacts of each particle (empty: not known, and no particle counts
+    /// as part of a packing, [`in_packing`]).
+    pub contacts: &'a [u32],
 }
 
 /// Wall time of the parts of a gas step.
@@ -182,10 +191,20 @@ pub struct GasSolver {
     pub(crate) correction: Vec<f64>,
     stencils: Vec<Stencil>,
     void_at_particle: Vec<f64>,
+    /// K_p = β V/(1 − ε) \[kg/s\] of a particle outside packings (0 for one in a packing),
+    /// spread as the faces' mean.
     drag_coefficient: Vec<f64>,
-    /// Cell drag coefficient K = Σ w K_p / V \[kg m⁻³ s⁻¹\] and K v̄ of the last step.
+    /// R_p = K_p q_pk \[kg/s\] of a particle in a packing (converted with ε_f² on each face),
+    /// 0 for the others; empty where no particle is in a packing.
+    surface_resistance: Vec<f64>,
+    /// Cell drag coefficient K = Σ w K_p / V \[kg m⁻³ s⁻¹\] and K v̄ of the last step, of the
+    /// particles outside packings.
     k_cell: Vec<f64>,
     kv_cell: Vec<Vec3>,
+    /// Σ w R_p / V and Σ w R_p v / V (empty where no particle has an R_p); a face takes ε_f²
+    /// times their mean.
+    r_cell: Vec<f64>,
+    rv_cell: Vec<Vec3>,
     /// The Cholesky solver's symbolic analysis, made at its first use.
     cholesky: Option<std::sync::Arc<CholeskySolver>>,
 }
@@ -233,6 +252,9 @@ impl GasSolver {
             stencils: Vec::new(),
             void_at_particle: Vec::new(),
             drag_coefficient: Vec::new(),
+            surface_resistance: Vec::new(),
+            r_cell: Vec::new(),
+            rv_cell: Vec::new(),
             k_cell: vec![0.0; n],
             kv_cell: vec![Vec3::zeros(); n],
             cholesky: None,
@@ -344,41 +366,84 @@ impl GasSolver {
         self.timers.void_fraction += t0.elapsed();
 
         // Drag coefficient of each particle, K_p = β V_p/(1 − ε_p) [kg/s], from the slip at the
-        // start of the step; spread to cells as K [kg m⁻³ s⁻¹] and K v̄.
+        // start of the step; spread to cells as K [kg m⁻³ s⁻¹] and K v̄. A particle in a packing
+        // (docs/coupling.md) takes β at its packing's ε_pk and the slip in it, ε |u − v|/ε_pk,
+        // and is spread as R_p = K_p q_pk (q_pk the mean ε_f^−2 of the faces inside its
+        // packing), which a face converts with its own ε_f²: its share of the face's pressure
+        // drop, K U/ε_f², is then what it would be inside the packing, K_p q_pk U, however
+        // smeared the faces it lands on.
         let t1 = Instant::now();
         let rho = self.config.density;
         let mu = self.config.viscosity;
         let eps = &self.open_void_fraction;
         let cell_u = cell_velocities(&g, &self.velocity);
         let drag = self.config.drag;
-        let kp: Vec<(f64, f64)> = self
+        let min_void = self.config.min_void_fraction;
+        let surface = (self.config.packed_surfaces && particles.contacts.iter().any(|&z| in_packing(z)))
+            .then(|| PackedSurface::new(&g, eps, &self.void_fraction));
+        let immersed = self.immersed.as_ref();
+        let sample_weights = |st: &mut Stencil| {
+            if let Some(ibm) = immersed {
+                open_weights(st, ibm.cell_solid(), &ibm.excluded);
+            }
+        };
+        let kp: Vec<(f64, f64, f64)> = self
             .stencils
             .par_iter()
             .zip(particles.velocities.par_iter().zip(particles.radii.par_iter()))
-            .map(|(s, (v, r))| {
-                let e = gather_scalar(s, eps).clamp(self.config.min_void_fraction, 1.0 - 1e-12);
+            .enumerate()
+            .map(|(p, (s, (v, r)))| {
+                let e = gather_scalar(s, eps).clamp(min_void, 1.0 - 1e-12);
                 let u = gather_vector(s, &cell_u);
                 let d = 2.0 * r;
                 let vol = std::f64::consts::PI / 6.0 * d * d * d;
-                let beta = drag.beta(e, (u - v).norm(), d, rho, mu);
-                (beta * vol / (1.0 - e), e)
+                let packed = particles.contacts.get(p).is_some_and(|&z| in_packing(z));
+                let Some(surface) = surface.as_ref().filter(|_| packed) else {
+                    let beta = drag.beta(e, (u - v).norm(), d, rho, mu);
+                    return (beta * vol / (1.0 - e), e, 0.0);
+                };
+                let (e_pk, q_pk, share) = surface.packing_void(&g, s, &particles.positions[p], d, e, sample_weights);
+                if share == 0.0 {
+                    let beta = drag.beta(e, (u - v).norm(), d, rho, mu);
+                    return (beta * vol / (1.0 - e), e, 0.0);
+                }
+                let e_pk = e_pk.clamp(min_void, 1.0 - 1e-12);
+                let k = drag.beta(e_pk, (u - v).norm() * e / e_pk, d, rho, mu) * vol / (1.0 - e_pk);
+                ((1.0 - share) * k, e_pk, share * k * q_pk)
             })
             .collect();
         self.drag_coefficient = kp.iter().map(|p| p.0).collect();
         self.void_at_particle = kp.iter().map(|p| p.1).collect();
+        let any_surface = kp.iter().any(|p| p.2 > 0.0);
+        self.surface_resistance = if any_surface {
+            kp.iter().map(|p| p.2).collect()
+        } else {
+            Vec::new()
+        };
         let mut k_cell = vec![0.0; n];
         let mut kv_cell = vec![Vec3::zeros(); n];
+        let (mut r_cell, mut rv_cell) = if any_surface {
+            (vec![0.0; n], vec![Vec3::zeros(); n])
+        } else {
+            (Vec::new(), Vec::new())
+        };
         if self.config.two_way {
             let inv_v = 1.0 / g.cell_volume();
-            for ((s, &kpi), v) in self
+            for (p, ((s, &kpi), v)) in self
                 .stencils
                 .iter()
                 .zip(&self.drag_coefficient)
                 .zip(particles.velocities)
+                .enumerate()
             {
+                let rp = self.surface_resistance.get(p).copied().unwrap_or(0.0);
                 for (c, w) in s.cells.iter().zip(&s.weights) {
                     k_cell[*c as usize] += w * kpi * inv_v;
                     kv_cell[*c as usize] += v * (w * kpi * inv_v);
+                    if rp > 0.0 {
+                        r_cell[*c as usize] += w * rp * inv_v;
+                        rv_cell[*c as usize] += v * (w * rp * inv_v);
+                    }
                 }
             }
         }
@@ -420,7 +485,7 @@ impl GasSolver {
                                     let idx = [i, j, k];
                                     let (lo, hi) = field.face_cells(a, idx);
                                     let ef1 = field.face_eps(field.eps, lo, hi);
-                                    let kf = 0.5 * (lo.map_or(0.0, |c| k_cell[c]) + hi.map_or(0.0, |c| k_cell[c]));
+                                    let kf = face_drag(&k_cell, &r_cell, ef1, lo, hi);
                                     let diag = ef1 * rho / dt + kf;
                                     let at = i + dims[0] * j;
                                     row_a[at] = ef1 / diag;
@@ -436,8 +501,7 @@ impl GasSolver {
                                     (carry_x, carry_y[i], carry_z[at]) =
                                         (Some(highs[0]), Some(highs[1]), Some(highs[2]));
                                     let ef0 = field.face_eps(field.eps_old, lo, hi);
-                                    let kv =
-                                        0.5 * (lo.map_or(0.0, |c| kv_cell[c][a]) + hi.map_or(0.0, |c| kv_cell[c][a]));
+                                    let kv = face_drag_velocity(&kv_cell, &rv_cell, a, ef1, lo, hi);
                                     let dpdx = (self.pressure[hi.expect("solved face")]
                                         - self.pressure[lo.expect("solved face")])
                                         / h;
@@ -616,25 +680,35 @@ impl GasSolver {
         self.velocity = u_star;
         self.k_cell = k_cell;
         self.kv_cell = kv_cell;
+        self.r_cell = r_cell;
+        self.rv_cell = rv_cell;
         self.timers.pressure += t3.elapsed();
 
-        // Forces on the particles: drag with the new gas velocity, and −V ∇p.
+        // Forces on the particles: drag with the new gas velocity, and −V ∇p. A particle in a
+        // packing receives exactly what the faces took from the gas, R_p Σ_f ω_f ε_f² (u_f − v):
+        // the gather of the cells' face means of ε_f² u_f and ε_f² (`packed_faces`).
         let t4 = Instant::now();
         let cell_u = cell_velocities(&g, &self.velocity);
         let grad_p = pressure_gradient(&g, &self.pressure, self.immersed.as_ref());
+        let packed_faces = any_surface.then(|| packed_faces(&g, &self.void_fraction, &self.velocity));
+        let resistance = &self.surface_resistance;
         forces
             .par_iter_mut()
+            .enumerate()
             .zip(self.stencils.par_iter())
             .zip(
                 self.drag_coefficient
                     .par_iter()
                     .zip(particles.velocities.par_iter().zip(particles.radii.par_iter())),
             )
-            .for_each(|((f, s), (kp, (v, r)))| {
+            .for_each(|(((p, f), s), (kp, (v, r)))| {
                 let u = gather_vector(s, &cell_u);
                 let gp = gather_vector(s, &grad_p);
                 let vol = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
                 *f = (u - v) * *kp - gp * vol;
+                if let Some((eu, e2)) = &packed_faces {
+                    *f += surface_drag(s, eu, e2, v, resistance[p]);
+                }
             });
         self.timers.coupling += t4.elapsed();
         self.time += dt;
@@ -694,21 +768,28 @@ impl GasSolver {
                         }
                         let (lo, hi) = face_cells(g, a, idx);
                         let (lo, hi) = (lo.expect("cell"), hi.expect("cell"));
-                        let kf = 0.5 * (self.k_cell[lo] + self.k_cell[hi]);
-                        let kv = 0.5 * (self.kv_cell[lo][a] + self.kv_cell[hi][a]);
+                        let ef = face_eps_of(&self.void_fraction, Some(lo), Some(hi));
+                        let kf = face_drag(&self.k_cell, &self.r_cell, ef, Some(lo), Some(hi));
+                        let kv = face_drag_velocity(&self.kv_cell, &self.rv_cell, a, ef, Some(lo), Some(hi));
                         gas[a] += vol * (kv - kf * self.velocity[a][g.face(a, i, j, k)]);
                     }
                 }
             }
         }
         let cell_u = cell_velocities(g, &self.velocity);
+        let packed_faces =
+            (!self.surface_resistance.is_empty()).then(|| packed_faces(g, &self.void_fraction, &self.velocity));
         let on_particles = self
             .stencils
             .iter()
             .zip(&self.drag_coefficient)
             .zip(particles.velocities)
-            .fold(Vec3::zeros(), |acc, ((s, kp), v)| {
-                acc + (gather_vector(s, &cell_u) - v) * *kp
+            .enumerate()
+            .fold(Vec3::zeros(), |acc, (p, ((s, kp), v))| {
+                let surface = packed_faces.as_ref().map_or(Vec3::zeros(), |(eu, e2)| {
+                    surface_drag(s, eu, e2, v, self.surface_resistance[p])
+                });
+                acc + (gather_vector(s, &cell_u) - v) * *kp + surface
             });
         (gas, on_particles)
     }
@@ -757,9 +838,15 @@ impl GasSolver {
     }
 
     /// Cell drag coefficient K = Σ_p w β_p V_p/(1 − ε_p) / V_cell of the last step
-    /// \[kg m⁻³ s⁻¹\].
-    pub fn drag_coefficients(&self) -> &[f64] {
-        &self.k_cell
+    /// \[kg m⁻³ s⁻¹\] (with the particles in packings: + ε² Σ_p w R_p / V_cell).
+    pub fn drag_coefficients(&self) -> Vec<f64> {
+        if self.r_cell.is_empty() {
+            return self.k_cell.clone();
+        }
+        let e = &self.void_fraction;
+        (0..self.k_cell.len())
+            .map(|c| self.k_cell[c] + e[c] * e[c] * self.r_cell[c])
+            .collect()
     }
 
     /// Cell-centred gas velocity (mean of the two faces per axis) \[m/s\].
@@ -857,6 +944,70 @@ fn face_volume_flux(
 ) -> f64 {
     let e = face_eps_of(eps, lo, hi);
     e * u + ibm.map_or(0.0, |b| b.wall_flux_excess(a, f, e))
+}
+
+/// Drag coefficient of a face \[kg m⁻³ s⁻¹\] between cells `lo` and `hi`: the mean of the
+/// cells' K, plus ε_f² (`face_void`) times the mean of their R of particles in packings (none
+/// where `r` is empty).
+#[inline]
+fn face_drag(k: &[f64], r: &[f64], face_void: f64, lo: Option<usize>, hi: Option<usize>) -> f64 {
+    let mean = |f: &[f64]| 0.5 * (lo.map_or(0.0, |c| f[c]) + hi.map_or(0.0, |c| f[c]));
+    let kf = mean(k);
+    if r.is_empty() {
+        return kf;
+    }
+    kf + face_void * face_void * mean(r)
+}
+
+/// K v̄ of a face along `a` \[kg m⁻² s⁻²\], as [`face_drag`].
+#[inline]
+fn face_drag_velocity(kv: &[Vec3], rv: &[Vec3], a: usize, face_void: f64, lo: Option<usize>, hi: Option<usize>) -> f64 {
+    let mean = |f: &[Vec3]| 0.5 * (lo.map_or(0.0, |c| f[c][a]) + hi.map_or(0.0, |c| f[c][a]));
+    let kvf = mean(kv);
+    if rv.is_empty() {
+        return kvf;
+    }
+    kvf + face_void * face_void * mean(rv)
+}
+
+/// The drag of the share R_p \[kg/s\] of a particle with stencil `s` and velocity `v`
+/// \[m/s\] converted on each face (`packed_faces`): R_p Σ_f ω_f ε_f² (u_f − v) \[N\], exactly
+/// what the faces took from the gas.
+#[inline]
+fn surface_drag(s: &Stencil, eu: &[Vec3], e2: &[Vec3], v: &Vec3, resistance: f64) -> Vec3 {
+    if resistance == 0.0 {
+        return Vec3::zeros();
+    }
+    (gather_vector(s, eu) - v.component_mul(&gather_vector(s, e2))) * resistance
+}
+
+/// Per cell and axis, the means over the cell's two faces normal to the axis of ε_f² u_f
+/// \[m/s\] and of ε_f² \[-\] (ε_f the faces' void fraction from `eps`): what a particle in a
+/// packing gathers for its drag, so that it receives exactly what the faces' ε_f² R took.
+fn packed_faces(g: &Grid, eps: &[f64], u: &[Vec<f64>; 3]) -> (Vec<Vec3>, Vec<Vec3>) {
+    let mut eu = vec![Vec3::zeros(); g.cell_count()];
+    let mut e2 = vec![Vec3::zeros(); g.cell_count()];
+    for k in 0..g.cells[2] {
+        for j in 0..g.cells[1] {
+            for i in 0..g.cells[0] {
+                let c = g.cell(i, j, k);
+                for a in 0..3 {
+                    let lo = [i, j, k];
+                    let mut hi = lo;
+                    hi[a] += 1;
+                    let mut sum = (0.0, 0.0);
+                    for idx in [lo, hi] {
+                        let (l, h) = face_cells(g, a, idx);
+                        let e = face_eps_of(eps, l, h);
+                        sum.0 += 0.5 * e * e * u[a][g.face(a, idx[0], idx[1], idx[2])];
+                        sum.1 += 0.5 * e * e;
+                    }
+                    (eu[c][a], e2[c][a]) = sum;
+                }
+            }
+        }
+    }
+    (eu, e2)
 }
 
 fn face_eps_of(eps: &[f64], lo: Option<usize>, hi: Option<usize>) -> f64 {

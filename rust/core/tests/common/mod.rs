@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod oblique;
+pub mod plug;
 
 use demcfd_core::{ContactParameters, Material, ParticleInput, Simulation, SimulationConfig, TimeStep, Wall};
 
