@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             max_initial_overlap=0.2,
             periodic=("x", "y") if periodic else (),
         )
-        drops, first_cell, floor = [], [], []
+        drops, first_cell, floor, core = [], [], [], []
         hold = args.plateau_hold if args.plateau_hold and u >= PLATEAU else args.hold
         # Samples every ~4 ms; the mean is over the hold less its first 0.1 s (at most half).
         samples = max(50, round(hold / 0.004))
@@ -150,6 +150,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 first_cell.append(above)
                 drops.append(above + 0.5 * float(p[0] - p[1]) - 0.5 * RHO_F * G * cell)
                 floor.append(-float(sim.wall_forces[0][2]) / side**2)  # the floor is wall 0
+                # The void fraction of the bed's core (its middle half, clear of the floor
+                # layer and the surface), the one Ergun's law is for.
+                depth = float(sim.positions[:, 2].max())
+                z = f["z"]
+                inside = (z > 0.25 * depth) & (z < 0.75 * depth)
+                core.append(float(f["void_fraction"][:, :, inside].mean()))
         dp = float(np.mean(drops))
         top = float(sim.positions[:, 2].max())
         # The bed's momentum gained over the window, per area: with it the forces balance,
@@ -164,6 +170,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 "floor_load": float(np.mean(floor)),
                 "momentum_gain": gain,
                 "bed_top_mm": top * 1e3,
+                "core_void_fraction": float(np.mean(core)),
             }
         )
         print(
@@ -182,9 +189,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         else float("nan")
     )
     u_mf = plateau / slope
-    # Ergun at the settled bed's own void fraction: 150 μ (1−ε)² U/(ε³ d²) + 1.75 ρ (1−ε) U²/(ε³ d)
-    # = (1−ε)(ρ_s − ρ_f) g, solved for U (Wen–Yu's constants stand for ε_mf ≈ 0.4).
-    eps = 1.0 - solid
+    # Ergun at the fixed bed's own void fraction, that of its core at the lowest velocity (the
+    # mean over the bed's height, 1 − `solid`, counts its rough top and its floor layer as bed):
+    # 150 μ (1−ε)² U/(ε³ d²) + 1.75 ρ (1−ε) U²/(ε³ d) = (1−ε)(ρ_s − ρ_f) g, solved for U
+    # (Wen–Yu's constants stand for ε_mf ≈ 0.4).
+    eps = rows[0]["core_void_fraction"]
     a = 150 * NU * RHO_F * (1 - eps) ** 2 / (eps**3 * D**2)
     b = 1.75 * RHO_F * (1 - eps) / (eps**3 * D)
     c = (1 - eps) * (RHO_S - RHO_F) * G
@@ -198,6 +207,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     result = {
         "sides": args.sides,
         "solid_fraction": solid,
+        "core_void_fraction": eps,
         "rows": rows,
         "plateau": plateau,
         "weight": weight,

@@ -19,11 +19,12 @@ def load_benchmark() -> ModuleType:
 
 
 def test_fluidisation_curve_plateau_and_minimum_fluidisation(tmp_path: Path) -> None:
-    """The plateau carries the net weight per area within 3 % (2026-12-13: −1.2 %); U_mf is
-    within 15 % of Ergun's at the settled bed's own void fraction (0.169 against 0.187 m/s,
-    −10 %: the branch fitted through the origin leaves out Ergun's inertial term, ~10 % at
-    Re_mf ≈ 7) and above Wen–Yu's 0.135 m/s, whose constants stand for a denser bed
-    (ε_mf ≈ 0.4)."""
+    """The plateau carries the net weight per area within 3 % (2026-12-20: +0.8 %); U_mf is
+    within 15 % of Ergun's at the void fraction of the fixed bed's core (0.149 against
+    0.141 m/s at ε = 0.391, +6 %: the branch fitted through the origin leaves out Ergun's
+    inertial term, about +5 % at Re_mf ≈ 4; the bed's ends short by 11 % before the
+    packed-surface drag, docs/coupling.md) and above Wen–Yu's 0.135 m/s, whose constants
+    stand for ε_mf ≈ 0.4."""
     result = load_benchmark().main(
         ["--particles", "1000", "--cells-across", "4", "--hold", "0.1", "--plateau-hold", "0.1",
          "--velocities", "0.05,0.1,0.2,0.25", "--output", str(tmp_path)]
