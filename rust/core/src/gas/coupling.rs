@@ -11,6 +11,7 @@
 
 use crate::gas::grid::Grid;
 use crate::Vec3;
+use rayon::prelude::*;
 
 /// The 8 cells and weights of a point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -185,25 +186,32 @@ impl PackedSurface {
             }
             Some(grid.cell(x[0], x[1], x[2]))
         };
-        let mut gradient = vec![Vec3::zeros(); solid.len()];
-        let mut conversion = vec![0.0; solid.len()];
         let h = grid.spacing;
-        for k in 0..nz {
-            for j in 0..ny {
-                for i in 0..nx {
-                    let idx = [i, j, k];
-                    let c = grid.cell(i, j, k);
-                    for a in 0..3 {
-                        let (lo, hi) = (neighbour(idx, a, false), neighbour(idx, a, true));
-                        let (s_lo, s_hi) = (lo.map_or(solid[c], |n| solid[n]), hi.map_or(solid[c], |n| solid[n]));
-                        let span = if lo.is_some() && hi.is_some() { 2.0 } else { 1.0 };
-                        gradient[c][a] = (s_hi - s_lo) / (span * h);
-                        let face = |other: Option<usize>| other.map_or(void[c], |n| 0.5 * (void[c] + void[n]));
-                        conversion[c] += (face(lo).powi(-2) + face(hi).powi(-2)) / 6.0;
-                    }
-                }
-            }
-        }
+        // Planes in parallel; each cell's values depend on its neighbours only (no sums across
+        // cells), so the split changes no bit.
+        let (gradient, conversion): (Vec<Vec3>, Vec<f64>) = (0..nz)
+            .into_par_iter()
+            .flat_map_iter(|k| {
+                let solid = &solid;
+                (0..ny).flat_map(move |j| {
+                    (0..nx).map(move |i| {
+                        let idx = [i, j, k];
+                        let c = grid.cell(i, j, k);
+                        let mut gradient = Vec3::zeros();
+                        let mut conversion = 0.0;
+                        for a in 0..3 {
+                            let (lo, hi) = (neighbour(idx, a, false), neighbour(idx, a, true));
+                            let (s_lo, s_hi) = (lo.map_or(solid[c], |n| solid[n]), hi.map_or(solid[c], |n| solid[n]));
+                            let span = if lo.is_some() && hi.is_some() { 2.0 } else { 1.0 };
+                            gradient[a] = (s_hi - s_lo) / (span * h);
+                            let face = |other: Option<usize>| other.map_or(void[c], |n| 0.5 * (void[c] + void[n]));
+                            conversion += (face(lo).powi(-2) + face(hi).powi(-2)) / 6.0;
+                        }
+                        (gradient, conversion)
+                    })
+                })
+            })
+            .unzip();
         PackedSurface {
             solid,
             gradient,

@@ -985,29 +985,28 @@ fn surface_drag(s: &Stencil, eu: &[Vec3], e2: &[Vec3], v: &Vec3, resistance: f64
 /// \[m/s\] and of ε_f² \[-\] (ε_f the faces' void fraction from `eps`): what a particle in a
 /// packing gathers for its drag, so that it receives exactly what the faces' ε_f² R took.
 fn packed_faces(g: &Grid, eps: &[f64], u: &[Vec<f64>; 3]) -> (Vec<Vec3>, Vec<Vec3>) {
-    let mut eu = vec![Vec3::zeros(); g.cell_count()];
-    let mut e2 = vec![Vec3::zeros(); g.cell_count()];
-    for k in 0..g.cells[2] {
-        for j in 0..g.cells[1] {
-            for i in 0..g.cells[0] {
-                let c = g.cell(i, j, k);
-                for a in 0..3 {
-                    let lo = [i, j, k];
-                    let mut hi = lo;
-                    hi[a] += 1;
-                    let mut sum = (0.0, 0.0);
-                    for idx in [lo, hi] {
-                        let (l, h) = face_cells(g, a, idx);
-                        let e = face_eps_of(eps, l, h);
-                        sum.0 += 0.5 * e * e * u[a][g.face(a, idx[0], idx[1], idx[2])];
-                        sum.1 += 0.5 * e * e;
+    (0..g.cells[2])
+        .into_par_iter()
+        .flat_map_iter(|k| {
+            (0..g.cells[1]).flat_map(move |j| {
+                (0..g.cells[0]).map(move |i| {
+                    let (mut eu, mut e2) = (Vec3::zeros(), Vec3::zeros());
+                    for a in 0..3 {
+                        let lo = [i, j, k];
+                        let mut hi = lo;
+                        hi[a] += 1;
+                        for idx in [lo, hi] {
+                            let (l, h) = face_cells(g, a, idx);
+                            let e = face_eps_of(eps, l, h);
+                            eu[a] += 0.5 * e * e * u[a][g.face(a, idx[0], idx[1], idx[2])];
+                            e2[a] += 0.5 * e * e;
+                        }
                     }
-                    (eu[c][a], e2[c][a]) = sum;
-                }
-            }
-        }
-    }
-    (eu, e2)
+                    (eu, e2)
+                })
+            })
+        })
+        .unzip()
 }
 
 fn face_eps_of(eps: &[f64], lo: Option<usize>, hi: Option<usize>) -> f64 {
