@@ -2,7 +2,7 @@
 //! (C4), one-way and two-way, and a gas scene's refusals.
 
 use demcfd_core::gas::{Boundary, GasConfig, Grid};
-use demcfd_core::{ParticleInput, Simulation, SimulationConfig, TimeStep, Vec3};
+use demcfd_core::{Domain, ParticleInput, Simulation, SimulationConfig, TimeStep, Vec3};
 
 const D: f64 = 250e-6;
 
@@ -252,4 +252,64 @@ fn gas_coupled_run_is_thread_count_independent() {
     let (x2, p2) = run(2);
     assert_eq!(x1, x2);
     assert_eq!(p1, p2);
+}
+
+/// The packed-surface drag in a run: a bed of touching seed particles on a lattice (its ends in
+/// mid-cell, gravity off, air drawn up through it) steps with the same bits on 1 and 2 threads,
+/// and its pressure drop is the one with the correction, not the smooth void fraction's.
+#[test]
+fn packed_surface_drag_runs_thread_count_independent() {
+    let run = |threads: usize, packed_surfaces: bool| {
+        let (n, nz, h) = (4usize, 24usize, 0.5e-3);
+        let b = [
+            Boundary::Periodic,
+            Boundary::Periodic,
+            Boundary::Periodic,
+            Boundary::Periodic,
+            Boundary::VelocityInlet {
+                velocity: Vec3::new(0.0, 0.0, 0.083),
+            },
+            Boundary::PressureOutlet { pressure: 0.0 },
+        ];
+        let grid = Grid::new([n, n, nz], h, [0.0; 3], b).unwrap();
+        let mut positions = Vec::new();
+        for k in 0..20 {
+            for j in 0..8 {
+                for i in 0..8 {
+                    positions.push([(i as f64 + 0.5) * D, (j as f64 + 0.5) * D, (k as f64 + 8.8) * D]);
+                }
+            }
+        }
+        let input = ParticleInput {
+            radii: vec![D / 2.0; positions.len()],
+            positions,
+            ..Default::default()
+        };
+        let config = SimulationConfig {
+            gas: Some(GasConfig {
+                gravity: Vec3::zeros(),
+                packed_surfaces,
+                ..GasConfig::air(grid)
+            }),
+            gravity: [0.0; 3],
+            periodic: [true, true, false],
+            domain: Some(Domain::new([0.0; 3], [n as f64 * h, n as f64 * h, nz as f64 * h]).unwrap()),
+            threads: Some(threads),
+            ..Default::default()
+        };
+        let mut sim = Simulation::new(&input, config).unwrap();
+        sim.step_n(300).unwrap();
+        let p = sim.particles();
+        let gas = sim.gas().unwrap();
+        let g = &gas.config.grid;
+        let drop = gas.pressure[g.cell(1, 1, 1)] - gas.pressure[g.cell(1, 1, nz - 2)];
+        (p.by_id(&p.position), gas.pressure.clone(), drop)
+    };
+    let (x1, p1, drop) = run(1, true);
+    let (x2, p2, _) = run(2, true);
+    assert_eq!(x1, x2);
+    assert_eq!(p1, p2);
+    let (_, _, smooth) = run(2, false);
+    println!("lattice plug in a run: Δp {drop:.3} Pa with packed surfaces, {smooth:.3} Pa without");
+    assert!(drop > 1.08 * smooth, "{drop} vs {smooth}");
 }
