@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from . import gas, plots, scenes
+from ._validate import FloatArray
 from .beds import box_walls
 from .materials import Material
 from .simulation import Simulation
@@ -164,26 +165,42 @@ def micro_slip_impact(fraction: float) -> float:
 
 
 # --- coupled -----------------------------------------------------------------------------
-def ergun_bed(tolerance: float) -> float:
-    """C1: a fixed lattice bed of seed particles (immovably dense) at U = 0.01 m/s; relative
-    error of the bed's pressure gradient against β U/ε² at the code's own ε."""
+def _fixed_lattice(
+    layers: int,
+    lift: float,
+    cells: tuple[int, int, int],
+    cell_size: float,
+    u: float,
+    **settings: Any,
+) -> tuple[FloatArray, dict[str, Any]]:
+    """Seed particles touching on a cubic lattice, 8 × 8 × `layers`, from `lift` [m] up, made
+    immovable (ρ_s = 1.5e8 kg/m³, no gravity) in a column of `cells` periodic across with air
+    drawn up through it at the superficial `u` [m/s] (other gas settings as `settings`); the
+    centres and the gas fields after 20 steps."""
     d = 2 * R_SEED
-    idx = np.stack(np.meshgrid(np.arange(8), np.arange(8), np.arange(16, 48), indexing="ij"), -1)
-    x = (idx.reshape(-1, 3) + 0.5) * d
+    idx = np.stack(np.meshgrid(np.arange(8), np.arange(8), np.arange(layers), indexing="ij"), -1)
+    x = (idx.reshape(-1, 3) + 0.5) * d + np.array([0.0, 0.0, lift])
     periodic = {f: "periodic" for f in ("x-", "x+", "y-", "y+")}
-    u = 0.01
     air = gas.Gas(
-        cells=(4, 4, 32),
-        cell_size=0.5e-3,
+        cells=cells,
+        cell_size=cell_size,
         boundaries={**periodic, "z-": gas.Inlet((0, 0, u)), "z+": gas.Outlet(0.0)},
         gravity=(0, 0, 0),
-        pressure_tolerance=tolerance,
+        **settings,
     )
     heavy = Material(density=1.5e8, stiffness=50.0, restitution=0.9, friction=0.3)
     sim = Simulation(x, np.full(len(x), R_SEED), material=heavy, gravity=(0, 0, 0), gas=air)
     sim.step(20)
     f = sim.gas_fields()
     assert f is not None
+    return x, f
+
+
+def ergun_bed(tolerance: float) -> float:
+    """C1: a fixed lattice bed of seed particles (immovably dense) at U = 0.01 m/s; relative
+    error of the bed's pressure gradient against β U/ε² at the code's own ε."""
+    d, u = 2 * R_SEED, 0.01
+    _, f = _fixed_lattice(32, 16 * d, (4, 4, 32), 0.5e-3, u, pressure_tolerance=tolerance)
     p = f["pressure"].mean(axis=(0, 1))
     eps = float(f["void_fraction"][:, :, 12:21].mean())
     grad = -(p[20] - p[12]) / (8 * 0.5e-3)
@@ -199,22 +216,10 @@ def packed_plug(cell_diameters: float, *, packed_surfaces: bool = True) -> float
     d = 2 * R_SEED
     h = cell_diameters * d
     depth, margin, u = 20 * d, round(8 * d / h) * h, 0.083
-    idx = np.stack(np.meshgrid(np.arange(8), np.arange(8), np.arange(20), indexing="ij"), -1)
-    x = (idx.reshape(-1, 3) + 0.5) * d + np.array([0.0, 0.0, margin + 0.3 * h])
-    periodic = {f: "periodic" for f in ("x-", "x+", "y-", "y+")}
-    nz = int(np.ceil((depth + 2 * margin) / h)) + 1
-    air = gas.Gas(
-        cells=(round(8 * d / h), round(8 * d / h), nz),
-        cell_size=h,
-        boundaries={**periodic, "z-": gas.Inlet((0, 0, u)), "z+": gas.Outlet(0.0)},
-        gravity=(0, 0, 0),
-        packed_surfaces=packed_surfaces,
+    across, nz = round(8 * d / h), int(np.ceil((depth + 2 * margin) / h)) + 1
+    x, f = _fixed_lattice(
+        20, margin + 0.3 * h, (across, across, nz), h, u, packed_surfaces=packed_surfaces
     )
-    heavy = Material(density=1.5e8, stiffness=50.0, restitution=0.9, friction=0.3)
-    sim = Simulation(x, np.full(len(x), R_SEED), material=heavy, gravity=(0, 0, 0), gas=air)
-    sim.step(20)
-    f = sim.gas_fields()
-    assert f is not None
     p = f["pressure"].mean(axis=(0, 1))
     z = f["z"]
     core = (z > x[:, 2].min() + depth / 3) & (z < x[:, 2].min() + 2 * depth / 3)

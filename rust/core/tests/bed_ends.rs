@@ -8,7 +8,7 @@ use demcfd_core::gas::{Boundary, GasConfig, GasSolver, Grid, ParticleView};
 use demcfd_core::Vec3;
 
 mod common;
-use common::plug::{contacts, plug, plug_drop, D, SIDE};
+use common::plug::{contacts, fixed_bed, plug, plug_drop, D, SIDE};
 
 /// Within 2 % of Ergun × depth for a bed 20 d deep on 2 d cells, at any
 /// offset against the grid (without the packed-surface drag: 15 % short, 0.8 h lost at
@@ -126,35 +126,9 @@ fn uniform_packing_is_unchanged() {
     let z = contacts(&x);
     assert!(z.iter().filter(|&&c| c == 6).count() > x.len() / 2);
     let gradient = |packed_surfaces: bool| {
-        let b = [
-            Boundary::Periodic,
-            Boundary::Periodic,
-            Boundary::Periodic,
-            Boundary::Periodic,
-            Boundary::VelocityInlet {
-                velocity: Vec3::new(0.0, 0.0, 0.01),
-            },
-            Boundary::PressureOutlet { pressure: 0.0 },
-        ];
+        let b = common::plug::drawn_column(0.01);
         let grid = Grid::new([8, 8, 32], 2.0 * D, [0.0; 3], b).unwrap();
-        let mut gas = GasSolver::new(GasConfig {
-            gravity: Vec3::zeros(),
-            packed_surfaces,
-            ..GasConfig::air(grid)
-        })
-        .unwrap();
-        let (r, v) = (vec![D / 2.0; x.len()], vec![Vec3::zeros(); x.len()]);
-        let view = ParticleView {
-            positions: &x,
-            velocities: &v,
-            radii: &r,
-            contacts: &z,
-        };
-        let mut f = vec![Vec3::zeros(); x.len()];
-        gas.start(&view);
-        for _ in 0..3 {
-            gas.step(&view, 1e-4, &mut f).unwrap();
-        }
+        let (gas, _) = fixed_bed(grid, packed_surfaces, &x, &z);
         let g = &gas.config.grid;
         let p = |k: usize| gas.pressure[g.cell(3, 3, k)];
         (p(12) - p(20)) / (8.0 * 2.0 * D)

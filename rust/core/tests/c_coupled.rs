@@ -4,6 +4,8 @@
 use demcfd_core::gas::{Boundary, GasConfig, Grid};
 use demcfd_core::{Domain, ParticleInput, Simulation, SimulationConfig, TimeStep, Vec3};
 
+mod common;
+
 const D: f64 = 250e-6;
 
 /// A still air column with cells of `cell` \[m\], `n` × `n` × `nz`, walls on the sides and the
@@ -261,16 +263,7 @@ fn gas_coupled_run_is_thread_count_independent() {
 fn packed_surface_drag_runs_thread_count_independent() {
     let run = |threads: usize, packed_surfaces: bool| {
         let (n, nz, h) = (4usize, 24usize, 0.5e-3);
-        let b = [
-            Boundary::Periodic,
-            Boundary::Periodic,
-            Boundary::Periodic,
-            Boundary::Periodic,
-            Boundary::VelocityInlet {
-                velocity: Vec3::new(0.0, 0.0, 0.083),
-            },
-            Boundary::PressureOutlet { pressure: 0.0 },
-        ];
+        let b = common::plug::drawn_column(0.083);
         let grid = Grid::new([n, n, nz], h, [0.0; 3], b).unwrap();
         let mut positions = Vec::new();
         for k in 0..20 {

@@ -126,16 +126,7 @@ fn f3_lid_driven_cavity_re100_128() {
 /// A column for fixed-bed tests: `cells` = (n, n, nz) of h = 0.5 mm, periodic sides, an inlet
 /// at the bottom at superficial `u_in` (gas only there), an outlet at the top; no gravity.
 fn column(n: usize, nz: usize, u_in: f64) -> GasSolver {
-    let b = [
-        Boundary::Periodic,
-        Boundary::Periodic,
-        Boundary::Periodic,
-        Boundary::Periodic,
-        Boundary::VelocityInlet {
-            velocity: Vec3::new(0.0, 0.0, u_in),
-        },
-        Boundary::PressureOutlet { pressure: 0.0 },
-    ];
+    let b = common::plug::drawn_column(u_in);
     let grid = Grid::new([n, n, nz], 0.5e-3, [0.0; 3], b).unwrap();
     GasSolver::new(fluid(grid, 1.0, 1.8e-5, Vec3::zeros())).unwrap()
 }

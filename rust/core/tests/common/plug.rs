@@ -93,25 +93,9 @@ pub struct Drop {
     pub step_time: Duration,
 }
 
-/// Δp across a plug `depth_d` diameters deep on cells of `h` \[m\], its lower end `offset`
-/// cells above a cell face, 2 mm of gas below and above it.
-pub fn plug_drop(depth_d: f64, h: f64, offset: f64, packed_surfaces: bool) -> Drop {
-    let depth = depth_d * D;
-    let margin = (2e-3 / h).round() * h;
-    let x = plug(depth, margin + offset * h);
-    let n = (SIDE / h).round() as usize;
-    let nz = ((2.0 * margin + depth) / h).ceil() as usize + 1;
-    let b = [
-        Boundary::Periodic,
-        Boundary::Periodic,
-        Boundary::Periodic,
-        Boundary::Periodic,
-        Boundary::VelocityInlet {
-            velocity: Vec3::new(0.0, 0.0, U),
-        },
-        Boundary::PressureOutlet { pressure: 0.0 },
-    ];
-    let grid = Grid::new([n, n, nz], h, [0.0; 3], b).unwrap();
+/// Air without gravity on `grid` through the fixed seed particles at `x` \[m\] with their
+/// `contacts`: the gas after three steps of 1e-4 s, and the wall time of one.
+pub fn fixed_bed(grid: Grid, packed_surfaces: bool, x: &[Vec3], contacts: &[u32]) -> (GasSolver, Duration) {
     let mut gas = GasSolver::new(GasConfig {
         gravity: Vec3::zeros(),
         packed_surfaces,
@@ -120,12 +104,11 @@ pub fn plug_drop(depth_d: f64, h: f64, offset: f64, packed_surfaces: bool) -> Dr
     .unwrap();
     let r = vec![D / 2.0; x.len()];
     let v = vec![Vec3::zeros(); x.len()];
-    let z = contacts(&x);
     let view = ParticleView {
-        positions: &x,
+        positions: x,
         velocities: &v,
         radii: &r,
-        contacts: &z,
+        contacts,
     };
     let mut forces = vec![Vec3::zeros(); x.len()];
     gas.start(&view);
@@ -133,7 +116,20 @@ pub fn plug_drop(depth_d: f64, h: f64, offset: f64, packed_surfaces: bool) -> Dr
     for _ in 0..3 {
         gas.step(&view, 1e-4, &mut forces).unwrap();
     }
-    let step_time = clock.elapsed() / 3;
+    (gas, clock.elapsed() / 3)
+}
+
+/// Δp across a plug `depth_d` diameters deep on cells of `h` \[m\], its lower end `offset`
+/// cells above a cell face, 2 mm of gas below and above it.
+pub fn plug_drop(depth_d: f64, h: f64, offset: f64, packed_surfaces: bool) -> Drop {
+    let depth = depth_d * D;
+    let margin = (2e-3 / h).round() * h;
+    let x = plug(depth, margin + offset * h);
+    let n = (SIDE / h).round() as usize;
+    let nz = ((2.0 * margin + depth) / h).ceil() as usize + 1;
+    let b = drawn_column(U);
+    let grid = Grid::new([n, n, nz], h, [0.0; 3], b).unwrap();
+    let (gas, step_time) = fixed_bed(grid, packed_surfaces, &x, &contacts(&x));
     let g = &gas.config.grid;
     let layer = |k: usize, f: &[f64]| -> f64 {
         let cells = (0..n).flat_map(|j| (0..n).map(move |i| (i, j)));
@@ -158,4 +154,19 @@ pub fn plug_drop(depth_d: f64, h: f64, offset: f64, packed_surfaces: bool) -> Dr
         core_error: core_gradient / ergun(core_void) - 1.0,
         step_time,
     }
+}
+
+/// The boundaries of a column with air drawn up through it: periodic sides, an inlet at z−
+/// with the superficial `velocity` \[m/s\], an outlet at z+ at zero pressure.
+pub fn drawn_column(velocity: f64) -> [Boundary; 6] {
+    [
+        Boundary::Periodic,
+        Boundary::Periodic,
+        Boundary::Periodic,
+        Boundary::Periodic,
+        Boundary::VelocityInlet {
+            velocity: Vec3::new(0.0, 0.0, velocity),
+        },
+        Boundary::PressureOutlet { pressure: 0.0 },
+    ]
 }
