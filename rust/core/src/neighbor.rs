@@ -525,11 +525,20 @@ impl NeighborList {
                     let wall_before = wall_ids.len();
                     for (w, (wall, faces)) in walls.iter().zip(&wall_reach).enumerate() {
                         let reach = ra + skin;
+                        // A wall of several faces is first tested whole: its solid is the union
+                        // of theirs and, in the space around it, φ = max over the faces of
+                        // theirs (the faces are its CSG tree distributed), so a particle more
+                        // than 2 reach from it by the tree is beyond reach of every face (one
+                        // tree test instead of one per face; the lists do not change).
+                        if faces.len() > 1 && !wall.exceeds(None, &xa, -2.0 * reach) {
+                            continue;
+                        }
                         for (f, (bounds, exterior_solid)) in faces.iter().enumerate() {
                             let near = if bounds.distance_squared(&xa) >= reach * reach {
                                 *exterior_solid
                             } else {
-                                wall.evaluate_face(f as u16, &xa).value + reach > 0.0
+                                // φ + reach > 0, as φ > −reach (exact: Sterbenz).
+                                wall.exceeds(Some(f as u16), &xa, -reach)
                             };
                             if near {
                                 wall_ids.push((w as u16, f as u16));

@@ -633,6 +633,39 @@ impl Shape {
         }
     }
 
+    /// Whether φ(x) > `threshold` \[m\]: the answer of `self.evaluate(x).value > threshold`,
+    /// bit for bit (a union's φ is one of its parts', the largest; an intersection's the
+    /// smallest; a complement's the negation), without evaluating the parts that cannot change
+    /// it — the first part of an intersection at or below the threshold settles it.
+    pub fn exceeds(&self, x: &Vec3, threshold: f64) -> bool {
+        match self {
+            Shape::Transform {
+                shape,
+                rotation,
+                translation,
+            } => shape.exceeds(&rotation.inverse_transform_vector(&(x - translation)), threshold),
+            Shape::Union(parts) => parts.iter().any(|p| p.exceeds(x, threshold)),
+            Shape::Intersection(parts) => parts.iter().all(|p| p.exceeds(x, threshold)),
+            Shape::Complement(s) => s.falls_below(x, -threshold),
+            _ => self.evaluate(x).value > threshold,
+        }
+    }
+
+    /// Whether φ(x) < `threshold` \[m\], as [`Shape::exceeds`].
+    pub fn falls_below(&self, x: &Vec3, threshold: f64) -> bool {
+        match self {
+            Shape::Transform {
+                shape,
+                rotation,
+                translation,
+            } => shape.falls_below(&rotation.inverse_transform_vector(&(x - translation)), threshold),
+            Shape::Union(parts) => parts.iter().all(|p| p.falls_below(x, threshold)),
+            Shape::Intersection(parts) => parts.iter().any(|p| p.falls_below(x, threshold)),
+            Shape::Complement(s) => s.exceeds(x, -threshold),
+            _ => self.evaluate(x).value < threshold,
+        }
+    }
+
     /// A box that holds the whole surface (φ = 0); outside it φ has one sign. Infinite for
     /// unbounded surfaces.
     pub fn surface_bounds(&self) -> Aabb {
@@ -914,6 +947,71 @@ fn select(parts: &[Shape], x: &Vec3, better: impl Fn(f64, f64) -> bool) -> Evalu
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// `exceeds` and `falls_below` answer as the full evaluation does, on the CSG faces of a
+    /// die-filling container and its whole tree, at points and thresholds around them.
+    #[test]
+    fn threshold_queries_match_the_evaluation() {
+        let cavity = Shape::Complement(Box::new(Shape::Transform {
+            shape: Box::new(Shape::Box {
+                half_extents: Vec3::new(0.01, 0.005, 0.02),
+            }),
+            rotation: nalgebra::UnitQuaternion::identity(),
+            translation: Vec3::new(0.0, 0.005, 0.02),
+        }));
+        let floor = Shape::HalfSpace {
+            point: Vec3::zeros(),
+            normal: Vec3::new(0.0, 0.0, -1.0),
+        };
+        let hole = Shape::Transform {
+            shape: Box::new(Shape::Box {
+                half_extents: Vec3::new(0.002, 0.002, 0.01),
+            }),
+            rotation: nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3),
+            translation: Vec3::new(0.001, 0.004, -0.005),
+        };
+        let wall = Shape::Intersection(vec![
+            Shape::Union(vec![cavity, floor]),
+            Shape::Complement(Box::new(hole)),
+        ]);
+        let mut shapes = wall.contact_faces();
+        assert!(shapes.len() > 6, "{} faces", shapes.len());
+        shapes.push(wall);
+        let mut k = 0u64;
+        let mut next = || {
+            k = k.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (k >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for s in &shapes {
+            for _ in 0..2000 {
+                let x = Vec3::new(0.024 * next() - 0.012, 0.014 * next() - 0.002, 0.03 * next() - 0.01);
+                let v = s.evaluate(&x).value;
+                for t in [v, v - 1e-4 * next(), v + 1e-4 * next(), -3e-4, 0.0, 2e-4] {
+                    assert_eq!(s.exceeds(&x, t), v > t, "{x:?} {t}");
+                    assert_eq!(s.falls_below(&x, t), v < t, "{x:?} {t}");
+                }
+            }
+        }
+        // The faces are the tree distributed (max and min are a distributive lattice): where a
+        // face is within reach of a point, so is the whole wall, to the rounding of the
+        // composed transforms (the faces' φ can be smaller inside the solid, where an exact
+        // box's φ is the distance to its corner and its faces' the largest plane distance), so
+        // the list build's whole-wall test (φ > −2 reach before the faces' φ > −reach) skips
+        // no face within reach.
+        let (wall, faces) = shapes.split_last().unwrap();
+        for _ in 0..20000 {
+            let x = Vec3::new(0.024 * next() - 0.012, 0.014 * next() - 0.002, 0.03 * next() - 0.01);
+            let largest = faces.iter().map(|f| f.evaluate(&x).value).fold(f64::MIN, f64::max);
+            let whole = wall.evaluate(&x).value;
+            assert!(
+                largest <= whole.max(0.0) + 1e-15,
+                "{x:?}: faces {largest}, wall {whole}"
+            );
+            if whole < 0.0 {
+                assert!((largest - whole).abs() <= 1e-15, "{x:?}: faces {largest}, wall {whole}");
+            }
+        }
+    }
 
     fn check_gradient(s: &Shape, x: Vec3, tol: f64) {
         let e = s.evaluate(&x);

@@ -117,6 +117,27 @@ impl<'a> PlacedWall<'a> {
         self.evaluate_shape(&self.wall.faces[face as usize], x)
     }
 
+    /// Whether φ > `threshold` \[m\] at world point `x` \[m\] for the whole wall (`face` None)
+    /// or one contact face, as `evaluate(..).value > threshold` ([`Shape::exceeds`]).
+    #[inline]
+    pub fn exceeds(&self, face: Option<u16>, x: &Vec3, threshold: f64) -> bool {
+        let shape = face.map_or(&self.wall.shape, |f| &self.wall.faces[f as usize]);
+        if !self.displaced {
+            return shape.exceeds(x, threshold);
+        }
+        shape.exceeds(&self.pose.inverse_apply(x), threshold)
+    }
+
+    /// Whether φ < `threshold` \[m\] at `x` \[m\], as [`Self::exceeds`] ([`Shape::falls_below`]).
+    #[inline]
+    pub fn falls_below(&self, face: Option<u16>, x: &Vec3, threshold: f64) -> bool {
+        let shape = face.map_or(&self.wall.shape, |f| &self.wall.faces[f as usize]);
+        if !self.displaced {
+            return shape.falls_below(x, threshold);
+        }
+        shape.falls_below(&self.pose.inverse_apply(x), threshold)
+    }
+
     #[inline]
     fn evaluate_shape(&self, shape: &Shape, x: &Vec3) -> Evaluation {
         if !self.displaced {
@@ -153,7 +174,7 @@ impl<'a> PlacedWall<'a> {
                 faces
                     .iter()
                     .enumerate()
-                    .all(|(j, &f)| j == k || self.evaluate_face(f, &foot).value < -tolerance)
+                    .all(|(j, &f)| j == k || self.falls_below(Some(f), &foot, -tolerance))
             };
         }
     }
