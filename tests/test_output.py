@@ -145,3 +145,37 @@ def test_series_is_valid_after_every_write_and_unwritable_directories_are_refuse
         ro.chmod(0o500)
         with pytest.raises(demcfd.InputError, match="cannot be written"):
             output.XdmfSeries(ro)
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+def test_files_honour_the_umask(tmp_path: Path, umask: int) -> None:
+    """Snapshots, the index, checkpoints and beds get 0666 less the umask, as any other
+    program's files do (not the 0600 of a private temporary file)."""
+    from demcfd.scenes import Bed
+
+    sim = _scene()
+    old = os.umask(umask)
+    try:
+        series = output.XdmfSeries(tmp_path / "out")
+        series.write(sim)
+        sim.save_checkpoint(tmp_path / "state.h5")
+        Bed(sim.positions, 2 * R, 0.6, 1e-3, 0.1, 1.0, 10).save(tmp_path / "bed.h5")
+    finally:
+        os.umask(old)
+    files = [*sorted((tmp_path / "out").iterdir()), tmp_path / "state.h5", tmp_path / "bed.h5"]
+    assert len(files) == 5
+    for f in files:
+        assert f.stat().st_mode & 0o777 == 0o666 & ~umask, f
+
+
+def test_a_directory_is_refused_as_a_checkpoint_or_bed_file(tmp_path: Path) -> None:
+    from demcfd.scenes import Bed
+
+    sim = _scene()
+    with pytest.raises(demcfd.InputError, match="invalid checkpoint path: .* is a directory"):
+        sim.save_checkpoint(tmp_path)
+    with pytest.raises(demcfd.InputError, match="invalid checkpoint path: .*directory does not"):
+        sim.save_checkpoint(tmp_path / "no" / "state.h5")
+    with pytest.raises(demcfd.InputError, match="invalid bed file: .* is a directory"):
+        Bed(sim.positions, 2 * R, 0.6, 1e-3, 0.1, 1.0, 10).save(tmp_path)
+    assert list(tmp_path.iterdir()) == []

@@ -16,12 +16,12 @@ error that says which.
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._files import atomic_path
 from .errors import InputError
 
 if TYPE_CHECKING:
@@ -45,23 +45,13 @@ def save(sim: Simulation, path: str | os.PathLike[str]) -> Path:
     import h5py
 
     target = Path(path)
-    if not target.parent.is_dir():
-        raise InputError(f"invalid checkpoint path: {str(target)!r} (its directory does not exist)")
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as h5:
-            h5.attrs["format"] = FORMAT
-            for key, value in _scene(sim).items():
-                h5.attrs[key] = value
-            state = h5.create_group("state")
-            for name, values in sim._core.state().items():
-                state[name] = np.asarray(values)
-            h5.flush()
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(target, "checkpoint path") as tmp, h5py.File(tmp, "w") as h5:
+        h5.attrs["format"] = FORMAT
+        for key, value in _scene(sim).items():
+            h5.attrs[key] = value
+        state = h5.create_group("state")
+        for name, values in sim._core.state().items():
+            state[name] = np.asarray(values)
     return target
 
 

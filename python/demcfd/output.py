@@ -3,7 +3,8 @@
 One :class:`XdmfSeries` writes, per output, one HDF5 file ``<name>_<n>.h5`` holding
 
 * ``/particles``: ``position``, ``velocity``, ``angular_velocity``, ``force`` (N, 3),
-  ``radius`` (N,), ``id`` (N,) — a Polyvertex grid;
+  ``radius`` (N,), ``id`` (N,) — a Polyvertex grid of N one-node cells (``connectivity``
+  0 … N−1, which ParaView's XDMF3 readers need to make the cells);
 * ``/gas`` (scenes with gas): cell-centred ``void_fraction``, ``solid_fraction``,
   ``pressure`` (nz, ny, nx) and ``velocity`` (nz, ny, nx, 3) — a 3DCoRectMesh;
 * ``/walls``: each wall's signed distance φ [m] at the nodes of the wall grid (the gas grid's
@@ -29,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._files import atomic_bytes, atomic_path
 from .errors import InputError
 
 if TYPE_CHECKING:
@@ -51,19 +53,6 @@ def require_writable(directory: str | os.PathLike[str]) -> Path:
             "(allowed: a directory this process can create and write)"
         ) from e
     return path
-
-
-def _atomic_bytes(target: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 class _WallGrid:
@@ -146,8 +135,8 @@ class XdmfSeries:
             self._write_index()
 
     def _write_index(self) -> None:
-        _atomic_bytes(self._listing, json.dumps(self.snapshots, indent=1).encode())
-        _atomic_bytes(self.index, self._xdmf().encode())
+        atomic_bytes(self._listing, json.dumps(self.snapshots, indent=1).encode())
+        atomic_bytes(self.index, self._xdmf().encode())
 
     @property
     def index(self) -> Path:
@@ -161,12 +150,10 @@ class XdmfSeries:
 
         n = len(self.snapshots)
         target = self.directory / f"{self.name}_{n:06d}.h5"
-        fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=f".{target.name}.")
-        os.close(fd)
         meta: dict[str, Any] = {"file": target.name, "time": float(sim.time), "step": sim.steps}
         if label:
             meta["label"] = label
-        try:
+        with atomic_path(target, "output snapshot") as tmp:
             with h5py.File(tmp, "w") as h5:
                 h5.attrs["time"] = sim.time
                 h5.attrs["step"] = sim.steps
@@ -178,6 +165,15 @@ class XdmfSeries:
                 p["force"] = sim.forces
                 p["radius"] = sim.radii
                 p["id"] = sim.ids.astype(np.int64)
+                # The Polyvertex cells' node lists, 0 … N−1: without them ParaView's default
+                # XDMF3 readers make no cells and show no particles (compressed to a few bytes).
+                count = sim.particle_count
+                p.create_dataset(
+                    "connectivity",
+                    data=np.arange(count, dtype=np.int32 if count < 2**31 else np.int64),
+                    compression="gzip" if count else None,
+                    shuffle=bool(count),
+                )
                 meta["particles"] = sim.particle_count
                 fields = sim.gas_fields()
                 if fields is not None and sim.gas is not None:
@@ -213,10 +209,6 @@ class XdmfSeries:
                         "spacing": grid.spacing,
                         "nodes": grid.nodes,
                     }
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
         self.snapshots.append(meta)
         self._write_index()
         return target
@@ -281,7 +273,8 @@ def _particles_grid(file: str, t: float, n: int) -> str:
     lines = [
         '      <Grid Name="particles" GridType="Uniform">',
         f'        <Time Value="{t!r}"/>',
-        f'        <Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1"/>',
+        f'        <Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1">'
+        f"{_item(file, '/particles/connectivity', str(n), 'Int', 4 if n < 2**31 else 8)}</Topology>",
         f'        <Geometry GeometryType="XYZ">{_item(file, "/particles/position", f"{n} 3")}</Geometry>',
     ]
     for key, kind, dims in attrs:

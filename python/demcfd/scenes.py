@@ -27,6 +27,7 @@ import numpy as np
 
 from . import gas as gas_module
 from . import motion, shapes
+from ._files import atomic_path
 from ._validate import FloatArray, positive
 from .errors import InputError
 from .materials import Material
@@ -53,24 +54,15 @@ class Bed:
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Writes the bed to an HDF5 file (atomically) that :meth:`load` reads back."""
-        import tempfile
-
         import h5py
 
         target = Path(path)
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
-        os.close(fd)
-        try:
-            with h5py.File(tmp, "w") as h5:
-                h5["positions"] = self.positions
-                for key in ("diameter", "solid_fraction", "height", "settle_time", "wall_seconds"):
-                    h5.attrs[key] = getattr(self, key)
-                h5.attrs["steps"] = self.steps
-                h5.attrs["format"] = "demcfd-bed"
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_path(target, "bed file") as tmp, h5py.File(tmp, "w") as h5:
+            h5["positions"] = self.positions
+            for key in ("diameter", "solid_fraction", "height", "settle_time", "wall_seconds"):
+                h5.attrs[key] = getattr(self, key)
+            h5.attrs["steps"] = self.steps
+            h5.attrs["format"] = "demcfd-bed"
         return target
 
     @classmethod
