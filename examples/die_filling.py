@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -243,7 +244,11 @@ def run_case(
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    # The docstring without its reST markup (``code``, :meth:`name`).
+    text = re.sub(r":\w+:`([^`]*)`", r"\1", (__doc__ or "").replace("``", ""))
+    parser = argparse.ArgumentParser(
+        description=text, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--full", action="store_true", help="the paper's case")
     parser.add_argument(
         "--speed", type=float, default=None, help="punch speed [m/s] (0.1 full, 0.3 reduced)"

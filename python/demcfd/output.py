@@ -36,7 +36,7 @@ from .errors import InputError
 if TYPE_CHECKING:
     from .simulation import Simulation
 
-__all__ = ["XdmfSeries", "read_index", "require_writable"]
+__all__ = ["XdmfSeries", "read_index", "read_series", "require_writable", "series_in"]
 
 
 def require_writable(directory: str | os.PathLike[str]) -> Path:
@@ -337,31 +337,64 @@ def _walls_grid(file: str, t: float, walls: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def read_index(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """What a result holds: for each snapshot of the series at ``path`` (a directory or an
-    .xmf file), its time, step, label and the groups and arrays of its HDF5 file."""
+def series_in(path: str | os.PathLike[str]) -> list[Path]:
+    """The XDMF indexes at ``path``: the file itself for an ``.xmf``, every ``*.xmf`` in a
+    directory (one per series: a directory can hold several, e.g. with and without air)."""
+    p = Path(path)
+    if p.suffix == ".xmf" and p.is_file():
+        return [p]
+    found = sorted(p.glob("*.xmf")) if p.is_dir() else []
+    if not found:
+        raise InputError(f"invalid result: {str(p)!r} holds no demcfd series (no .xmf index)")
+    return found
+
+
+def read_series(index: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """What one series holds, as its index lists it: for each snapshot its file, time, step,
+    label, the groups and arrays of its HDF5 file, and ``missing`` (listed but not on disk;
+    files on disk that the index does not list — dropped on a resume — are not counted)."""
     import h5py
 
-    p = Path(path)
-    files = sorted(p.glob("*_[0-9][0-9][0-9][0-9][0-9][0-9].h5")) if p.is_dir() else []
-    if p.suffix == ".xmf":
-        files = sorted(p.parent.glob(f"{p.stem}_[0-9][0-9][0-9][0-9][0-9][0-9].h5"))
-    if not files:
-        raise InputError(f"invalid result: {str(p)!r} holds no demcfd snapshots")
+    p = Path(index)
+    listing = p.with_suffix(".json")
+    try:
+        listed = list(json.loads(listing.read_text()))
+    except (OSError, ValueError) as e:
+        raise InputError(
+            f"invalid result: {str(listing)!r}, the listing of {str(p)!r}, cannot be read ({e})"
+        ) from e
     out = []
-    for f in files:
-        with h5py.File(f, "r") as h5:
-            arrays = {}
-            for group in h5:
-                for key, ds in h5[group].items():
-                    arrays[f"{group}/{key}"] = tuple(ds.shape)
-            out.append(
-                {
-                    "file": f.name,
-                    "time": float(h5.attrs["time"]),
-                    "step": int(h5.attrs["step"]),
-                    "label": str(h5.attrs.get("label", "")),
-                    "arrays": arrays,
-                }
-            )
+    for s in listed:
+        f = p.parent / s["file"]
+        arrays: dict[str, tuple[int, ...]] = {}
+        if f.is_file():
+            with h5py.File(f, "r") as h5:
+                for group in h5:
+                    for key, ds in h5[group].items():
+                        arrays[f"{group}/{key}"] = tuple(ds.shape)
+        out.append(
+            {
+                "file": s["file"],
+                "time": float(s["time"]),
+                "step": int(s["step"]),
+                "label": str(s.get("label", "")),
+                "arrays": arrays,
+                "missing": not f.is_file(),
+            }
+        )
     return out
+
+
+def read_index(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """:func:`read_series` of the one series at ``path`` (an ``.xmf`` file, or a directory
+    holding one series; a directory with several is refused, naming them)."""
+    found = series_in(path)
+    if len(found) > 1:
+        raise InputError(
+            f"invalid result: {str(path)!r} holds {len(found)} series "
+            f"({', '.join(f.name for f in found)}): give one .xmf"
+        )
+    snapshots = read_series(found[0])
+    if not snapshots:
+        raise InputError(f"invalid result: {str(path)!r} holds no demcfd snapshots")
+    return snapshots
