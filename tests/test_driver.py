@@ -87,4 +87,45 @@ def test_bad_run_settings_are_refused_before_the_first_step(tmp_path: Path) -> N
     (tmp_path / "file").write_text("x")
     with pytest.raises(demcfd.InputError, match="output directory"):
         demcfd.run(sim, 1e-3, output=tmp_path / "file" / "out")
-    assert sim.steps == 0
+    bad: list[tuple[dict[str, object], str]] = [
+        ({"end_time": "soon"}, "invalid end_time: 'soon'"),
+        ({"end_time": float("nan")}, "invalid end_time"),
+        ({"end_time": True}, "invalid end_time"),
+        ({"output_interval": "1"}, "invalid output_interval"),
+        ({"callback_interval": -1.0}, "invalid callback_interval"),
+        ({"callbacks": [5]}, r"invalid callbacks\[0\]: 5"),
+        ({"callbacks": print}, "invalid callbacks"),
+        ({"progress": "yes"}, "invalid progress"),
+        ({"output": 5}, "invalid output: 5"),
+        ({"checkpoint": tmp_path}, "invalid checkpoint: .* is a directory"),
+        ({"checkpoint": 5}, "invalid checkpoint: 5"),
+        ({"checkpoint_interval": 1e-4}, "checkpoint_interval: given without"),
+    ]
+    for kwargs, message in bad:
+        args = {"end_time": 1e-3, **kwargs}
+        end = args.pop("end_time")
+        with pytest.raises(demcfd.InputError, match=message):
+            demcfd.run(sim, end, **args)  # type: ignore[arg-type]
+    with pytest.raises(demcfd.InputError, match="invalid sim"):
+        demcfd.run("sim", 1e-3)  # type: ignore[arg-type]
+    assert sim.steps == 0 and not (tmp_path / "demcfd.xmf").exists()
+
+
+def test_the_progress_bar_advances_without_an_output_schedule(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Without output_interval the bar still moves through the run (pieces of ~0.2 s of wall
+    time), ends at 100 % with no warning, and the run has the same bits as one call."""
+    import warnings
+
+    a, b = _heap(256), _heap(256)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        demcfd.run(a, 0.02, progress=True)
+    shown = capsys.readouterr().err.replace("\r", "\n").splitlines()
+    percents = [int(line.split("%")[0].split()[-1]) for line in shown if "%|" in line]
+    assert len(set(percents)) >= 3 and percents[-1] == 100, shown
+    assert percents == sorted(percents)
+    assert "particle-steps/s" in shown[-1] and "-" not in shown[-1].split("<")[1].split(",")[0]
+    b.step(b.steps_until(0.02))
+    np.testing.assert_array_equal(a.positions, b.positions)

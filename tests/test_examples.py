@@ -7,6 +7,7 @@ from pathlib import Path
 from types import ModuleType
 
 import numpy as np
+import pytest
 
 from demcfd.beds import loose_lattice
 
@@ -144,23 +145,21 @@ def test_die_filling_case_stopped_by_ctrl_c_resumes_with_the_same_log(tmp_path: 
     # mark): the stopped segment ends at the checkpoint of its stop, and the two segments
     # count every step and all of their wall time.
     midway = tmp_path / "midway"
-    original_run_until = demcfd.Simulation.run_until
-    runs = 0
+    original_step = demcfd.Simulation.step
+    stop_at = whole["steps"] // 2 + 3  # 3 steps past a mark: between two marks
 
-    def stops_midway(self: demcfd.Simulation, end_time: float) -> None:
-        nonlocal runs
-        runs += 1
-        if runs == 7:
-            self.step(max(1, self.steps_until(end_time) // 2))
+    def stops_midway(self: demcfd.Simulation, steps: int = 1) -> None:
+        if self.steps < stop_at <= self.steps + steps:
+            original_step(self, stop_at - self.steps)
             raise KeyboardInterrupt
-        original_run_until(self, end_time)
+        original_step(self, steps)
 
-    demcfd.Simulation.run_until = stops_midway  # type: ignore[method-assign]
+    demcfd.Simulation.step = stops_midway  # type: ignore[method-assign]
     try:
         with pytest.raises(KeyboardInterrupt):
             example.run_case(scene, bed, midway, interval)
     finally:
-        demcfd.Simulation.run_until = original_run_until  # type: ignore[method-assign]
+        demcfd.Simulation.step = original_step  # type: ignore[method-assign]
     stopped_at = json.loads((midway / "with_air.log.json").read_text())["segments"][-1]
     resumed = example.run_case(scene, bed, midway, interval, resume=True)
     first, second = resumed["segments"]
@@ -195,3 +194,13 @@ def test_die_filling_case_stopped_by_ctrl_c_resumes_with_the_same_log(tmp_path: 
     assert first["discarded_wall_seconds"] > 0
     assert first["steps"] + second["steps"] == resumed["steps"] == whole["steps"]
     assert resumed["log"] == whole["log"]
+
+
+def test_die_filling_help_shows_the_whole_description_without_markup(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    with pytest.raises(SystemExit):
+        load("die_filling").main(["--help"])
+    shown = capsys.readouterr().out
+    assert "python examples/die_filling.py --full --resume --case without_air" in shown
+    assert "``" not in shown and ":meth:" not in shown and "--resume" in shown

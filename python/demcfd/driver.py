@@ -103,17 +103,44 @@ def run(
     the run stops on a whole step, writes its interrupted snapshot and checkpoint, and raises
     KeyboardInterrupt.
     """
+    from .simulation import Simulation
+
+    if not isinstance(sim, Simulation):
+        raise InputError(f"invalid sim: {type(sim).__name__} (allowed: a demcfd.Simulation)")
     t0 = float(sim.time)
+    if not _is_real(end_time) or not math.isfinite(end_time) or end_time < t0:
+        raise InputError(
+            f"invalid end_time: {end_time!r} (allowed: a number of seconds, finite, >= the time "
+            f"now {t0})"
+        )
     end = float(end_time)
-    if not math.isfinite(end) or end < t0:
-        raise InputError(f"invalid end_time: {end_time} (allowed: finite, >= the time now {t0})")
     for name, value in (
         ("output_interval", output_interval),
         ("callback_interval", callback_interval),
         ("checkpoint_interval", checkpoint_interval),
     ):
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise InputError(f"invalid {name}: {value} (allowed: > 0 s)")
+        if value is not None and not (_is_real(value) and math.isfinite(value) and value > 0):
+            raise InputError(f"invalid {name}: {value!r} (allowed: a number of seconds > 0)")
+    if isinstance(callbacks, str) or not isinstance(callbacks, Sequence):
+        raise InputError(f"invalid callbacks: {callbacks!r} (allowed: a list of functions)")
+    for k, callback in enumerate(callbacks):
+        if not callable(callback):
+            raise InputError(
+                f"invalid callbacks[{k}]: {callback!r} (allowed: a function taking the simulation)"
+            )
+    if progress is not None and not isinstance(progress, bool):
+        raise InputError(f"invalid progress: {progress!r} (allowed: True, False or None)")
+    if output is not None and not isinstance(output, XdmfSeries | str | os.PathLike):
+        raise InputError(
+            f"invalid output: {output!r} (allowed: an XdmfSeries, a directory path or None)"
+        )
+    if checkpoint is not None:
+        if not isinstance(checkpoint, str | os.PathLike):
+            raise InputError(f"invalid checkpoint: {checkpoint!r} (allowed: a file path)")
+        if os.path.isdir(checkpoint):
+            raise InputError(
+                f"invalid checkpoint: {str(checkpoint)!r} is a directory (allowed: a file path)"
+            )
     if checkpoint_interval is not None and checkpoint is None:
         raise InputError("invalid checkpoint_interval: given without a checkpoint file")
     if checkpoint is not None:
@@ -159,18 +186,26 @@ def run(
             if checkpoint is not None and mark in saves and mark != end:
                 sim.save_checkpoint(checkpoint)
 
+    def advance(mark: float) -> None:
+        """Steps to `mark` in pieces of about 0.2 s of wall time, the bar updated after each
+        (the steps are the same as in one piece: the clock has no notion of pieces)."""
+        piece = 1
+        while (left := sim.steps_until(mark)) > 0:
+            tick = time.perf_counter()
+            sim.step(min(piece, left))
+            took = time.perf_counter() - tick
+            piece = max(1, min(4 * piece, int(piece * 0.2 / max(took, 1e-6))))
+            elapsed = time.perf_counter() - started
+            bar.update(max(0.0, min(sim.time, end) - t0 - bar.n))
+            rate = sim.particle_count * (sim.steps - steps0) / max(elapsed, 1e-9)
+            bar.set_postfix_str(f"t={sim.time:.4g} s, {rate:.3g} particle-steps/s")
+
     try:
         for mark in sorted(set(marks) | calls | saves):
             pending = mark
-            sim.run_until(mark)
-            now = sim.time
+            advance(mark)
             due(mark)
-            elapsed = time.perf_counter() - started
-            done = sim.steps - steps0
-            bar.update(now - t0 - bar.n)
-            bar.set_postfix_str(
-                f"t={now:.4g} s, {sim.particle_count * done / max(elapsed, 1e-9):.3g} particle-steps/s"
-            )
+        bar.update(max(0.0, end - t0 - bar.n))
     except KeyboardInterrupt:
         report.stopped = "interrupted"
         # A Ctrl-C in the last steps before a mark stops the run at that mark: its work first.
@@ -237,6 +272,13 @@ def _interrupt_deferred() -> Iterator[None]:
         raise KeyboardInterrupt
 
 
+def _is_real(value: object) -> bool:
+    """A real number: int, float or numpy's (not bool, not a string)."""
+    import numbers
+
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
 def _schedule(t0: float, end: float, interval: float | None) -> list[float]:
     """The times k·interval in (t0, end), and end: on the clock's own grid, so a run resumed
     from a checkpoint keeps the marks of the run it continues."""
@@ -251,13 +293,19 @@ def _schedule(t0: float, end: float, interval: float | None) -> list[float]:
 
 
 def _progress(total: float, show: bool):  # type: ignore[no-untyped-def]
+    """A bar over the simulated time; 80 columns where the terminal reports fewer than 20
+    (a zero-width terminal would show nothing)."""
+    import shutil
+
     from tqdm import tqdm
 
+    narrow = shutil.get_terminal_size(fallback=(80, 24)).columns < 20
     return tqdm(
         total=total,
         disable=not show,
         unit="s",
         unit_scale=False,
         bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s simulated [{elapsed}<{remaining}{postfix}]",
-        dynamic_ncols=True,
+        dynamic_ncols=not narrow,
+        ncols=80 if narrow else None,
     )
