@@ -35,7 +35,11 @@ GOOD = np.array([[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0]])
         ({"time_step_fraction": 0.5}, "time_step_fraction", "(0.0, 0.2]"),
         ({"skin": 0.0}, "skin", "> 0"),
         ({"max_initial_overlap": 2.0}, "max_initial_overlap", "[0.0, 1.0]"),
-        ({"threads": 0}, "threads", ">= 1"),
+        ({"threads": 0}, "threads", "from 1 to"),
+        ({"threads": 10**6}, "threads", "4 per core, at least 64"),
+        ({"threads": 2**70}, "threads", "from 1 to"),
+        ({"threads": 1.5}, "threads", "an integer"),
+        ({"threads": "2"}, "threads", "an integer"),
         ({"material_index": [0, 5]}, "material_index", "0..0"),
         ({"periodic": "x"}, "periodic", "'x', 'y', 'z'"),
         ({"periodic": ("x", "w")}, "periodic", "'x', 'y', 'z'"),
@@ -144,3 +148,49 @@ def test_a_lone_particle_without_walls_needs_a_fixed_time_step() -> None:
     with pytest.raises(demcfd.InputError, match="time_step.*no contact"):
         demcfd.Simulation([[0, 0, 0]], [R])
     demcfd.Simulation([[0, 0, 0]], [R], time_step=1e-6).step(3)
+
+
+def test_sizes_beyond_the_machine_are_refused_before_allocating() -> None:
+    """A cell count whose product wraps a 64-bit integer, a gas and a particle count the
+    machine cannot hold: refused naming the field and the estimate, nothing allocated."""
+    from demcfd import gas
+
+    with pytest.raises(demcfd.InputError, match="invalid steps"):
+        demcfd.Simulation(GOOD, [R, R]).step(2**70)
+    with pytest.raises(demcfd.InputError, match="gas.cells"):
+        demcfd.Simulation(GOOD, [R, R], gas=gas.Gas(cells=(2**22,) * 3, cell_size=1e-3))
+    available = _available_bytes()
+    if available is not None and available > 50e9:
+        pytest.skip(f"{available / 1e9:.0f} GB available: 2e8 cells (62 GB) could fit")
+    with pytest.raises(demcfd.InputError, match="scene size: .* need at least .* GB .*available"):
+        demcfd.Simulation(GOOD, [R, R], gas=gas.Gas(cells=(1000, 1000, 200), cell_size=1e-3))
+
+
+def _available_bytes() -> float | None:
+    try:
+        with open("/proc/meminfo") as f:
+            line = next(line for line in f if line.startswith("MemAvailable:"))
+    except (OSError, StopIteration):
+        return None
+    return float(line.split()[1]) * 1024
+
+
+def test_state_arrays_are_read_only_copies(small_bed: demcfd.Simulation) -> None:
+    """Writing into a returned array raises (it was a silent no-op on a copy); assigning
+    the whole array sets the state."""
+    for name in ("positions", "velocities", "angular_velocities", "forces", "radii", "ids"):
+        array = getattr(small_bed, name)
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = 0
+    v = small_bed.velocities.copy()
+    v[0] = (1.0, 2.0, 3.0)
+    small_bed.velocities = v
+    np.testing.assert_array_equal(small_bed.velocities[0], (1.0, 2.0, 3.0))
+
+
+def test_threads_from_the_environment_are_checked(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("DEMCFD_THREADS", "1")
+    assert demcfd.Simulation(GOOD, [R, R]).threads == 1
+    monkeypatch.setenv("DEMCFD_THREADS", "many")
+    with pytest.raises(demcfd.InputError, match="invalid DEMCFD_THREADS: 'many'"):
+        demcfd.Simulation(GOOD, [R, R])

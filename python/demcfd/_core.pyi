@@ -7,7 +7,16 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
-__all__ = ["DemSystem", "__version__", "evaluate_shape", "motion_pose", "read_stl", "sample_mesh"]
+MAX_THREADS: int
+__all__ = [
+    "MAX_THREADS",
+    "DemSystem",
+    "__version__",
+    "evaluate_shape",
+    "motion_pose",
+    "read_stl",
+    "sample_mesh",
+]
 
 _MaterialTuple = tuple[float, float, float, float, float, float]
 

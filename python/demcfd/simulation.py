@@ -7,7 +7,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -76,7 +76,8 @@ class Simulation:
         skin: Verlet-list skin [m] (default 0.2 × the largest radius).
         max_initial_overlap: the largest overlap allowed at start, as a fraction of the
             smaller radius of the contact, in [0, 1].
-        threads: worker threads (default: one per core).
+        threads: worker threads, 1 to ``demcfd._core.MAX_THREADS`` (4 per core, at least 64;
+            default: the ``DEMCFD_THREADS`` environment variable, else one per core).
         gas: a :class:`demcfd.gas.Gas` (default none: DEM only, no grid work).
         domain: ``(lower, upper)`` corners of the box that bounds the particle centres [m].
             A particle leaving it is removed at that step and recorded (see
@@ -186,10 +187,7 @@ class Simulation:
         fraction = in_range("time_step_fraction", time_step_fraction, 0.0, 0.2, low_open=True)
         sk = None if skin is None else positive("skin", skin)
         overlap = in_range("max_initial_overlap", max_initial_overlap, 0.0, 1.0, low_open=False)
-        if threads is not None and (
-            isinstance(threads, bool) or not isinstance(threads, int) or threads < 1
-        ):
-            raise InputError(f"invalid threads: {threads!r} (allowed: an integer >= 1)")
+        threads = _threads(threads)
 
         box = None
         if domain is not None:
@@ -241,13 +239,30 @@ class Simulation:
             domain=box,
             periodic=periodic_axes,
         )
+        # What a checkpoint must match to continue this scene (see demcfd.checkpoint).
+        self._scene_settings: dict[str, Any] = {
+            "gravity": g,
+            "materials": [_material_tuple(m) for m in all_mats],
+            "pair_laws": laws,
+            "walls": wall_specs,
+            "gas": None if gas is None else (gas._spec(), gas.max_step),
+            "domain": box,
+            "periodic": periodic_axes,
+            "skin": sk,
+            "radii": rad,
+            "material_index": index,
+        }
 
     # --- stepping -----------------------------------------------------------------------
     def step(self, steps: int = 1) -> None:
         """Advance ``steps`` time steps. Releases the GIL; Ctrl-C stops at a step boundary
         and raises KeyboardInterrupt with the state intact."""
-        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
-            raise InputError(f"invalid steps: {steps!r} (allowed: an integer >= 0)")
+        if (
+            isinstance(steps, bool)
+            or not isinstance(steps, (int, np.integer))
+            or not 0 <= steps < 2**63
+        ):
+            raise InputError(f"invalid steps: {steps!r} (allowed: an integer, 0 <= steps < 2**63)")
         self._core.step(int(steps))
 
     def steps_until(self, end_time: float) -> int:
@@ -284,13 +299,15 @@ class Simulation:
     # --- state --------------------------------------------------------------------------
     @property
     def positions(self) -> FloatArray:
-        """Particle centres, shape (N, 3) [m] (a copy)."""
-        return self._core.positions
+        """Particle centres, shape (N, 3) [m]: a read-only copy (like every state array here;
+        assigning into it raises — set velocities with ``sim.velocities = v``)."""
+        return _read_only(self._core.positions)
 
     @property
     def velocities(self) -> FloatArray:
-        """Velocities, shape (N, 3) [m/s] (a copy; assign to set them)."""
-        return self._core.velocities
+        """Velocities, shape (N, 3) [m/s]: a read-only copy; assign the whole array to set them
+        (``v = sim.velocities.copy(); v[0] = …; sim.velocities = v``)."""
+        return _read_only(self._core.velocities)
 
     @velocities.setter
     def velocities(self, value: Any) -> None:
@@ -299,27 +316,27 @@ class Simulation:
     @property
     def angular_velocities(self) -> FloatArray:
         """Angular velocities, shape (N, 3) [rad/s]."""
-        return self._core.angular_velocities
+        return _read_only(self._core.angular_velocities)
 
     @property
     def forces(self) -> FloatArray:
         """Total force on each particle at the last step (contacts + gravity), (N, 3) [N]."""
-        return self._core.forces
+        return _read_only(self._core.forces)
 
     @property
     def torques(self) -> FloatArray:
         """Total torque on each particle at the last step, (N, 3) [N m]."""
-        return self._core.torques
+        return _read_only(self._core.torques)
 
     @property
     def radii(self) -> FloatArray:
         """Radii, shape (N,) [m]."""
-        return self._core.radii
+        return _read_only(self._core.radii)
 
     @property
     def masses(self) -> FloatArray:
         """Masses, shape (N,) [kg]."""
-        return self._core.masses
+        return _read_only(self._core.masses)
 
     @property
     def particle_count(self) -> int:
@@ -330,7 +347,7 @@ class Simulation:
     def ids(self) -> npt.NDArray[np.uint32]:
         """Input indices of the particles in the simulation, ascending, shape (N,): row k of
         every per-particle array belongs to input particle ``ids[k]``."""
-        return self._core.ids
+        return _read_only(self._core.ids)
 
     @property
     def domain(self) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
@@ -437,24 +454,24 @@ class Simulation:
     @property
     def gas_forces(self) -> FloatArray:
         """Gas force on each particle (drag and −V∇p), shape (N, 3) [N]."""
-        return np.asarray(self._core.gas_forces)
+        return _read_only(np.asarray(self._core.gas_forces))
 
     @property
     def wall_forces(self) -> FloatArray:
         """Force of the particles on each wall at the current time, shape (W, 3) [N]
         (the punch force of the die-filling case)."""
-        return np.asarray(self._core.wall_forces)
+        return _read_only(np.asarray(self._core.wall_forces))
 
     @property
     def wall_torques(self) -> FloatArray:
         """Torque of the particles on each wall about its reference point d(t) (the origin of
         its shape moved by its motion), shape (W, 3) [N m]."""
-        return np.asarray(self._core.wall_torques)
+        return _read_only(np.asarray(self._core.wall_torques))
 
     @property
     def wall_translations(self) -> FloatArray:
         """Translation d(t) of each wall from its placement at t = 0, shape (W, 3) [m]."""
-        return np.asarray(self._core.wall_translations)
+        return _read_only(np.asarray(self._core.wall_translations))
 
     def diagnostics(self) -> Diagnostics:
         """Energies, momentum, largest overlap and contact counts of the current state."""
@@ -553,3 +570,38 @@ class Simulation:
             f"{len(self._materials)} materials, dt={self.time_step:.4g} s, "
             f"t={self.time:.6g} s, steps={self.steps})"
         )
+
+
+def _threads(threads: object) -> int | None:
+    """The worker-thread count: ``threads``, else ``DEMCFD_THREADS``, else None (one per
+    core); refused, naming where it came from, unless an integer in 1 … MAX_THREADS."""
+    where = "threads"
+    if threads is None:
+        env = os.environ.get("DEMCFD_THREADS", "").strip()
+        if not env:
+            return None
+        where = "DEMCFD_THREADS"
+        try:
+            threads = int(env)
+        except ValueError:
+            threads = env
+    from ._core import MAX_THREADS
+
+    if isinstance(threads, np.integer):
+        threads = int(threads)
+    if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= MAX_THREADS:
+        raise InputError(
+            f"invalid {where}: {threads!r} (allowed: an integer from 1 to {MAX_THREADS}: 4 per "
+            "core, at least 64)"
+        )
+    return threads
+
+
+_A = TypeVar("_A", bound=np.ndarray)
+
+
+def _read_only(array: _A) -> _A:
+    """``array`` (a fresh copy of engine state) marked read-only, so that ``sim.velocities[0]
+    = v`` raises instead of changing a copy without effect."""
+    array.flags.writeable = False
+    return array

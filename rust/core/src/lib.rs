@@ -18,6 +18,7 @@ pub mod gas;
 pub mod integrate;
 pub mod lanes;
 pub mod material;
+pub mod memory;
 pub mod mesh;
 pub mod motion;
 pub mod neighbor;

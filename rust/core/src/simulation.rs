@@ -251,6 +251,8 @@ impl Simulation {
                 "0 <= fraction <= 1",
             ));
         }
+        let gas_cells = config.gas.as_ref().map_or(0, |g| g.grid.cells.iter().product());
+        crate::memory::require_fits(input.positions.len(), gas_cells)?;
         let particles = Particles::from_input(input, &config.materials)?;
         let smallest_radius = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         for (k, w) in config.walls.iter().enumerate() {
@@ -282,8 +284,13 @@ impl Simulation {
         let pool = {
             let mut b = rayon::ThreadPoolBuilder::new();
             if let Some(t) = config.threads {
-                if t == 0 {
-                    return Err(DemError::invalid("threads", "got 0", ">= 1"));
+                let most = crate::memory::max_threads();
+                if t == 0 || t > most {
+                    return Err(DemError::invalid(
+                        "threads",
+                        format!("got {t}"),
+                        format!("1 to {most} (4 per core, at least 64)"),
+                    ));
                 }
                 b = b.num_threads(t);
             }

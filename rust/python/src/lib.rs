@@ -551,5 +551,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(shapes::sample_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(shapes::motion_pose, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("MAX_THREADS", demcfd_core::memory::max_threads())?;
     Ok(())
 }

@@ -79,7 +79,9 @@ impl Grid {
                 return Err(DemError::invalid(format!("gas.cells[{a}]"), "got 0", ">= 1"));
             }
         }
-        if cells.iter().product::<usize>() > 200_000_000 {
+        // Checked: (2²²)³ wraps a usize to 0.
+        let total = cells.iter().try_fold(1usize, |p, &n| p.checked_mul(n));
+        if total.is_none_or(|t| t > 200_000_000) {
             return Err(DemError::invalid(
                 "gas.cells",
                 format!("{cells:?}"),
