@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import demcfd
+from demcfd import motion
 
 SCENE = """
 import numpy as np
@@ -135,6 +136,67 @@ def test_damaged_and_foreign_checkpoints_are_refused(tmp_path: Path) -> None:
     with pytest.raises(demcfd.InputError, match="invalid checkpoint"):
         _small().load_checkpoint(tmp_path / "text.h5")
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def _small_with(**settings: object) -> demcfd.Simulation:
+    x = np.array([[0.0, 0.0, 1.3e-4], [3e-4, 0.0, 1.3e-4]])
+    walls = settings.pop("walls", [demcfd.PlaneWall((0, 0, 0), (0, 0, 1))])
+    return demcfd.Simulation(x, [125e-6, 125e-6], walls=walls, **settings)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("settings", "differs"),
+    [
+        ({"gravity": (0.0, 0.0, -5.0)}, "gravity"),
+        (
+            {
+                "material": demcfd.Material(
+                    density=2500, stiffness=800, restitution=0.9, friction=0.3
+                )
+            },
+            "materials",
+        ),
+        ({"walls": [demcfd.PlaneWall((0, 0, -1e-5), (0, 0, 1))]}, "walls"),
+        (
+            {"walls": [demcfd.PlaneWall((0, 0, 0), (0, 0, 1), motion=motion.Linear((0, 0, 0.1)))]},
+            "walls",
+        ),
+        ({"skin": 3e-5}, "skin"),
+        ({"domain": ((-1e-2,) * 3, (1e-2,) * 3)}, "domain"),
+    ],
+)
+def test_a_checkpoint_of_a_scene_with_other_settings_is_refused(
+    tmp_path: Path, settings: dict[str, object], differs: str
+) -> None:
+    """Every scene setting is fingerprinted: a checkpoint loads only into its own scene, and
+    the refusal names what differs."""
+    sim = _small_with()
+    sim.step(10)
+    path = sim.save_checkpoint(tmp_path / "a.h5")
+    _small_with().load_checkpoint(path)
+    other = _small_with(**settings)
+    with pytest.raises(demcfd.InputError, match=f"another scene \\(differs in: [^)]*{differs}"):
+        other.load_checkpoint(path)
+    assert other.steps == 0
+
+
+def test_a_checkpoint_with_non_finite_state_is_refused(tmp_path: Path) -> None:
+    import h5py
+
+    sim = _small()
+    sim.step(10)
+    path = sim.save_checkpoint(tmp_path / "a.h5")
+    with h5py.File(path, "a") as h5:
+        names = [n for n, ds in h5["state"].items() if ds.dtype.kind == "f" and ds.size]
+        assert "positions" in names or any("position" in n for n in names), names
+        key = next(n for n in names if "position" in n)
+        values = h5["state"][key][()]
+        values.flat[1] = np.nan
+        h5["state"][key][...] = values
+    fresh = _small()
+    with pytest.raises(demcfd.InputError, match=f"non-finite value in {key} at index"):
+        fresh.load_checkpoint(path)
+    assert fresh.steps == 0
 
 
 @pytest.mark.parametrize("stop", ["SIGINT", "SIGTERM"])
