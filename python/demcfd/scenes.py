@@ -320,7 +320,7 @@ class DieFilling:
             threads=self.threads,
         )
         _settle(tile, max_time, rest_speed)
-        x = tile.positions
+        x = tile.positions.copy()
         x[:, :2] = np.mod(x[:, :2], side)  # centres past a periodic face, wrapped back
         v = tile.velocities
         copies_x, copies_y = math.ceil(2 * r / side), math.ceil(r / side)
@@ -355,8 +355,14 @@ class DieFilling:
         half = 2 * d / core_r
         area = core_r**2 * (math.pi / 2 - math.asin(half) - half * math.sqrt(1 - half**2))
         volume = area * (top - 2 * d)
-        if volume <= 0:
-            return float("nan")
+        if core_r <= 2 * d or volume <= 0:
+            raise InputError(
+                f"invalid bed: {len(x)} particles of {d:.3g} m settle {float(np.percentile(x[:, 2], 99)):.3g} "
+                f"m deep in a container of radius {self.radius:.3g} m, too shallow or narrow for an "
+                f"interior (2 d from the walls and the floor, 3 d below the surface) to measure "
+                f"its solid fraction (allowed: a bed deeper than 5 d = {5 * d:.3g} m: more "
+                "particles)"
+            )
         return float(inside.sum() * math.pi / 6 * d**3 / volume)
 
     def simulation(self, positions: Any, **settings: Any) -> Simulation:
@@ -375,6 +381,15 @@ class DieFilling:
     def die_fill(self, sim: Simulation, bulk_solid_fraction: float) -> tuple[float, float]:
         """Mass of powder in the die [kg] (centres below the floor) and the fill ratio: that
         mass over the bulk density ρ_s·φ times the die volume the punch has opened."""
+        if not (
+            isinstance(bulk_solid_fraction, int | float)
+            and math.isfinite(bulk_solid_fraction)
+            and 0 < bulk_solid_fraction <= 1
+        ):
+            raise InputError(
+                f"invalid bulk_solid_fraction: {bulk_solid_fraction!r} (allowed: 0 < φ <= 1, "
+                "the settled bed's)"
+            )
         below = sim.positions[:, 2] < 0.0
         mass = float(sim.masses[below].sum())
         travel = min(self.stroke, self.punch_speed * sim.time)
