@@ -62,6 +62,32 @@ def test_fixed_bed_pressure_drop_is_ergun_at_the_codes_void_fraction() -> None:
         assert up > 0
 
 
+def test_an_inlet_with_a_negative_velocity_is_suction() -> None:
+    """``gas.Inlet`` with the normal velocity pointing out of the box draws the gas out at that
+    superficial velocity (suction, as a punch does): through the fixed bed the pressure rises
+    along the flow by Ergun's gradient, and the drag pulls the particles with the flow."""
+    x = _lattice_bed()
+    heavy = demcfd.Material(density=1.5e8, stiffness=50.0, restitution=0.9, friction=0.3)
+    u = 0.01
+    sim = demcfd.Simulation(
+        x, np.full(len(x), D / 2), material=heavy, gravity=(0, 0, 0), gas=_column(-u)
+    )
+    sim.step(20)
+    f = sim.gas_fields()
+    assert f is not None
+    p = f["pressure"].mean(axis=(0, 1))
+    eps = float(f["void_fraction"][:, :, 12:21].mean())
+    grad = -(p[20] - p[12]) / (8 * 0.5e-3)
+    assert grad == pytest.approx(-gas.ergun_pressure_gradient(u, eps, D), rel=1e-4)
+    # The same downward superficial flux U through the free gas below and above the bed
+    # (cells 8–24) and through its core (ε u of the cell centres; at the bed's ends, where ε
+    # jumps, the centre values do not give the face flux).
+    flux = (f["void_fraction"] * f["velocity"][..., 2]).mean(axis=(0, 1))
+    away = np.r_[1:5, 11:21, 27:31]
+    np.testing.assert_allclose(flux[away], -u, rtol=1e-3)
+    assert float(np.median(sim.gas_forces[:, 2])) < 0
+
+
 def test_fields_have_the_grid_shape_and_coordinates() -> None:
     air = dataclasses.replace(_column(0.01), pressure_solver="cholesky")
     sim = demcfd.Simulation(_lattice_bed(), np.full(8 * 8 * 32, D / 2), gravity=(0, 0, 0), gas=air)

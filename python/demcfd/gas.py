@@ -76,7 +76,12 @@ class FreeSlip:
 class Inlet:
     """A prescribed inflow [m/s]: the normal component is the superficial velocity U (volume
     flux per unit area, what a fluidisation experiment sets; the gas at the face moves at U / ε,
-    ε of the cell next to the face), the tangential components the gas velocity along the face."""
+    ε of the cell next to the face), the tangential components the gas velocity along the face.
+
+    A normal component pointing out of the box is suction: the gas is drawn out through the
+    face at that superficial velocity (e.g. ``{"z-": Inlet((0, 0, -0.083))}`` draws air down
+    through a bed at 0.083 m/s, as a descending punch does), the pressure falling towards the
+    face."""
 
     velocity: Sequence[float]
 
