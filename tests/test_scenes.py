@@ -87,3 +87,13 @@ def test_bed_tiled_from_a_periodic_tile_fills_the_container() -> None:
         s.prepare_bed(tile_particles=900)
     with pytest.raises(demcfd.InputError, match="tile_particles"):
         s.prepare_bed(tile_particles=20)
+
+
+def test_a_bed_too_shallow_for_its_interior_is_refused_with_the_reason() -> None:
+    """400 particles of 0.5 mm make one layer in the 20 mm container: no interior to take
+    the bulk solid fraction from, so no fill ratio can be computed — refused, not NaN."""
+    scene = scenes.reduced_die_filling(particles=400)
+    with pytest.raises(demcfd.InputError, match="too shallow .* deeper than 5 d"):
+        scene.prepare_bed()
+    with pytest.raises(demcfd.InputError, match="invalid bulk_solid_fraction: nan"):
+        scene.die_fill(scene.simulation(scene.lattice(0)), float("nan"))
