@@ -9,6 +9,10 @@
 //! whatever the orientation, so the sign never leaks along a bad ray. The region the mesh
 //! encloses is the solid (φ > 0); a container is the complement of its cavity's mesh.
 
+mod bvh;
+
+pub use bvh::MeshBvh;
+
 use crate::error::{DemError, Result};
 use crate::sdf::SampledField;
 use crate::Vec3;
@@ -138,7 +142,8 @@ impl TriangleMesh {
     }
 
     /// Samples φ on a grid of spacing `spacing` \[m\] covering the mesh and `margin` \[m\]
-    /// around it (validates the mesh first). Cost: nodes × triangles.
+    /// around it (validates the mesh first), through a [`MeshBvh`]: the brute force's values
+    /// at a cost of about nodes × log(triangles).
     pub fn sample(&self, spacing: f64, margin: f64) -> Result<SampledField> {
         self.validate()?;
         crate::error::require_positive("mesh.spacing", spacing)?;
@@ -156,12 +161,13 @@ impl TriangleMesh {
             ));
         }
         let plane = dims[0] * dims[1];
+        let tree = MeshBvh::new(self);
         let mut values = vec![0.0; nodes];
         values.par_chunks_mut(plane).enumerate().for_each(|(k, slab)| {
             for j in 0..dims[1] {
                 for i in 0..dims[0] {
                     let x = origin + Vec3::new(i as f64, j as f64, k as f64) * spacing;
-                    slab[i + dims[0] * j] = self.signed_distance(&x);
+                    slab[i + dims[0] * j] = tree.signed_distance(&x);
                 }
             }
         });
@@ -253,6 +259,63 @@ fn parse_stl(bytes: &[u8]) -> std::result::Result<Vec<[Vec3; 3]>, String> {
     Ok(corners.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
 }
 
+/// A triangle soup of the unit icosphere: the icosahedron subdivided `levels` times, every
+/// vertex projected onto the sphere (20 · 4^levels triangles, outward-oriented); tests and
+/// benchmarks.
+pub fn icosphere(levels: usize) -> Vec<[Vec3; 3]> {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let v: Vec<Vec3> = [
+        (-1.0, t, 0.0),
+        (1.0, t, 0.0),
+        (-1.0, -t, 0.0),
+        (1.0, -t, 0.0),
+        (0.0, -1.0, t),
+        (0.0, 1.0, t),
+        (0.0, -1.0, -t),
+        (0.0, 1.0, -t),
+        (t, 0.0, -1.0),
+        (t, 0.0, 1.0),
+        (-t, 0.0, -1.0),
+        (-t, 0.0, 1.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
+    .collect();
+    let f = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    let mut tris: Vec<[Vec3; 3]> = f.iter().map(|t| t.map(|k| v[k])).collect();
+    for _ in 0..levels {
+        tris = tris
+            .iter()
+            .flat_map(|&[a, b, c]| {
+                let (ab, bc, ca) = ((a + b).normalize(), (b + c).normalize(), (c + a).normalize());
+                [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
+            })
+            .collect();
+    }
+    tris
+}
+
 /// Writes a triangle soup as binary STL (tests and examples).
 pub fn write_binary_stl(path: &std::path::Path, triangles: &[[Vec3; 3]]) -> std::io::Result<()> {
     let mut out = vec![0u8; 80];
@@ -273,61 +336,6 @@ pub fn write_binary_stl(path: &std::path::Path, triangles: &[[Vec3; 3]]) -> std:
 mod tests {
     use super::*;
     use crate::sdf::Shape;
-
-    /// An icosphere of radius 1: subdivided icosahedron projected onto the sphere.
-    fn icosphere(levels: usize) -> Vec<[Vec3; 3]> {
-        let t = (1.0 + 5f64.sqrt()) / 2.0;
-        let v: Vec<Vec3> = [
-            (-1.0, t, 0.0),
-            (1.0, t, 0.0),
-            (-1.0, -t, 0.0),
-            (1.0, -t, 0.0),
-            (0.0, -1.0, t),
-            (0.0, 1.0, t),
-            (0.0, -1.0, -t),
-            (0.0, 1.0, -t),
-            (t, 0.0, -1.0),
-            (t, 0.0, 1.0),
-            (-t, 0.0, -1.0),
-            (-t, 0.0, 1.0),
-        ]
-        .iter()
-        .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
-        .collect();
-        let f = [
-            [0, 11, 5],
-            [0, 5, 1],
-            [0, 1, 7],
-            [0, 7, 10],
-            [0, 10, 11],
-            [1, 5, 9],
-            [5, 11, 4],
-            [11, 10, 2],
-            [10, 7, 6],
-            [7, 1, 8],
-            [3, 9, 4],
-            [3, 4, 2],
-            [3, 2, 6],
-            [3, 6, 8],
-            [3, 8, 9],
-            [4, 9, 5],
-            [2, 4, 11],
-            [6, 2, 10],
-            [8, 6, 7],
-            [9, 8, 1],
-        ];
-        let mut tris: Vec<[Vec3; 3]> = f.iter().map(|t| t.map(|k| v[k])).collect();
-        for _ in 0..levels {
-            tris = tris
-                .iter()
-                .flat_map(|&[a, b, c]| {
-                    let (ab, bc, ca) = ((a + b).normalize(), (b + c).normalize(), (c + a).normalize());
-                    [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
-                })
-                .collect();
-        }
-        tris
-    }
 
     fn cube() -> Vec<[Vec3; 3]> {
         let c = |x: f64, y: f64, z: f64| Vec3::new(x, y, z);
@@ -414,6 +422,51 @@ mod tests {
         }
         assert!(worst < 1.5e-5, "worst |φ − φ_exact| = {worst:e} m");
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// The tree's φ is the brute force's, bit for bit, at every node of a grid around and
+    /// through an icosphere (1280 triangles) and a cube, and at points on a sphere hugging
+    /// the surface (10⁻⁹ of the radius inside and outside).
+    #[test]
+    fn the_tree_gives_the_brute_force_values() {
+        for soup in [icosphere(3), cube()] {
+            let mesh = TriangleMesh::from_soup(&soup);
+            let tree = MeshBvh::new(&mesh);
+            let (lo, hi) = mesh.bounds();
+            let n = 24;
+            let mut checked = 0;
+            for k in 0..=n {
+                for j in 0..=n {
+                    for i in 0..=n {
+                        let f = Vec3::new(i as f64, j as f64, k as f64) / n as f64;
+                        let x = lo - (hi - lo) * 0.3 + (hi - lo).component_mul(&f) * 1.6;
+                        let (brute, fast) = (mesh.signed_distance(&x), tree.signed_distance(&x));
+                        assert_eq!(brute.to_bits(), fast.to_bits(), "{x:?}: {brute} vs {fast}");
+                        checked += 1;
+                    }
+                }
+            }
+            assert_eq!(checked, 25 * 25 * 25);
+        }
+        let mesh = TriangleMesh::from_soup(&icosphere(3));
+        let tree = MeshBvh::new(&mesh);
+        for k in 0..2000 {
+            let u = Vec3::new(
+                (k as f64 * 0.37).sin(),
+                (k as f64 * 0.71).cos(),
+                (k as f64 * 0.13).sin(),
+            )
+            .normalize();
+            // Radially onto the faceted surface, then just inside and just outside it.
+            let on = u * (1.0 + mesh.signed_distance(&u));
+            for x in [on * (1.0 - 1e-9), on * (1.0 + 1e-9)] {
+                assert_eq!(
+                    mesh.signed_distance(&x).to_bits(),
+                    tree.signed_distance(&x).to_bits(),
+                    "{x:?}"
+                );
+            }
+        }
     }
 
     #[test]
