@@ -184,9 +184,11 @@ class Gas:
     def __post_init__(self) -> None:
         cells = tuple(self.cells)
         if len(cells) != 3 or not all(
-            isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in cells
+            isinstance(c, int) and not isinstance(c, bool) and 1 <= c <= 2**31 for c in cells
         ):
-            raise InputError(f"invalid gas.cells: {self.cells!r} (allowed: three integers >= 1)")
+            raise InputError(
+                f"invalid gas.cells: {self.cells!r} (allowed: three integers from 1 to 2**31)"
+            )
         object.__setattr__(self, "cells", cells)
         positive("gas.cell_size", self.cell_size)
         as_vector("gas.origin", self.origin)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ._validate import in_range, non_negative, positive
+from .errors import InputError
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,8 @@ class Material:
 
     def __post_init__(self) -> None:
         positive("density", self.density)
+        if not isinstance(self.name, str):
+            raise InputError(f"invalid material name: {self.name!r} (allowed: a string)")
         self.contact_law  # validates the contact fields  # noqa: B018
 
     @property

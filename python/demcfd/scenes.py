@@ -144,8 +144,23 @@ class DieFilling:
                 f"invalid die_filling.stroke: {self.stroke} m (allowed: <= punch_height "
                 f"{self.punch_height} m, so the punch still fills the die below)"
             )
-        if not (isinstance(self.particles, int) and self.particles >= 1):
-            raise InputError(f"invalid die_filling.particles: {self.particles!r} (allowed: >= 1)")
+        if not (
+            isinstance(self.particles, int)
+            and not isinstance(self.particles, bool)
+            and 1 <= self.particles < 2**31
+        ):
+            raise InputError(
+                f"invalid die_filling.particles: {self.particles!r} (allowed: an integer from 1 "
+                "to 2**31 - 1)"
+            )
+        if not isinstance(self.with_air, bool):
+            raise InputError(
+                f"invalid die_filling.with_air: {self.with_air!r} (allowed: True or False)"
+            )
+        if self.threads is not None:
+            from .simulation import _threads
+
+            _threads(self.threads)
 
     @property
     def radius(self) -> float:
@@ -251,6 +266,10 @@ class DieFilling:
         `particles`, and settled once more in the container (the layer along the walls
         relaxes). The cost is a pour of the tile plus a short settle of the whole bed, not a
         pour of the whole bed."""
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+            raise InputError(f"invalid prepare_bed.seed: {seed!r} (allowed: an integer >= 0)")
+        positive("prepare_bed.max_time", max_time)
+        positive("prepare_bed.rest_speed", rest_speed)
         d = self.particle_diameter
         damped = replace(self.material, restitution=0.3, name=f"{self.material.name} (settling)")
         started = time.perf_counter()

@@ -161,6 +161,11 @@ class Simulation:
         elif len(mats) > 1:
             raise InputError("invalid material_index: required when several materials are given")
 
+        if isinstance(walls, Wall) or isinstance(walls, str) or not isinstance(walls, Sequence):
+            raise InputError(
+                f"invalid walls: {type(walls).__name__} (allowed: a list of demcfd.Wall, "
+                "e.g. walls=[floor])"
+            )
         wall_list = list(walls)
         all_mats = list(mats)
         wall_specs: list[tuple[Any, int, Any]] = []
@@ -171,7 +176,16 @@ class Simulation:
                 all_mats.append(w.material)
             wall_specs.append((w.shape._spec(), all_mats.index(w.material), w.motion._spec()))
         laws = []
+        if pair_laws is not None and not isinstance(pair_laws, Mapping):
+            raise InputError(
+                f"invalid pair_laws: {type(pair_laws).__name__} (allowed: a dict "
+                "{(material_a, material_b): ContactLaw})"
+            )
         for key, law in (pair_laws or {}).items():
+            if not (isinstance(key, tuple) and len(key) == 2):
+                raise InputError(
+                    f"invalid pair_laws: key {key!r} (allowed: a pair of materials (a, b))"
+                )
             a, b = key
             for m in (a, b):
                 if m not in all_mats:
@@ -203,7 +217,11 @@ class Simulation:
                     f"invalid domain: lower {box[0]}, upper {box[1]} "
                     "(allowed: lower < upper on every axis)"
                 )
-        if isinstance(periodic, str) or any(a not in ("x", "y", "z") for a in periodic):
+        if (
+            isinstance(periodic, str)
+            or not isinstance(periodic, Sequence)
+            or any(a not in ("x", "y", "z") for a in periodic)
+        ):
             raise InputError(
                 f"invalid periodic: {periodic!r} (allowed: a sequence of 'x', 'y', 'z')"
             )
@@ -268,9 +286,15 @@ class Simulation:
     def steps_until(self, end_time: float) -> int:
         """Steps from now to simulated time ``end_time`` [s], rounded to the nearest step (0
         for a time at or before this step's)."""
+        if (
+            isinstance(end_time, bool)
+            or not isinstance(end_time, int | float | np.integer | np.floating)
+            or not math.isfinite(end_time)
+        ):
+            raise InputError(
+                f"invalid end_time: {end_time!r} (allowed: a finite number of seconds)"
+            )
         t = float(end_time)
-        if not math.isfinite(t):
-            raise InputError(f"invalid end_time: {end_time} (allowed: finite)")
         return int(self._core.steps_until(t))
 
     def run_until(self, end_time: float) -> int:

@@ -44,7 +44,9 @@ class Wall:
         motion = Static() if motion is None else motion
         if not isinstance(motion, Motion):
             raise InputError("invalid wall.motion: not a demcfd.motion object")
-        self.shape, self.material, self.motion, self.name = shape, material, motion, str(name)
+        if not isinstance(name, str):
+            raise InputError(f"invalid wall.name: {name!r} (allowed: a string)")
+        self.shape, self.material, self.motion, self.name = shape, material, motion, name
 
     def signed_distance(self, x: Sequence[float]) -> float:
         """φ(x) [m] at t = 0: positive inside the wall."""
