@@ -274,3 +274,29 @@ def test_a_run_resumed_from_a_checkpoint_continues_its_series(tmp_path: Path) ->
     ).read_text()
     with pytest.raises(demcfd.InputError, match="checkpoint_interval"):
         demcfd.run(again, 900 * dt, checkpoint_interval=10 * dt)
+
+
+def test_fixed_particles_survive_a_checkpoint_and_are_part_of_the_scene(tmp_path: Path) -> None:
+    x = np.array([[0.0, 0.0, 1.25e-4], [2.5e-4, 0.0, 1.25e-4], [1.25e-4, 0.0, 3.6e-4]])
+    floor = [demcfd.PlaneWall((0, 0, 0), (0, 0, 1))]
+    held = np.array([True, True, False])
+
+    def scene(fixed: np.ndarray) -> demcfd.Simulation:
+        return demcfd.Simulation(x, np.full(3, 125e-6), walls=floor, fixed=fixed)
+
+    sim = scene(held)
+    sim.step(500)
+    path = sim.save_checkpoint(tmp_path / "c.h5")
+    again = scene(held)
+    again.load_checkpoint(path)
+    np.testing.assert_array_equal(again.fixed, held)
+    sim.step(500)
+    again.step(500)
+    np.testing.assert_array_equal(again.positions, sim.positions)
+    np.testing.assert_array_equal(sim.positions[:2], x[:2])
+    with pytest.raises(demcfd.InputError, match="differs in: [^)]*fixed"):
+        scene(np.array([True, False, False])).load_checkpoint(path)
+    with pytest.raises(demcfd.InputError, match="fixed"):
+        sim.velocities = np.ones((3, 3))
+    with pytest.raises(demcfd.InputError, match="invalid fixed"):
+        scene(np.array([1, 1, 0]))

@@ -186,3 +186,24 @@ def test_a_packed_plug_gives_ergun_to_its_ends() -> None:
 def test_packed_surfaces_must_be_a_bool() -> None:
     with pytest.raises(demcfd.InputError, match="gas.packed_surfaces"):
         dataclasses.replace(_column(0.01), packed_surfaces=1)  # type: ignore[arg-type]
+
+
+def test_a_bed_of_fixed_particles_holds_its_place_and_gives_ergun() -> None:
+    """``fixed=``: seed particles held still (no density trick) carry the drag of air drawn
+    up through them: the pressure gradient is Ergun's at the code's void fraction, and not one
+    particle moves."""
+    x = _lattice_bed()
+    u_in = 0.01
+    sim = demcfd.Simulation(
+        x, np.full(len(x), D / 2), gravity=(0, 0, -9.81), gas=_column(u_in),
+        fixed=np.ones(len(x), dtype=bool), time_step=5e-6,
+    )  # fmt: skip
+    sim.step(200)
+    f = sim.gas_fields()
+    assert f is not None
+    p = f["pressure"].mean(axis=(0, 1))
+    eps = float(f["void_fraction"][:, :, 12:21].mean())
+    grad = -(p[20] - p[12]) / (8 * 0.5e-3)
+    assert grad == pytest.approx(gas.ergun_pressure_gradient(u_in, eps, D), rel=1e-4)
+    np.testing.assert_array_equal(sim.positions, x)
+    assert sim.fixed.all() and float(np.median(sim.gas_forces[:, 2])) > 0

@@ -29,6 +29,8 @@ def _read(path: Path, time: float | None = None) -> dict[str, object]:
     else:
         reader.Update()
     data = reader.GetOutputDataObject(0)
+    if not data.IsA("vtkMultiBlockDataSet"):  # one series only: the grid itself
+        return {"particles": data}
     blocks = {}
     for b in range(data.GetNumberOfBlocks()):
         name = data.GetMetaData(b).Get(data.NAME())
@@ -57,6 +59,7 @@ def test_vtk_reads_particles_gas_and_walls(tmp_path: Path) -> None:
     np.testing.assert_array_equal(pts, sim.positions)
     names = {p.GetPointData().GetArrayName(i) for i in range(p.GetPointData().GetNumberOfArrays())}
     assert {"velocity", "angular_velocity", "force", "radius", "id"} <= names
+    assert "fixed" not in names  # listed only where particles are held still
     np.testing.assert_array_equal(
         vtk_to_numpy(p.GetPointData().GetArray("velocity")), sim.velocities
     )
@@ -179,3 +182,12 @@ def test_a_directory_is_refused_as_a_checkpoint_or_bed_file(tmp_path: Path) -> N
     with pytest.raises(demcfd.InputError, match="invalid bed file: .* is a directory"):
         Bed(sim.positions, 2 * R, 0.6, 1e-3, 0.1, 1.0, 10).save(tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_fixed_particles_are_written_and_read_back(tmp_path: Path) -> None:
+    x = np.array([[1e-3, 1.5e-3, 0.6e-3], [2.2e-3, 0.9e-3, 1.4e-3], [0.7e-3, 0.6e-3, 2.1e-3]])
+    sim = demcfd.Simulation(x, np.full(3, R), fixed=np.array([False, True, False]))
+    series = output.XdmfSeries(tmp_path, name="held")
+    series.write(sim)
+    p = _read(series.index)["particles"]
+    np.testing.assert_array_equal(vtk_to_numpy(p.GetPointData().GetArray("fixed")), [0, 1, 0])

@@ -45,6 +45,7 @@ class DemSystem:
         max_gas_step: float = 1e-4,
         domain: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None,
         periodic: tuple[bool, bool, bool] = ...,
+        fixed: list[bool] | None = None,
     ) -> DemSystem: ...
     def step(self, steps: int) -> None:
         """Advance ``steps`` time steps with the GIL released (Ctrl-C checked ~every 0.1 s)."""
@@ -66,6 +67,8 @@ class DemSystem:
     def radii(self) -> npt.NDArray[np.float64]: ...
     @property
     def masses(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def fixed(self) -> npt.NDArray[np.bool_]: ...
     @property
     def ids(self) -> npt.NDArray[np.uint32]: ...
     @property

@@ -4,7 +4,8 @@ One :class:`XdmfSeries` writes, per output, one HDF5 file ``<name>_<n>.h5`` hold
 
 * ``/particles``: ``position``, ``velocity``, ``angular_velocity``, ``force`` (N, 3),
   ``radius`` (N,), ``id`` (N,) — a Polyvertex grid of N one-node cells (``connectivity``
-  0 … N−1, which ParaView's XDMF3 readers need to make the cells);
+  0 … N−1, which ParaView's XDMF3 readers need to make the cells), ``fixed`` (N,) 0/1
+  (listed in the index where any particle is held still);
 * ``/gas`` (scenes with gas): cell-centred ``void_fraction``, ``solid_fraction``,
   ``pressure`` (nz, ny, nx) and ``velocity`` (nz, ny, nx, 3) — a 3DCoRectMesh;
 * ``/walls``: each wall's signed distance φ [m] at the nodes of the wall grid (the gas grid's
@@ -165,6 +166,7 @@ class XdmfSeries:
                 p["force"] = sim.forces
                 p["radius"] = sim.radii
                 p["id"] = sim.ids.astype(np.int64)
+                p["fixed"] = sim.fixed.astype(np.uint8)
                 # The Polyvertex cells' node lists, 0 … N−1: without them ParaView's default
                 # XDMF3 readers make no cells and show no particles (compressed to a few bytes).
                 count = sim.particle_count
@@ -175,6 +177,8 @@ class XdmfSeries:
                     shuffle=bool(count),
                 )
                 meta["particles"] = sim.particle_count
+                # The index lists the 0/1 array only for scenes that hold particles still.
+                meta["fixed"] = bool(sim.fixed.any())
                 fields = sim.gas_fields()
                 if fields is not None and sim.gas is not None:
                     g = h5.create_group("gas")
@@ -240,7 +244,7 @@ class XdmfSeries:
         for s in self.snapshots:
             f, t = s["file"], s["time"]
             n = s["particles"]
-            series["particles"].append(_particles_grid(f, t, n))
+            series["particles"].append(_particles_grid(f, t, n, bool(s.get("fixed"))))
             if "gas" in s:
                 series["gas"].append(_gas_grid(f, t, s["gas"]))
             if "walls" in s:
@@ -263,7 +267,7 @@ def _item(file: str, path: str, dims: str, kind: str = "Float", precision: int =
     )
 
 
-def _particles_grid(file: str, t: float, n: int) -> str:
+def _particles_grid(file: str, t: float, n: int, fixed: bool = False) -> str:
     attrs = [
         ("velocity", "Vector", f"{n} 3"),
         ("angular_velocity", "Vector", f"{n} 3"),
@@ -286,6 +290,11 @@ def _particles_grid(file: str, t: float, n: int) -> str:
         '        <Attribute Name="id" AttributeType="Scalar" Center="Node">'
         f"{_item(file, '/particles/id', str(n), 'Int', 8)}</Attribute>"
     )
+    if fixed:
+        lines.append(
+            '        <Attribute Name="fixed" AttributeType="Scalar" Center="Node">'
+            f"{_item(file, '/particles/fixed', str(n), 'UChar', 1)}</Attribute>"
+        )
     lines.append("      </Grid>")
     return "\n".join(lines)
 

@@ -89,6 +89,11 @@ class Simulation:
             across the faces (nearest image). Needs a domain (or a gas box) at least three
             neighbour cells, 3 (2 r_max + skin), long along each, and a gas periodic along the
             same axes. Positions read back lie within skin/2 of the box along those axes.
+        fixed: a boolean mask, shape (N,), of particles held still (default none): each
+            keeps its position whatever the forces on it (infinitely heavy, as a wall is),
+            takes part in contacts, the void fraction and the drag, and must start at rest —
+            a porous plug, a rough wall of glued particles. Read back as :attr:`fixed`; saved
+            in checkpoints and written to the output.
 
     Particles keep the order they were given in: every array read back is in that order.
     Once particles have left the domain the arrays hold the remaining ones, still in that
@@ -116,6 +121,7 @@ class Simulation:
         gas: Gas | None = None,
         domain: tuple[Sequence[float], Sequence[float]] | None = None,
         periodic: Sequence[str] = (),
+        fixed: Any = None,
     ) -> None:
         pos = as_float_array("positions", positions, (None, 3))
         n = pos.shape[0]
@@ -160,6 +166,15 @@ class Simulation:
             index = [int(i) for i in idx]
         elif len(mats) > 1:
             raise InputError("invalid material_index: required when several materials are given")
+        held: list[bool] | None = None
+        if fixed is not None:
+            mask = np.asarray(fixed)
+            if mask.shape != (n,) or mask.dtype != np.bool_:
+                raise InputError(
+                    f"invalid fixed: shape {mask.shape}, dtype {mask.dtype} (allowed: booleans "
+                    f"of shape ({n},))"
+                )
+            held = [bool(b) for b in mask]
 
         if isinstance(walls, Wall) or isinstance(walls, str) or not isinstance(walls, Sequence):
             raise InputError(
@@ -256,6 +271,7 @@ class Simulation:
             max_gas_step=1e-4 if gas is None else gas.max_step,
             domain=box,
             periodic=periodic_axes,
+            fixed=held,
         )
         # What a checkpoint must match to continue this scene (see demcfd.checkpoint).
         self._scene_settings: dict[str, Any] = {
@@ -269,6 +285,7 @@ class Simulation:
             "skin": sk,
             "radii": rad,
             "material_index": index,
+            "fixed": held,
         }
 
     # --- stepping -----------------------------------------------------------------------
@@ -361,6 +378,11 @@ class Simulation:
     def masses(self) -> FloatArray:
         """Masses, shape (N,) [kg]."""
         return _read_only(self._core.masses)
+
+    @property
+    def fixed(self) -> npt.NDArray[np.bool_]:
+        """Whether each particle is held still, shape (N,) (a read-only copy)."""
+        return _read_only(self._core.fixed)
 
     @property
     def particle_count(self) -> int:

@@ -439,10 +439,17 @@ pub fn dashpot_window_weight_at_start<T: Real>(overlap: T, normal_velocity: T, t
     T::select(half_sweep.gt(zero), w, T::select(overlap.gt(zero), one, zero))
 }
 
-/// Effective mass m* = m_i m_j / (m_i + m_j) \[kg\] from the inverse masses \[1/kg\].
+/// Effective mass m* = m_i m_j / (m_i + m_j) \[kg\] from the inverse masses \[1/kg\]; the
+/// other particle's mass against a fixed one (inverse mass 0), and 0 between two fixed ones
+/// (no dashpot where nothing can move).
 #[inline(always)]
 pub fn effective_mass(inverse_mass_i: f64, inverse_mass_j: f64) -> f64 {
-    1.0 / (inverse_mass_i + inverse_mass_j)
+    let sum = inverse_mass_i + inverse_mass_j;
+    if sum > 0.0 {
+        1.0 / sum
+    } else {
+        0.0
+    }
 }
 
 /// Normal dashpot η = 2ζ sqrt(m* k) \[N s/m\] of `law` at effective mass `effective_mass`

@@ -21,6 +21,11 @@ pub struct ParticleInput {
     pub radii: Vec<f64>,
     /// Index into the material list per particle (empty: all 0).
     pub material_index: Vec<u16>,
+    /// Particles held still (empty: none): a fixed particle keeps its position whatever the
+    /// forces on it (its inverse mass and inertia are 0: an infinitely heavy particle, as a
+    /// wall is), takes part in contacts and in the gas's void fraction and drag, and must
+    /// start at rest. A porous plug, a rough wall of glued particles.
+    pub fixed: Vec<bool>,
 }
 
 /// Particle state (what a checkpoint saves) plus per-particle constants.
@@ -79,6 +84,7 @@ impl Particles {
         check_len("velocities", input.velocities.len(), true)?;
         check_len("angular_velocities", input.angular_velocities.len(), true)?;
         check_len("material_index", input.material_index.len(), true)?;
+        check_len("fixed", input.fixed.len(), true)?;
 
         let mut p = Particles::default();
         for i in 0..n {
@@ -104,6 +110,14 @@ impl Particles {
                 ));
             };
             let mass = material.density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+            let fixed = input.fixed.get(i).copied().unwrap_or(false);
+            if fixed && (v != [0.0; 3] || w != [0.0; 3]) {
+                return Err(DemError::invalid(
+                    format!("velocities[{i}]"),
+                    format!("particle {i} is fixed but moves ({v:?} m/s, {w:?} rad/s)"),
+                    "a fixed particle at rest (zero velocity and angular velocity)",
+                ));
+            }
             p.id.push(i as u32);
             p.position.push(Vec3::from(input.positions[i]));
             p.velocity.push(Vec3::from(v));
@@ -112,11 +126,19 @@ impl Particles {
             p.torque.push(Vec3::zeros());
             p.radius.push(r);
             p.mass.push(mass);
-            p.inverse_mass.push(1.0 / mass);
-            p.inverse_inertia.push(1.0 / (0.4 * mass * r * r));
+            // A fixed particle: infinitely heavy (its mass still weighs in the energies' m g z
+            // and in the output).
+            p.inverse_mass.push(if fixed { 0.0 } else { 1.0 / mass });
+            p.inverse_inertia
+                .push(if fixed { 0.0 } else { 1.0 / (0.4 * mass * r * r) });
             p.material.push(mi);
         }
         Ok(p)
+    }
+
+    /// Whether the particle in slot `i` is held still (inverse mass 0).
+    pub fn is_fixed(&self, i: usize) -> bool {
+        self.inverse_mass[i] == 0.0
     }
 
     /// Number of particles.

@@ -860,7 +860,13 @@ impl Simulation {
         let n = p.len();
         let mut d = Diagnostics {
             kinetic_energy: ordered_sum(n, |i| 0.5 * p.mass[i] * p.velocity[i].norm_squared()),
-            rotational_energy: ordered_sum(n, |i| 0.5 * p.angular_velocity[i].norm_squared() / p.inverse_inertia[i]),
+            rotational_energy: ordered_sum(n, |i| {
+                if p.is_fixed(i) {
+                    0.0
+                } else {
+                    0.5 * p.angular_velocity[i].norm_squared() / p.inverse_inertia[i]
+                }
+            }),
             gravitational_energy: ordered_sum(n, |i| -p.mass[i] * self.gravity.dot(&p.position[i])),
             momentum: ordered_sum3(n, |i| p.velocity[i] * p.mass[i]),
             ..Default::default()
@@ -1033,8 +1039,19 @@ impl Simulation {
                 format!("length {} (one per particle in the simulation)", self.particles.len()),
             ));
         }
-        for (k, slot) in self.particles.slots_by_id().into_iter().enumerate() {
+        // All checked before any is set: a refusal leaves the state as it was.
+        let slots = self.particles.slots_by_id();
+        for (k, &slot) in slots.iter().enumerate() {
             require_finite3(&format!("velocities[{k}]"), velocities[k])?;
+            if self.particles.is_fixed(slot) && velocities[k] != [0.0; 3] {
+                return Err(DemError::invalid(
+                    format!("velocities[{k}]"),
+                    format!("{:?} m/s for a fixed particle", velocities[k]),
+                    "zero for a fixed particle",
+                ));
+            }
+        }
+        for (k, &slot) in slots.iter().enumerate() {
             self.particles.velocity[slot] = Vec3::from(velocities[k]);
         }
         Ok(())

@@ -117,7 +117,7 @@ impl PyDemSystem {
         positions, radii, materials, *, velocities=None, angular_velocities=None, material_index=None,
         pair_laws=Vec::new(), walls=Vec::new(), gravity=[0.0, 0.0, -9.81], time_step=None,
         time_step_fraction=0.05, skin=None, max_initial_overlap=0.05, threads=None, gas=None,
-        max_gas_step=1e-4, domain=None, periodic=[false, false, false]
+        max_gas_step=1e-4, domain=None, periodic=[false, false, false], fixed=None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -139,6 +139,7 @@ impl PyDemSystem {
         max_gas_step: f64,
         domain: Option<([f64; 3], [f64; 3])>,
         periodic: [bool; 3],
+        fixed: Option<Vec<bool>>,
     ) -> PyResult<Self> {
         let positions = vectors("positions", positions, None)?;
         let n = positions.len();
@@ -153,6 +154,7 @@ impl PyDemSystem {
                 .transpose()?
                 .unwrap_or_default(),
             material_index: material_index.unwrap_or_default(),
+            fixed: fixed.unwrap_or_default(),
             positions,
         };
         let walls = walls
@@ -309,6 +311,14 @@ impl PyDemSystem {
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         self.sim.particles().by_id(&self.sim.particles().mass).into_pyarray(py)
+    }
+
+    /// Whether each particle is held still, by particle id, shape (N,).
+    #[getter]
+    fn fixed<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        let p = self.sim.particles();
+        let flags: Vec<bool> = (0..p.len()).map(|i| p.is_fixed(i)).collect();
+        p.by_id(&flags).into_pyarray(py)
     }
 
     /// Number of particles.
