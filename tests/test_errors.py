@@ -194,3 +194,29 @@ def test_threads_from_the_environment_are_checked(monkeypatch: pytest.MonkeyPatc
     monkeypatch.setenv("DEMCFD_THREADS", "many")
     with pytest.raises(demcfd.InputError, match="invalid DEMCFD_THREADS: 'many'"):
         demcfd.Simulation(GOOD, [R, R])
+
+
+def test_a_scene_beyond_an_address_space_limit_is_refused_not_aborted() -> None:
+    """Under `ulimit -v` (as a batch system sets it) a gas of 8e6 cells (≥ 2.5 GB) in a
+    process limited to 2 GB is refused with the estimate; it aborted the interpreter when
+    its allocation failed."""
+    import subprocess
+    import sys
+
+    code = (
+        "import demcfd, numpy as np\n"
+        "from demcfd import gas\n"
+        "try:\n"
+        "    demcfd.Simulation([[1e-3] * 3], [1e-4], time_step=1e-6,\n"
+        "                      gas=gas.Gas(cells=(200, 200, 200), cell_size=1e-3))\n"
+        "except demcfd.InputError as e:\n"
+        "    print('refused:', e)\n"
+    )
+    done = subprocess.run(
+        ["bash", "-c", f'ulimit -v 2000000 && exec "{sys.executable}" -c "$0"', code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "refused: invalid scene size" in done.stdout and "GB" in done.stdout, done.stdout

@@ -60,23 +60,31 @@ pub fn available_bytes() -> Option<u64> {
     limits.into_iter().min()
 }
 
-/// Refuses a scene whose [`estimate_bytes`] exceeds [`available_bytes`], naming both.
+/// Refuses a scene whose [`estimate_bytes`] exceeds [`available_bytes`], naming both; and one
+/// whose estimate the allocator will not reserve (a fallible reservation of that many bytes,
+/// released at once: pages are not touched), where the limits above could not be read or
+/// did not tell.
 pub fn require_fits(particles: usize, gas_cells: usize) -> Result<()> {
     let need = estimate_bytes(particles, gas_cells);
-    match available_bytes() {
-        Some(have) if need > have => Err(DemError::invalid(
+    let refused = |detail: String| {
+        Err(DemError::invalid(
             "scene size",
             format!(
                 "{particles} particles and {gas_cells} gas cells need at least {:.3} GB \
-                 ({BYTES_PER_PARTICLE} bytes per particle, {BYTES_PER_CELL} per cell) but {:.3} GB \
-                 are available",
-                need as f64 / 1e9,
-                have as f64 / 1e9
+                 ({BYTES_PER_PARTICLE} bytes per particle, {BYTES_PER_CELL} per cell) {detail}",
+                need as f64 / 1e9
             ),
             "a scene that fits in the memory this process can take",
-        )),
-        _ => Ok(()),
+        ))
+    };
+    if let Some(have) = available_bytes().filter(|&have| need > have) {
+        return refused(format!("but {:.3} GB are available", have as f64 / 1e9));
     }
+    let reservable = usize::try_from(need).is_ok_and(|bytes| Vec::<u8>::new().try_reserve_exact(bytes).is_ok());
+    if !reservable {
+        return refused("but the allocator will not reserve them".into());
+    }
+    Ok(())
 }
 
 /// The most worker threads a simulation may ask for: 4 per core the system reports, at least

@@ -33,16 +33,7 @@ fn rebound(on_fixed_particle: bool, time_step: TimeStep) -> f64 {
         };
         (input, vec![plane([0.0; 3], [0.0, 0.0, 1.0])])
     };
-    let mut sim = Simulation::new(
-        &input,
-        config(
-            material(0.7, 0.3),
-            walls,
-            [0.0; 3],
-            time_step,
-        ),
-    )
-    .unwrap();
+    let mut sim = Simulation::new(&input, config(material(0.7, 0.3), walls, [0.0; 3], time_step)).unwrap();
     let moving = if on_fixed_particle { 1 } else { 0 };
     sim.step_n((4.0 * sim.contact_time() / sim.time_step()) as u64).unwrap();
     if on_fixed_particle {
