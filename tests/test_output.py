@@ -191,3 +191,28 @@ def test_fixed_particles_are_written_and_read_back(tmp_path: Path) -> None:
     series.write(sim)
     p = _read(series.index)["particles"]
     np.testing.assert_array_equal(vtk_to_numpy(p.GetPointData().GetArray("fixed")), [0, 1, 0])
+
+
+def test_contacts_from_python_and_as_force_chains_in_the_series(tmp_path: Path) -> None:
+    """sim.contacts() after record_contacts(); XdmfSeries(contacts=True) writes them as line
+    cells (particle centre to partner's centre, or to the wall contact point) that VTK reads."""
+    x = np.array([[0.0, 0.0, R], [0.0, 0.0, 3 * R], [0.0, 0.0, 5 * R]])
+    floor = demcfd.PlaneWall((0, 0, 0), (0, 0, 1))
+    sim = demcfd.Simulation(x, np.full(3, R), walls=[floor])
+    with pytest.raises(demcfd.InputError, match="contacts"):
+        sim.contacts()
+    series = output.XdmfSeries(tmp_path, name="chain", contacts=True, walls=False)
+    demcfd.run(sim, 0.02, output=series, output_interval=0.01, progress=False)
+    c = sim.contacts()
+    weight = float(sim.masses[0]) * 9.81
+    assert len(c["pairs"]["id"]) == 2 and len(c["walls"]["id"]) == 1
+    fn = np.einsum("ij,ij->i", c["pairs"]["normal_force"], c["pairs"]["normal"])
+    np.testing.assert_allclose(np.sort(fn) / weight, [1.0, 2.0], rtol=1e-3)
+    assert c["walls"]["normal_force"][0, 2] / weight == pytest.approx(3.0, rel=1e-3)
+    assert not c["pairs"]["sliding"].any()
+    blocks = _read(series.index, time=sim.time)
+    chains = blocks["contacts"]
+    assert chains.GetNumberOfCells() == 3 and chains.GetNumberOfPoints() == 6
+    shown = vtk_to_numpy(chains.GetCellData().GetArray("normal_force"))
+    np.testing.assert_allclose(np.sort(shown) / weight, [1.0, 2.0, 3.0], rtol=1e-3)
+    np.testing.assert_array_equal(vtk_to_numpy(chains.GetCellData().GetArray("kind")), [0, 0, 1])

@@ -80,6 +80,11 @@ class XdmfSeries:
         resume: continue the series already in ``directory`` under ``name`` (a run restarted
             from a checkpoint) instead of starting a new one; :func:`demcfd.run` then drops
             its snapshots later than the restored state.
+        contacts: also write the contacts (force chains: one line cell per contact from the
+            particle's centre to its partner's, or to the contact point on a wall, with
+            ``normal_force`` F·n and ``tangential_force`` |F_t| [N], ``overlap`` [m],
+            ``sliding`` and ``kind`` (0 pair, 1 wall)); switches the simulation's contact
+            recording on (:meth:`demcfd.Simulation.record_contacts`).
     """
 
     def __init__(
@@ -90,9 +95,14 @@ class XdmfSeries:
         walls: bool = True,
         wall_cell_size: float | None = None,
         resume: bool = False,
+        contacts: bool = False,
     ) -> None:
         if not name or any(c in name for c in "/\\\0") or name.startswith("."):
             raise InputError(f"invalid output name: {name!r} (allowed: a plain file stem)")
+        for flag, value in (("walls", walls), ("resume", resume), ("contacts", contacts)):
+            if not isinstance(value, bool):
+                raise InputError(f"invalid output {flag}: {value!r} (allowed: True or False)")
+        self.contacts = contacts
         self.directory = require_writable(directory)
         self.name = name
         self.walls = walls
@@ -179,6 +189,10 @@ class XdmfSeries:
                 meta["particles"] = sim.particle_count
                 # The index lists the 0/1 array only for scenes that hold particles still.
                 meta["fixed"] = bool(sim.fixed.any())
+                if self.contacts:
+                    count = _write_contacts(h5, sim)
+                    if count:
+                        meta["contacts"] = count
                 fields = sim.gas_fields()
                 if fields is not None and sim.gas is not None:
                     g = h5.create_group("gas")
@@ -240,11 +254,13 @@ class XdmfSeries:
 
     def _xdmf(self) -> str:
         out = ['<?xml version="1.0" ?>', '<Xdmf Version="2.0">', "  <Domain>"]
-        series: dict[str, list[str]] = {"particles": [], "gas": [], "walls": []}
+        series: dict[str, list[str]] = {"particles": [], "contacts": [], "gas": [], "walls": []}
         for s in self.snapshots:
             f, t = s["file"], s["time"]
             n = s["particles"]
             series["particles"].append(_particles_grid(f, t, n, bool(s.get("fixed"))))
+            if s.get("contacts"):
+                series["contacts"].append(_contacts_grid(f, t, int(s["contacts"])))
             if "gas" in s:
                 series["gas"].append(_gas_grid(f, t, s["gas"]))
             if "walls" in s:
@@ -258,6 +274,66 @@ class XdmfSeries:
                 out.append("    </Grid>")
         out += ["  </Domain>", "</Xdmf>", ""]
         return "\n".join(out)
+
+
+def _write_contacts(h5: Any, sim: Simulation) -> int:
+    """Writes ``/contacts`` (see :class:`XdmfSeries`); returns the number of contacts (0:
+    none, or no force evaluation recorded yet — the group is then left out)."""
+    if not sim.recording_contacts:
+        sim.record_contacts(True)
+    try:
+        c = sim.contacts()
+    except InputError:  # recording switched on now: the next step's contacts
+        return 0
+    ids = sim.ids
+    x = sim.positions
+    rows = {k: np.searchsorted(ids, c[k]["id"]) for k in ("pairs", "walls")}
+    start = np.concatenate([x[rows["pairs"]], x[rows["walls"]]])
+    end = np.concatenate([x[np.searchsorted(ids, c["pairs"]["other"])], c["walls"]["point"]])
+    count = len(start)
+    if count == 0:
+        return 0
+    points = np.empty((2 * count, 3))
+    points[0::2], points[1::2] = start, end
+
+    def both(key: str) -> np.ndarray:
+        return np.concatenate([c["pairs"][key], c["walls"][key]])
+
+    normal = both("normal")
+    g = h5.create_group("contacts")
+    g["points"] = points
+    g.create_dataset("connectivity", data=np.arange(2 * count, dtype=np.int64))
+    g["normal_force"] = np.einsum("ij,ij->i", both("normal_force"), normal)
+    g["tangential_force"] = np.linalg.norm(both("tangential_force"), axis=1)
+    g["overlap"] = both("overlap")
+    g["sliding"] = both("sliding").astype(np.uint8)
+    g["kind"] = np.repeat(
+        np.array([0, 1], dtype=np.uint8), [len(c["pairs"]["id"]), len(c["walls"]["id"])]
+    )
+    return count
+
+
+def _contacts_grid(file: str, t: float, m: int) -> str:
+    lines = [
+        '      <Grid Name="contacts" GridType="Uniform">',
+        f'        <Time Value="{t!r}"/>',
+        f'        <Topology TopologyType="Polyline" NumberOfElements="{m}" NodesPerElement="2">'
+        f"{_item(file, '/contacts/connectivity', f'{m} 2', 'Int', 8)}</Topology>",
+        f'        <Geometry GeometryType="XYZ">{_item(file, "/contacts/points", f"{2 * m} 3")}</Geometry>',
+    ]
+    for key, kind, precision in (
+        ("normal_force", "Float", 8),
+        ("tangential_force", "Float", 8),
+        ("overlap", "Float", 8),
+        ("sliding", "UChar", 1),
+        ("kind", "UChar", 1),
+    ):
+        lines.append(
+            f'        <Attribute Name="{key}" AttributeType="Scalar" Center="Cell">'
+            f"{_item(file, '/contacts/' + key, str(m), kind, precision)}</Attribute>"
+        )
+    lines.append("      </Grid>")
+    return "\n".join(lines)
 
 
 def _item(file: str, path: str, dims: str, kind: str = "Float", precision: int = 8) -> str:

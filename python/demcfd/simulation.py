@@ -384,6 +384,36 @@ class Simulation:
         """Whether each particle is held still, shape (N,) (a read-only copy)."""
         return _read_only(self._core.fixed)
 
+    def record_contacts(self, on: bool = True) -> None:
+        """Keeps every pair contact's force from the next step on, for :meth:`contacts` (off
+        by default: the pair stage then stores nothing beyond what the step needs). Wall
+        contacts are always kept."""
+        if not isinstance(on, bool):
+            raise InputError(f"invalid record_contacts: {on!r} (allowed: True or False)")
+        self._core.record_contacts(on)
+
+    @property
+    def recording_contacts(self) -> bool:
+        """Whether :meth:`contacts` can be read (see :meth:`record_contacts`)."""
+        return self._core.recording_contacts
+
+    def contacts(self) -> dict[str, dict[str, Any]]:
+        """Every contact of the last force evaluation — the forces the last step applied, at
+        the current positions — as ``{"pairs": {...}, "walls": {...}}``, each a dict of arrays
+        with one row per contact carrying a force:
+
+        * ``id`` (uint32): the particle (for a pair, the first of the two); ``other``: the
+          partner's id (pairs) or the wall's index (walls); ``face``: the wall face (walls);
+        * ``overlap`` [m]: r_i + r_j − |x_i − x_j|, or r + φ(x) against a wall;
+        * ``point`` (n, 3) [m]: the contact point; ``normal`` (n, 3): the unit normal towards
+          the particle ``id``;
+        * ``normal_force``, ``tangential_force`` (n, 3) [N]: on the particle ``id`` (the
+          partner gets the opposite);
+        * ``sliding`` (bool): the tangential force at the Coulomb limit μ F_n.
+
+        Needs :meth:`record_contacts` on and a step since (raises InputError otherwise)."""
+        return self._core.contacts()
+
     @property
     def particle_count(self) -> int:
         """Number of particles in the simulation (those that left the domain excluded)."""

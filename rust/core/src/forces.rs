@@ -51,6 +51,11 @@ pub struct PairBuffers {
     /// Per-particle inputs of the contact kernel (four 32-byte rows each), written by every
     /// half kick and drift: the one copy of the predicted velocities.
     pub inputs: ContactInputs,
+    /// Whether [`pair_forces`] keeps each pair's result in `record` (per-contact output).
+    pub recording: bool,
+    /// The last evaluation's result of every pair of the lists, in pair order (zero for a
+    /// pair out of contact); empty unless `recording`.
+    pub record: Vec<PairResult>,
 }
 
 /// What the contact kernel reads of each particle, as rows of four lanes (32-byte aligned)
@@ -275,6 +280,22 @@ pub fn pair_forces(
     let bounds = &neighbors.pair_block_bounds;
     let histories = split_at_bounds(&mut neighbors.pair_history, bounds);
     let results = split_at_bounds(&mut buffers.results, &neighbors.cross_block_bounds);
+    if buffers.recording {
+        buffers.record.clear();
+        buffers
+            .record
+            .resize(neighbors.pair_partner.len(), PairResult::default());
+    } else {
+        buffers.record.clear();
+    }
+    let mut records: Vec<Option<&mut [PairResult]>> = if buffers.recording {
+        split_at_bounds(&mut buffers.record, bounds)
+            .into_iter()
+            .map(Some)
+            .collect()
+    } else {
+        (0..histories.len()).map(|_| None).collect()
+    };
     let cross_slot = &neighbors.cross_slot;
     let cross_bounds = &neighbors.cross_block_bounds;
     let damping = &buffers.damping;
@@ -296,8 +317,9 @@ pub fn pair_forces(
         .into_par_iter()
         .zip(results)
         .zip(buffers.sums.par_chunks_mut(block))
+        .zip(records.par_iter_mut())
         .enumerate()
-        .for_each(|(b, ((hist, out), sums))| {
+        .for_each(|(b, (((hist, out), sums), record))| {
             let offset = bounds[b];
             let damping = if damping.is_empty() {
                 damping
@@ -311,11 +333,15 @@ pub fn pair_forces(
                 cross_offset: cross_bounds[b],
                 out,
                 sums,
+                record: record.as_deref_mut(),
             };
-            if chunk.images.is_empty() {
-                pair_block::<false>(&chunk, damping, block)
-            } else {
-                pair_block::<true>(&chunk, damping, block)
+            // Monomorphised per case, so that the usual run (no periodic images, no
+            // recording) carries neither test in its inner loop.
+            match (chunk.images.is_empty(), block.record.is_some()) {
+                (true, false) => pair_block::<false, false>(&chunk, damping, block),
+                (false, false) => pair_block::<true, false>(&chunk, damping, block),
+                (true, true) => pair_block::<false, true>(&chunk, damping, block),
+                (false, true) => pair_block::<true, true>(&chunk, damping, block),
             }
         });
 }
@@ -352,7 +378,11 @@ const BATCH: usize = 64;
 /// ([`spring_dashpot`]), which gives each pair the same bits as a one-at-a-time evaluation.
 /// `PERIODIC`: the partners act from their images (x_j + s L, see [`Periodicity`]).
 #[inline(never)]
-fn pair_block<const PERIODIC: bool>(a: &PairChunkInputs<'_>, damping: &[f64], mut block: BlockOutput<'_>) {
+fn pair_block<const PERIODIC: bool, const RECORD: bool>(
+    a: &PairChunkInputs<'_>,
+    damping: &[f64],
+    mut block: BlockOutput<'_>,
+) {
     let xr = &a.inputs.position_radius;
     let first = block.first;
     let offset = a.start[first] as usize;
@@ -383,7 +413,7 @@ fn pair_block<const PERIODIC: bool>(a: &PairChunkInputs<'_>, damping: &[f64], mu
             len += usize::from(within);
             far_len += usize::from(!within);
             if len == BATCH {
-                contact_batch::<PERIODIC>(a, &batch[..len], damping, &mut block);
+                contact_batch::<PERIODIC, RECORD>(a, &batch[..len], damping, &mut block);
                 len = 0;
             }
             if far_len == BATCH {
@@ -393,7 +423,7 @@ fn pair_block<const PERIODIC: bool>(a: &PairChunkInputs<'_>, damping: &[f64], mu
             q += 1;
         }
     }
-    contact_batch::<PERIODIC>(a, &batch[..len], damping, &mut block);
+    contact_batch::<PERIODIC, RECORD>(a, &batch[..len], damping, &mut block);
     block.out_of_reach(&far[..far_len]);
 }
 
@@ -411,13 +441,20 @@ struct BlockOutput<'a> {
     out: &'a mut [PairResult],
     /// The block's per-slot sums.
     sums: &'a mut [PairResult],
+    /// Where each of the block's pairs' results is kept, when recording.
+    record: Option<&'a mut [PairResult]>,
 }
 
 impl BlockOutput<'_> {
     /// Stores the result of pair `q` = (i, j): summed into i, and into j when j is in this
     /// block, else left in `out` for j's block.
     #[inline(always)]
-    fn store(&mut self, i: usize, j: usize, q: usize, result: PairResult) {
+    fn store<const RECORD: bool>(&mut self, i: usize, j: usize, q: usize, result: PairResult) {
+        if RECORD {
+            if let Some(record) = self.record.as_deref_mut() {
+                record[q] = result;
+            }
+        }
         let si = &mut self.sums[i - self.first];
         si.force += result.force;
         si.normal_cross_tangential += result.normal_cross_tangential;
@@ -452,7 +489,7 @@ impl BlockOutput<'_> {
 /// within this chunk's slices; they are checked in debug builds and read unchecked here (the
 /// loads of this loop are a third of its instructions otherwise).
 #[inline(always)]
-fn contact_batch<const PERIODIC: bool>(
+fn contact_batch<const PERIODIC: bool, const RECORD: bool>(
     a: &PairChunkInputs<'_>,
     batch: &[(u32, u32, u32)],
     damping: &[f64],
@@ -577,7 +614,7 @@ fn contact_batch<const PERIODIC: bool>(
                 force: lane(&force, l),
                 normal_cross_tangential: lane(&lever, l),
             };
-            block.store(i as usize, j as usize, k as usize, result);
+            block.store::<RECORD>(i as usize, j as usize, k as usize, result);
         }
     }
 }

@@ -10,6 +10,7 @@
 
 pub mod checkpoint;
 pub mod contact;
+pub mod contact_output;
 pub mod diagnostics;
 pub mod domain;
 pub mod error;

@@ -658,7 +658,7 @@ impl Simulation {
     }
 
     /// The walls at their current poses.
-    fn placed_walls(&self) -> Vec<PlacedWall<'_>> {
+    pub(crate) fn placed_walls(&self) -> Vec<PlacedWall<'_>> {
         place(&self.walls, &self.placement.now)
     }
 

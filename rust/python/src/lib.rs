@@ -369,6 +369,56 @@ impl PyDemSystem {
         self.sim.threads()
     }
 
+    /// Keeps (or stops keeping) every pair's force from the next step on, for `contacts`.
+    fn record_contacts(&mut self, on: bool) {
+        self.sim.set_contact_recording(on);
+    }
+
+    /// Whether pair forces are kept.
+    #[getter]
+    fn recording_contacts(&self) -> bool {
+        self.sim.contact_recording()
+    }
+
+    /// The contacts of the last force evaluation: `{"pairs": {...}, "walls": {...}}`, each a
+    /// dict of arrays (`id`, `other`, `face`, `overlap`, `point`, `normal`, `normal_force`,
+    /// `tangential_force`, `sliding`).
+    fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let contacts = self.sim.contacts().map_err(to_py_err)?;
+        let out = PyDict::new(py);
+        for (name, rows) in [("pairs", &contacts.pairs), ("walls", &contacts.walls)] {
+            let table = PyDict::new(py);
+            let m = rows.len();
+            let vectors = |f: &dyn Fn(&demcfd_core::contact_output::ContactRecord) -> demcfd_core::Vec3| {
+                let flat: Vec<f64> = rows
+                    .iter()
+                    .flat_map(|c| f(c).iter().copied().collect::<Vec<_>>())
+                    .collect();
+                Array2::from_shape_vec((m, 3), flat).expect("m × 3").into_pyarray(py)
+            };
+            table.set_item("id", rows.iter().map(|c| c.id).collect::<Vec<_>>().into_pyarray(py))?;
+            table.set_item(
+                "other",
+                rows.iter().map(|c| c.other).collect::<Vec<_>>().into_pyarray(py),
+            )?;
+            table.set_item("face", rows.iter().map(|c| c.face).collect::<Vec<_>>().into_pyarray(py))?;
+            table.set_item(
+                "overlap",
+                rows.iter().map(|c| c.overlap).collect::<Vec<_>>().into_pyarray(py),
+            )?;
+            table.set_item("point", vectors(&|c| c.point))?;
+            table.set_item("normal", vectors(&|c| c.normal))?;
+            table.set_item("normal_force", vectors(&|c| c.normal_force))?;
+            table.set_item("tangential_force", vectors(&|c| c.tangential_force))?;
+            table.set_item(
+                "sliding",
+                rows.iter().map(|c| c.sliding).collect::<Vec<_>>().into_pyarray(py),
+            )?;
+            out.set_item(name, table)?;
+        }
+        Ok(out)
+    }
+
     /// Energies \[J\], momentum \[kg m/s\], overlaps \[m\] and contact counts, as a dict.
     fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d: Diagnostics = py.detach(|| self.sim.diagnostics());
