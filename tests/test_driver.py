@@ -129,3 +129,18 @@ def test_the_progress_bar_advances_without_an_output_schedule(
     assert "particle-steps/s" in shown[-1] and "-" not in shown[-1].split("<")[1].split(",")[0]
     b.step(b.steps_until(0.02))
     np.testing.assert_array_equal(a.positions, b.positions)
+
+
+def test_the_progress_bar_shows_on_a_zero_column_terminal(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A terminal that reports 0 columns gets an 80-column bar instead of a blank one."""
+    import shutil
+
+    monkeypatch.setattr(
+        shutil, "get_terminal_size", lambda fallback=(80, 24): os.terminal_size((0, 0))
+    )
+    demcfd.run(_heap(), 2e-3, progress=True)
+    shown = capsys.readouterr().err.replace("\r", "\n").splitlines()
+    last = [line for line in shown if "%|" in line][-1]
+    assert "100%" in last and "s simulated" in last and len(last) <= 80, last
