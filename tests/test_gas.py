@@ -38,6 +38,15 @@ def _lattice_bed() -> np.ndarray:
     return (idx + 0.5) * D
 
 
+def _core_gradient(sim: demcfd.Simulation) -> tuple[float, float, dict[str, np.ndarray]]:
+    """−dp/dz [Pa/m] and ε across the core of the lattice bed (cells 12–20), and the fields."""
+    f = sim.gas_fields()
+    assert f is not None
+    p = f["pressure"].mean(axis=(0, 1))
+    eps = float(f["void_fraction"][:, :, 12:21].mean())
+    return -(p[20] - p[12]) / (8 * 0.5e-3), eps, f
+
+
 def test_fixed_bed_pressure_drop_is_ergun_at_the_codes_void_fraction() -> None:
     """C1 exact consistency through the whole engine. The particles are made 10⁵ times denser
     than the seed so that the drag cannot move them (a fixed bed): a free seed bed would pick
@@ -49,11 +58,7 @@ def test_fixed_bed_pressure_drop_is_ergun_at_the_codes_void_fraction() -> None:
             x, np.full(len(x), D / 2), material=heavy, gravity=(0, 0, 0), gas=_column(u_in)
         )
         sim.step(20)  # 20 gas steps (one per DEM step of 5.5e-4 s): past the start-up from rest
-        f = sim.gas_fields()
-        assert f is not None
-        p = f["pressure"].mean(axis=(0, 1))
-        eps = float(f["void_fraction"][:, :, 12:21].mean())
-        grad = -(p[20] - p[12]) / (8 * 0.5e-3)
+        grad, eps, _ = _core_gradient(sim)
         assert grad == pytest.approx(gas.ergun_pressure_gradient(u_in, eps, D), rel=1e-4)
         stats = sim.gas_stats()
         assert stats is not None and stats["steps"] >= 20 and stats["interval"] == 1
@@ -73,11 +78,7 @@ def test_an_inlet_with_a_negative_velocity_is_suction() -> None:
         x, np.full(len(x), D / 2), material=heavy, gravity=(0, 0, 0), gas=_column(-u)
     )
     sim.step(20)
-    f = sim.gas_fields()
-    assert f is not None
-    p = f["pressure"].mean(axis=(0, 1))
-    eps = float(f["void_fraction"][:, :, 12:21].mean())
-    grad = -(p[20] - p[12]) / (8 * 0.5e-3)
+    grad, eps, f = _core_gradient(sim)
     assert grad == pytest.approx(-gas.ergun_pressure_gradient(u, eps, D), rel=1e-4)
     # The same downward superficial flux U through the free gas below and above the bed
     # (cells 8–24) and through its core (ε u of the cell centres; at the bed's ends, where ε
@@ -199,11 +200,7 @@ def test_a_bed_of_fixed_particles_holds_its_place_and_gives_ergun() -> None:
         fixed=np.ones(len(x), dtype=bool), time_step=5e-6,
     )  # fmt: skip
     sim.step(200)
-    f = sim.gas_fields()
-    assert f is not None
-    p = f["pressure"].mean(axis=(0, 1))
-    eps = float(f["void_fraction"][:, :, 12:21].mean())
-    grad = -(p[20] - p[12]) / (8 * 0.5e-3)
+    grad, eps, f = _core_gradient(sim)
     assert grad == pytest.approx(gas.ergun_pressure_gradient(u_in, eps, D), rel=1e-4)
     np.testing.assert_array_equal(sim.positions, x)
     assert sim.fixed.all() and float(np.median(sim.gas_forces[:, 2])) > 0

@@ -47,17 +47,35 @@ pub struct Contacts {
     pub walls: Vec<ContactRecord>,
 }
 
-fn split(force: Vec3, normal: Vec3, friction: f64) -> (Vec3, Vec3, bool) {
-    let fn_along = force.dot(&normal);
-    let normal_force = normal * fn_along;
-    let tangential = force - normal_force;
-    let limit = friction * fn_along.max(0.0);
-    let magnitude = tangential.norm();
-    (
+/// The record of a contact on the particle `id` at `x` of radius `r` \[m\] with force `force`
+/// \[N\], unit `normal` towards it and friction coefficient `friction`.
+#[allow(clippy::too_many_arguments)]
+fn record(
+    id: u32,
+    other: u32,
+    face: u16,
+    overlap: f64,
+    x: Vec3,
+    r: f64,
+    normal: Vec3,
+    force: Vec3,
+    friction: f64,
+) -> ContactRecord {
+    let along = force.dot(&normal);
+    let normal_force = normal * along;
+    let tangential_force = force - normal_force;
+    let magnitude = tangential_force.norm();
+    ContactRecord {
+        id,
+        other,
+        face,
+        overlap,
+        point: x - normal * (r - 0.5 * overlap),
+        normal,
         normal_force,
-        tangential,
-        magnitude > 0.0 && magnitude >= limit * (1.0 - 1e-9),
-    )
+        tangential_force,
+        sliding: magnitude > 0.0 && magnitude >= friction * along.max(0.0) * (1.0 - 1e-9),
+    }
 }
 
 impl Simulation {
@@ -101,18 +119,17 @@ impl Simulation {
                 let normal = d / distance;
                 let overlap = p.radius[i] + p.radius[j] - distance;
                 let law = self.laws.get(p.material[i] as usize, p.material[j] as usize);
-                let (normal_force, tangential_force, sliding) = split(result.force, normal, law.friction);
-                out.pairs.push(ContactRecord {
-                    id: p.id[i],
-                    other: p.id[j],
-                    face: 0,
+                out.pairs.push(record(
+                    p.id[i],
+                    p.id[j],
+                    0,
                     overlap,
-                    point: p.position[i] - normal * (p.radius[i] - 0.5 * overlap),
+                    p.position[i],
+                    p.radius[i],
                     normal,
-                    normal_force,
-                    tangential_force,
-                    sliding,
-                });
+                    result.force,
+                    law.friction,
+                ));
             }
         }
         let walls = self.placed_walls();
@@ -128,18 +145,17 @@ impl Simulation {
                 let normal = -at.gradient / at.gradient.norm();
                 let overlap = p.radius[i] + at.value;
                 let law = self.laws.get(p.material[i] as usize, self.walls[w].material as usize);
-                let (normal_force, tangential_force, sliding) = split(result.force, normal, law.friction);
-                out.walls.push(ContactRecord {
-                    id: p.id[i],
-                    other: w as u32,
+                out.walls.push(record(
+                    p.id[i],
+                    w as u32,
                     face,
                     overlap,
-                    point: p.position[i] - normal * (p.radius[i] - 0.5 * overlap),
+                    p.position[i],
+                    p.radius[i],
                     normal,
-                    normal_force,
-                    tangential_force,
-                    sliding,
-                });
+                    result.force,
+                    law.friction,
+                ));
             }
         }
         Ok(out)
