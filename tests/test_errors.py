@@ -3,6 +3,8 @@ crashes the interpreter."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -217,6 +219,14 @@ def test_a_scene_beyond_an_address_space_limit_is_refused_not_aborted() -> None:
         capture_output=True,
         text=True,
         timeout=120,
+        # One thread for BLAS and the engine, so that per-thread reservations on a machine
+        # with many cores do not use up the 2 GB before the scene is built.
+        env={
+            **os.environ,
+            "OPENBLAS_NUM_THREADS": "1",
+            "OMP_NUM_THREADS": "1",
+            "DEMCFD_THREADS": "1",
+        },
     )
     assert done.returncode == 0, done.stderr
     assert "refused: invalid scene size" in done.stdout and "GB" in done.stdout, done.stdout
