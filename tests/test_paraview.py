@@ -100,3 +100,40 @@ def test_paraview_shows_particles_gas_and_walls_at_every_step(tmp_path: Path) ->
     # The ball's φ changes between the first and last snapshot, as ParaView sees it.
     first, last = seen["default/0/2/point/ball"], seen["default/3/2/point/ball"]
     assert np.abs(first - last).max() > 1e-4
+
+
+def test_paraview_shows_the_force_chains_at_every_step(tmp_path: Path) -> None:
+    """XdmfSeries(contacts=True) as ParaView shows it: at every step one line cell per contact
+    with its arrays as in the HDF5, and at the first snapshot (no force evaluation recorded
+    yet) an empty block, not another time's contacts."""
+    import h5py
+
+    x = np.array([[0.5e-3 * k, 0.0, R + 2.1 * R * j + 1e-5] for k in range(3) for j in range(3)])
+    floor = demcfd.Wall(shapes.HalfSpace((0, 0, 0), (0, 0, 1)), name="floor")
+    sim = demcfd.Simulation(x, np.full(len(x), R), walls=[floor])
+    series = demcfd.output.XdmfSeries(tmp_path / "out", contacts=True, walls=False)
+    demcfd.run(sim, 0.02, output=series, output_interval=0.01, progress=False)
+    seen_file = tmp_path / "seen.npz"
+    subprocess.run(
+        ["xvfb-run", "-a", "pvpython", str(PROBE), str(series.index), str(seen_file)],
+        check=True,
+        timeout=300,
+        capture_output=True,
+    )
+    seen = np.load(seen_file)
+    snapshots = json.loads((tmp_path / "out" / "demcfd.json").read_text())
+    assert [s["contacts"] for s in snapshots][0] == 0 and snapshots[-1]["contacts"] == 9
+    for reader in seen["readers"]:
+        for step, snap in enumerate(snapshots):
+            key = f"{reader}/{step}/1"
+            if snap["contacts"] == 0:
+                # The legacy reader leaves an empty block out; the others show 0 cells.
+                assert f"{key}/cells" not in seen.files or int(seen[f"{key}/cells"]) == 0
+                continue
+            with h5py.File(tmp_path / "out" / snap["file"], "r") as h5:
+                c = h5["contacts"]
+                m = c["overlap"].shape[0]
+                assert int(seen[f"{key}/cells"]) == m and int(seen[f"{key}/points"]) == 2 * m
+                np.testing.assert_array_equal(seen[f"{key}/xyz"], c["points"][()])
+                for name in ("normal_force", "tangential_force", "overlap", "sliding", "kind"):
+                    np.testing.assert_array_equal(seen[f"{key}/cell/{name}"], c[name][()])

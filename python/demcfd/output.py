@@ -84,7 +84,10 @@ class XdmfSeries:
             particle's centre to its partner's, or to the contact point on a wall, with
             ``normal_force`` F·n and ``tangential_force`` |F_t| [N], ``overlap`` [m],
             ``sliding`` and ``kind`` (0 pair, 1 wall)); switches the simulation's contact
-            recording on (:meth:`demcfd.Simulation.record_contacts`).
+            recording on (:meth:`demcfd.Simulation.record_contacts`). Every snapshot has the
+            block, empty where there are no contacts — and in the snapshot before the first
+            step after recording was switched on, which has no force evaluation recorded
+            (ParaView would otherwise show another time's contacts there).
     """
 
     def __init__(
@@ -190,9 +193,7 @@ class XdmfSeries:
                 # The index lists the 0/1 array only for scenes that hold particles still.
                 meta["fixed"] = bool(sim.fixed.any())
                 if self.contacts:
-                    count = _write_contacts(h5, sim)
-                    if count:
-                        meta["contacts"] = count
+                    meta["contacts"] = _write_contacts(h5, sim)
                 fields = sim.gas_fields()
                 if fields is not None and sim.gas is not None:
                     g = h5.create_group("gas")
@@ -259,7 +260,7 @@ class XdmfSeries:
             f, t = s["file"], s["time"]
             n = s["particles"]
             series["particles"].append(_particles_grid(f, t, n, bool(s.get("fixed"))))
-            if s.get("contacts"):
+            if "contacts" in s:
                 series["contacts"].append(_contacts_grid(f, t, int(s["contacts"])))
             if "gas" in s:
                 series["gas"].append(_gas_grid(f, t, s["gas"]))
@@ -278,21 +279,19 @@ class XdmfSeries:
 
 def _write_contacts(h5: Any, sim: Simulation) -> int:
     """Writes ``/contacts`` (see :class:`XdmfSeries`); returns the number of contacts (0:
-    none, or no force evaluation recorded yet — the group is then left out)."""
+    none, or no force evaluation recorded yet: the group's datasets are then empty)."""
     if not sim.recording_contacts:
         sim.record_contacts(True)
     try:
         c = sim.contacts()
     except InputError:  # recording switched on now: the next step's contacts
-        return 0
+        c = {kind: _no_contacts() for kind in ("pairs", "walls")}
     ids = sim.ids
     x = sim.positions
     rows = {k: np.searchsorted(ids, c[k]["id"]) for k in ("pairs", "walls")}
     start = np.concatenate([x[rows["pairs"]], x[rows["walls"]]])
     end = np.concatenate([x[np.searchsorted(ids, c["pairs"]["other"])], c["walls"]["point"]])
     count = len(start)
-    if count == 0:
-        return 0
     points = np.empty((2 * count, 3))
     points[0::2], points[1::2] = start, end
 
@@ -311,6 +310,14 @@ def _write_contacts(h5: Any, sim: Simulation) -> int:
         np.array([0, 1], dtype=np.uint8), [len(c["pairs"]["id"]), len(c["walls"]["id"])]
     )
     return count
+
+
+def _no_contacts() -> dict[str, np.ndarray]:
+    """An empty table of :meth:`demcfd.Simulation.contacts`, with its dtypes and shapes."""
+    table = {"id": np.empty(0, dtype=np.uint32), "other": np.empty(0, dtype=np.uint32)}
+    table |= {"face": np.empty(0, dtype=np.uint16), "overlap": np.empty(0)}
+    table |= {k: np.empty((0, 3)) for k in ("point", "normal", "normal_force", "tangential_force")}
+    return table | {"sliding": np.empty(0, dtype=bool)}
 
 
 def _contacts_grid(file: str, t: float, m: int) -> str:
