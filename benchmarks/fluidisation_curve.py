@@ -1,4 +1,4 @@
-"""Benchmark C3 at a reduced size: the fluidisation curve of a small bed (VERIFICATION.md).
+"""Benchmark C3 at a reduced size: the fluidisation curve of a small bed (docs/verification.md).
 
 Particles d = 0.5 mm, ρ_s = 1000 kg/m³ in air (ρ_f = 1 kg/m³, ν = 1e-5 m²/s), as the
 El Geitani et al. (2023) case that Lethe runs, but in a square 4 mm column (the full case is a

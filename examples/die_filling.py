@@ -1,4 +1,4 @@
-"""Die filling with suction (SPEC §5): the punch descends under a powder bed, with air and
+"""Die filling with suction (docs/method.md §5): the punch descends under a powder bed, with air and
 without, and the die fills.
 
 The default is a reduced case (a 20 mm container, a 6 × 6 mm die whose edges lie on cell faces, 0.5 mm

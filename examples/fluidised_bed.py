@@ -1,4 +1,4 @@
-"""A bed of seed particles fluidised by air blown through its floor (VERIFICATION.md C2).
+"""A bed of seed particles fluidised by air blown through its floor (docs/verification.md C2).
 
 Seed powder (d = 250 µm, ρ = 1500 kg/m³) poured into a square column of plane walls; the gas
 fills the column on a grid of 0.5 mm cells (2 d), enters through the floor at a superficial

@@ -53,7 +53,7 @@ def test_step_and_run_until_land_on_the_step_grid(small_bed: demcfd.Simulation) 
 
 def test_time_step_is_a_fraction_of_the_contact_time() -> None:
     sim = demcfd.Simulation([[0, 0, 0]], [R], walls=[demcfd.PlaneWall((0, 0, -R), (0, 0, 1))])
-    # VERIFICATION.md: t_c,pw = 4.925e-5 s for the seed particle on a wall.
+    # docs/verification.md: t_c,pw = 4.925e-5 s for the seed particle on a wall.
     assert sim.contact_time == pytest.approx(4.925e-5, rel=1e-3)
     assert sim.time_step == pytest.approx(0.05 * sim.contact_time, rel=1e-12)
     sim2 = demcfd.Simulation([[0, 0, 0], [1e-3, 0, 0]], [R, R], time_step_fraction=0.02)

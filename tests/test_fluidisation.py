@@ -1,4 +1,4 @@
-"""C3 at CI size (VERIFICATION.md): the fluidisation curve of benchmarks/fluidisation_curve.py
+"""C3 at CI size (docs/verification.md): the fluidisation curve of benchmarks/fluidisation_curve.py
 on 1,000 particles of 0.5 mm in a 4 × 4 mm column periodic for particles and gas, at four
 velocities held 0.1 s each (about 90 s)."""
 

@@ -1,5 +1,5 @@
 """The gas from Python: a fixed bed against Ergun, the fields and their coordinates, the
-summary, refusals (SPEC §2, §3; VERIFICATION.md C1)."""
+summary, refusals (docs/method.md §2, §3; docs/verification.md C1)."""
 
 from __future__ import annotations
 
@@ -162,7 +162,7 @@ def test_a_box_must_be_divided_by_its_cells() -> None:
 
 
 def test_the_ergun_reference_gives_the_verification_numbers() -> None:
-    """VERIFICATION.md C1: the seed powder at ε = 0.4 in air."""
+    """docs/verification.md C1: the seed powder at ε = 0.4 in air."""
     for u, expected in ((0.001, 243.1), (0.01, 2437), (0.1, 24956)):
         assert gas.ergun_pressure_gradient(u, 0.4, D) == pytest.approx(expected, rel=5e-4)
     with pytest.raises(demcfd.InputError, match="void_fraction"):

@@ -1,4 +1,4 @@
-"""The hard cases of SPEC §8: each runs stable within a stated error, or stops with the clear
+"""The hard cases of docs/method.md §8: each runs stable within a stated error, or stops with the clear
 error the standards ask for (the step, the stage, the particle or cell)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Walls seen by the gas (SPEC §4.2, VERIFICATION.md F4) through the Python API: a punch
+"""Walls seen by the gas (docs/method.md §4.2, docs/verification.md F4) through the Python API: a punch
 descending in an empty die draws exactly its swept volume through the die, the solid
 fraction field holds the walls' volume, scenes whose walls stay outside the gas pay nothing,
 and bad settings name their field."""

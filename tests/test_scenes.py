@@ -1,4 +1,4 @@
-"""The die-filling scene builder (issue 7, first part): its geometry against SPEC §5, the
+"""The die-filling scene builder (issue 7, first part): its geometry against docs/method.md §5, the
 bed preparation fast path, the bed file, and the run built from the bed (a small container so
 that it runs in seconds)."""
 

@@ -1,5 +1,5 @@
 """SDF walls from Python: primitives against closed forms, CSG operators, sampled fields and
-STL meshes, motions, wall loads, refusals (SPEC §4.1; VERIFICATION.md W)."""
+STL meshes, motions, wall loads, refusals (docs/method.md §4.1; docs/verification.md W)."""
 
 from __future__ import annotations
 

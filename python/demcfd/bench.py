@@ -7,7 +7,7 @@ knob, with the error against the analytic or published value and the wall time i
 
 Writes ``speed_vs_error.md`` (one table per case), ``speed_vs_error.json`` and one log-log
 PNG of error against wall time per case into ``--output`` (default
-``out/speed_vs_error``). The cases (VERIFICATION.md):
+``out/speed_vs_error``). The cases (docs/verification.md):
 
 ==================  ============================  ============================================
 case                knob                          error against

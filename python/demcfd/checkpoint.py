@@ -1,4 +1,4 @@
-"""Checkpoint and restart (SPEC §7): the complete dynamic state of a run in one HDF5 file.
+"""Checkpoint and restart: the complete dynamic state of a run in one HDF5 file.
 
     >>> sim.save_checkpoint("out/run.chk.h5")
     >>> again = build_scene()              # the same scene, in a new process

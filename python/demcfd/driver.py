@@ -1,4 +1,4 @@
-"""The run driver (SPEC §7): run a simulation until a time with an output schedule and
+"""The run driver: run a simulation until a time with an output schedule and
 callbacks, a progress bar, and safe stops.
 
     >>> report = demcfd.run(sim, 0.24, output="out", output_interval=0.01)

@@ -1,4 +1,4 @@
-"""The gas phase of a scene (SPEC §2, §3): the locally volume-averaged Navier–Stokes equations
+"""The gas phase of a scene (docs/method.md §2, §3): the locally volume-averaged Navier–Stokes equations
 on a staggered grid of cubic cells, coupled to the particles by drag and the pressure-gradient
 force, with the drag implicit in the gas momentum and in the pressure equation.
 
@@ -41,7 +41,7 @@ def ergun_pressure_gradient(
 
     U the superficial velocity [m/s], ε the void fraction (a number or an array), d the
     particle diameter [m], μ [Pa s], ρ [kg/m³]. It equals β U/ε² for the drag's β with the
-    interstitial slip U/ε (VERIFICATION.md C1): what a fixed bed must give."""
+    interstitial slip U/ε (docs/verification.md C1): what a fixed bed must give."""
     for name, value in (("diameter", diameter), ("viscosity", viscosity), ("density", density)):
         positive(name, value)
     u = real("superficial_velocity", superficial_velocity)
@@ -146,7 +146,7 @@ class Gas:
             V-cycle, warm-started; the default) or ``"cholesky"`` (faer's sparse direct solver,
             exact but far slower beyond ~10⁴ cells).
         immersed_walls: whether the scene's walls act on the gas as an immersed boundary
-            (SPEC §4.2; default True). Walls that stay outside the box and do not move cost
+            (docs/method.md §4.2; default True). Walls that stay outside the box and do not move cost
             nothing either way.
         wall_forcing: ``"interpolated"`` (faces inside walls take the wall velocity, the first
             gas faces the linear profile through the wall: second order, the default) or

@@ -1,6 +1,6 @@
 """Materials and contact laws (SI units).
 
-The contact law is the linear spring–dashpot of SPEC §1: normal spring ``stiffness`` k,
+The contact law is the linear spring–dashpot of docs/method.md §1: normal spring ``stiffness`` k,
 a dashpot from the ``restitution`` e using the effective mass of each contact, a
 tangential spring ``tangential_stiffness_ratio`` × k with a Coulomb slider of
 ``friction`` μ, and a tangential dashpot ``tangential_damping_ratio`` × the normal one.

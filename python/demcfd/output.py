@@ -1,4 +1,4 @@
-"""Results users can open in ParaView: an XDMF index over HDF5 snapshots (SPEC §7).
+"""Results users can open in ParaView: an XDMF index over HDF5 snapshots.
 
 One :class:`XdmfSeries` writes, per output, one HDF5 file ``<name>_<n>.h5`` holding
 

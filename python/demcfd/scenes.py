@@ -1,4 +1,4 @@
-"""The reference scene (SPEC §5): die filling with suction.
+"""The reference scene (docs/method.md §5): die filling with suction.
 
 A D-shaped container (a half-cylinder, flat wall on y = 0, axis z) holds a bed of powder on
 its floor z = 0; a square die hole in the floor, centred ``die_offset`` from the flat wall,
@@ -486,7 +486,7 @@ def reduced_die_filling(
 
 
 def die_filling(**parameters: Any) -> DieFilling:
-    """The die-filling scene of SPEC §5; every parameter a keyword (see :class:`DieFilling`:
+    """The die-filling scene of docs/method.md §5; every parameter a keyword (see :class:`DieFilling`:
     container diameter 40 mm, die 10 × 10 mm at 10 mm from the flat wall, punch 10 × 10 ×
     20 mm, stroke 20 mm at 0.1 m/s, 500,000 seed particles of 250 µm, air on cells of 0.5 mm,
     0.24 s; ``with_air=False`` for the DEM-only run)."""

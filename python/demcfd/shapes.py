@@ -1,4 +1,4 @@
-"""Wall shapes as signed distance functions (SPEC §4.1).
+"""Wall shapes as signed distance functions (docs/method.md §4.1).
 
 Sign convention of the seed: φ(x) is **positive inside the solid, negative in the open
 space**, |φ| the distance to the surface; N = ∇φ/|∇φ| points into the solid. A particle of

@@ -55,7 +55,7 @@ def _material_tuple(
 
 
 class Simulation:
-    """A soft-sphere DEM simulation (SPEC §1): linear spring–dashpot contacts with a
+    """A soft-sphere DEM simulation (docs/method.md §1): linear spring–dashpot contacts with a
     Coulomb-limited tangential spring, velocity-Verlet time stepping, Verlet neighbour lists.
 
     Args:

@@ -1,6 +1,6 @@
 """Walls for the particles: a shape (signed distance function), a material and a motion.
 
-Sign convention (SPEC §4.1): the signed distance φ is positive inside the wall and negative
+Sign convention (docs/method.md §4.1): the signed distance φ is positive inside the wall and negative
 in the open space; a particle of radius r overlaps the wall by δ = r + φ where positive, and
 feels −k δ |∇φ| N − η v_n with N = ∇φ/|∇φ| and v_n taken relative to the wall's own motion.
 

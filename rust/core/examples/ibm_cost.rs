@@ -1,4 +1,4 @@
-//! Benchmark of the immersed boundary on the die-filling geometry (SPEC §5) with the gas
+//! Benchmark of the immersed boundary on the die-filling geometry (docs/method.md §5) with the gas
 //! alone: the 80 × 40 × 80 grid of 0.5 mm cells (x ∈ ±20 mm, y ∈ 0–20 mm, z ∈ −20–20 mm), the
 //! D-shaped container (40 mm half-cylinder) with its floor at z = 0, the 10 × 10 mm die 10 mm
 //! from the flat wall, and the 10 × 10 × 20 mm punch descending at 0.1 m/s from z = 0.

@@ -1,5 +1,5 @@
 //! Contact-force kernels: pure functions of plain numbers, shared by particle–particle and
-//! particle–wall contacts (SPEC §1, §4.1).
+//! particle–wall contacts (docs/method.md §1, §4.1).
 //!
 //! # Conventions
 //! - `normal` n is the unit vector from the other body towards particle i: the direction in
@@ -453,7 +453,7 @@ pub fn effective_mass(inverse_mass_i: f64, inverse_mass_j: f64) -> f64 {
 }
 
 /// Normal dashpot η = 2ζ sqrt(m* k) \[N s/m\] of `law` at effective mass `effective_mass`
-/// \[kg\] (SPEC §1: η = −2 ln e sqrt(m* k / (π² + ln² e))).
+/// \[kg\] (docs/method.md §1: η = −2 ln e sqrt(m* k / (π² + ln² e))).
 #[inline(always)]
 pub fn normal_damping(law: &PairLaw, effective_mass: f64) -> f64 {
     law.damping_per_sqrt_mass * effective_mass.sqrt()

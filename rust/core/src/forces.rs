@@ -647,7 +647,7 @@ pub struct WallInputs<'a> {
 /// Evaluates every particle–wall entry of the near-wall list, visiting only the particles
 /// that have one ([`NeighborList::wall_particles`], in fixed chunks of [`WALL_CHUNK`]).
 ///
-/// A wall contact uses the same law as a pair (SPEC §4.1) with n = −∇φ/|∇φ|, spring
+/// A wall contact uses the same law as a pair (docs/method.md §4.1) with n = −∇φ/|∇φ|, spring
 /// displacement δ |∇φ| (δ = r + φ(x)), effective mass m* = m, and the relative velocity of the
 /// particle's contact point x_c = x − r n against the wall material there, v(x_c) of the
 /// wall's motion:

@@ -1,7 +1,7 @@
 //! Materials and the contact law of every pair of materials.
 //!
 //! A [`Material`] carries a density (used for particles only) and the parameters of the
-//! linear spring–dashpot contact law of SPEC §1. The law acting between two materials is a
+//! linear spring–dashpot contact law of docs/method.md §1. The law acting between two materials is a
 //! [`PairLaw`]: by default the mixing rule of [`PairLaw::mixed`], or set explicitly per pair.
 
 use crate::error::{require_non_negative, require_positive, DemError, Result};
@@ -85,7 +85,7 @@ impl Material {
 /// The damping ratio ζ = −ln e / sqrt(π² + ln² e) of a linear spring–dashpot that
 /// rebounds with restitution `e` (dimensionless, 0 < e <= 1).
 ///
-/// Reference: Tsuji, Tanaka & Ishida, Powder Technol. 71 (1992); SPEC §1.
+/// Reference: Tsuji, Tanaka & Ishida, Powder Technol. 71 (1992); docs/method.md §1.
 pub fn damping_ratio(restitution: f64) -> f64 {
     let ln_e = restitution.ln();
     -ln_e / (std::f64::consts::PI * std::f64::consts::PI + ln_e * ln_e).sqrt()
@@ -233,7 +233,7 @@ mod tests {
 
     #[test]
     fn seed_damping_and_contact_time_match_verification_constants() {
-        // VERIFICATION.md: ζ = 0.03352, η_pp = 3.713e-5, t_c,pp = 3.482e-5 s, t_c,pw = 4.925e-5 s.
+        // docs/verification.md: ζ = 0.03352, η_pp = 3.713e-5, t_c,pp = 3.482e-5 s, t_c,pw = 4.925e-5 s.
         let law = PairLaw::new(&ContactParameters::seed());
         let m = 1500.0 * std::f64::consts::PI / 6.0 * 250e-6_f64.powi(3);
         assert!((law.damping_ratio() - 0.03352).abs() < 5e-6);

@@ -1,4 +1,4 @@
-//! Signed distance functions (SDF) of wall shapes, in the seed's sign convention (SPEC §4.1):
+//! Signed distance functions (SDF) of wall shapes, in the sign convention of docs/method.md §4.1:
 //! φ(x) is **positive inside the solid and negative in the open space**, |φ| the distance to
 //! the surface, N = ∇φ/|∇φ| points into the solid.
 //!

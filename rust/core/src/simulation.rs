@@ -47,7 +47,7 @@ pub struct SimulationConfig {
     pub max_initial_overlap: f64,
     /// Worker threads (`None`: rayon's default, one per core).
     pub threads: Option<usize>,
-    /// The gas, if the scene has one (SPEC §6: no gas, no grid work).
+    /// The gas, if the scene has one (docs/method.md §6: no gas, no grid work).
     pub gas: Option<GasConfig>,
     /// Largest gas step \[s\]; the gas steps every whole number of DEM steps, as many as the
     /// gas's CFL and viscous limits allow up to this.

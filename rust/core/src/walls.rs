@@ -1,5 +1,5 @@
 //! Walls for the particles: a [`Shape`] (signed distance function), a material and a
-//! prescribed [`Motion`]. The sign convention is the seed's (SPEC §4.1): φ(x) is **positive
+//! prescribed [`Motion`]. The sign convention is that of docs/method.md §4.1: φ(x) is **positive
 //! inside the wall and negative in the open space**; a particle of radius r overlaps the wall
 //! by δ = r + φ(x) where that is positive, and the wall pushes it along −N, N = ∇φ/|∇φ|.
 //!

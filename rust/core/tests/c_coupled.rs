@@ -1,4 +1,4 @@
-//! C — particles and gas together through `Simulation` (VERIFICATION.md): terminal settling
+//! C — particles and gas together through `Simulation` (docs/verification.md): terminal settling
 //! (C4), one-way and two-way, and a gas scene's refusals.
 
 use demcfd_core::gas::{Boundary, GasConfig, Grid};

@@ -1,4 +1,4 @@
-//! D1 — normal impact, pair and particle–wall (VERIFICATION.md): restitution and contact time
+//! D1 — normal impact, pair and particle–wall (docs/verification.md): restitution and contact time
 //! against the analytic linear spring–dashpot, with the convergence order as Δt halves.
 
 mod common;
@@ -83,7 +83,7 @@ fn check(restitution: f64, wall: bool) {
             t_err.last().unwrap()
         );
     }
-    // VERIFICATION.md asks for 1e-3 at Δt = t_c/50. The velocity-dependent dashpot is evaluated
+    // docs/verification.md asks for 1e-3 at Δt = t_c/50. The velocity-dependent dashpot is evaluated
     // with the second-order predicted velocity, whose error constant grows with the damping
     // ratio ζ (0.034 at e = 0.9, 0.22 at e = 0.5, 0.36 at e = 0.3): worst case over the contact
     // phase 2.1e-4 (e = 0.9), 1.5e-3 (e = 0.5) and 2.9e-3 (e = 0.3) at t_c/50. So the 1e-3 bound

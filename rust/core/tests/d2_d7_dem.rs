@@ -1,4 +1,4 @@
-//! D2–D7 of VERIFICATION.md: bounce sequence, rest overlap, slide to roll, incline, oblique
+//! D2–D7 of docs/verification.md: bounce sequence, rest overlap, slide to roll, incline, oblique
 //! impact, energy and momentum conservation.
 
 mod common;

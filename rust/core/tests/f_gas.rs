@@ -1,4 +1,4 @@
-//! F and C — the gas on its own and against fixed beds (VERIFICATION.md): plane Poiseuille
+//! F and C — the gas on its own and against fixed beds (docs/verification.md): plane Poiseuille
 //! (second order), the lid-driven cavity against Ghia et al., divergence after projection,
 //! Ergun fixed beds (exact consistency and a jittered packing), drag stiffness at large gas
 //! steps, and momentum exchange.
@@ -116,7 +116,7 @@ fn f3_lid_driven_cavity_re100_coarse() {
 }
 
 #[test]
-#[ignore = "51 min on one core (2026-12-13: RMS 0.23 % of U): the 128-cell cavity of VERIFICATION.md (< 1 %)"]
+#[ignore = "51 min on one core (2026-12-13: RMS 0.23 % of U): the 128-cell cavity of docs/verification.md (< 1 %)"]
 fn f3_lid_driven_cavity_re100_128() {
     let (rms, _) = cavity(128);
     println!("cavity 128²: RMS deviation from Ghia {rms:.4} U");

@@ -1,4 +1,4 @@
-//! F with immersed walls (VERIFICATION.md F1–F4, issue 5): the walls are SDF objects inside
+//! F with immersed walls (docs/verification.md F1–F4, issue 5): the walls are SDF objects inside
 //! the box, seen by the gas through their solid fractions. Plane Poiseuille at wall offsets
 //! 0, ¼ and ½ of a cell (order and L2 error), Couette and Stokes' first problem with a moving
 //! wall, the lid-driven cavity, and the empty die whose punch descends (flux through the die
@@ -253,7 +253,7 @@ fn f3_cavity_with_immersed_walls_coarse() {
 }
 
 #[test]
-#[ignore = "72 min on one core: the 128-cell IBM cavity of VERIFICATION.md (< 1 %); 2026-12-13: 0.24 % of U"]
+#[ignore = "72 min on one core: the 128-cell IBM cavity of docs/verification.md (< 1 %); 2026-12-13: 0.24 % of U"]
 fn f3_cavity_with_immersed_walls_128() {
     let (rms, _) = immersed_cavity(128);
     println!("IBM cavity 128²: RMS deviation from Ghia {rms:.4} U");

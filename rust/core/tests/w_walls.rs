@@ -1,4 +1,4 @@
-//! W — SDF walls (VERIFICATION.md): impacts on curved walls, rest on a curved wall, an SDF
+//! W — SDF walls (docs/verification.md): impacts on curved walls, rest on a curved wall, an SDF
 //! incline, concave corners, a shaken closed container, a descending punch, thin walls,
 //! moving walls caught by the neighbour lists, wall loads and refusals.
 

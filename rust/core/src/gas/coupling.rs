@@ -1,4 +1,4 @@
-//! Gas–particle coupling (SPEC §2): the mapping between particles and cells, the void
+//! Gas–particle coupling (docs/method.md §2): the mapping between particles and cells, the void
 //! fraction, and the drag closures.
 //!
 //! Mapping: cloud-in-cell (trilinear) weights on the cell centres. A particle's volume is
@@ -308,7 +308,7 @@ mod tests {
 
     #[test]
     fn drag_closures_at_known_points() {
-        // VERIFICATION C1: the seed at ε = 0.4, U = 0.01 m/s: Ergun −dp/dz = β u / ε with
+        // docs/verification.md C1: the seed at ε = 0.4, U = 0.01 m/s: Ergun −dp/dz = β u / ε with
         // u = U/ε, i.e. β U / ε² = 2437 Pa/m.
         let (d, rho, mu) = (250e-6, 1.0, 1.8e-5);
         let eps = 0.4;
@@ -334,7 +334,7 @@ mod tests {
         let b = |e| DragLaw::Blended.beta(e, slip, d, rho, mu);
         let jump = (g(below) / g(above) - 1.0).abs();
         assert!(jump > 0.05, "Gidaspow should jump at 0.8: {jump}");
-        // VERIFICATION C6: Ergun/Wen–Yu = 1.15 at ε = 0.8 as Re → 0.
+        // docs/verification.md C6: Ergun/Wen–Yu = 1.15 at ε = 0.8 as Re → 0.
         let creeping =
             DragLaw::Gidaspow.beta(below, 1e-12, d, rho, mu) / DragLaw::Gidaspow.beta(above, 1e-12, d, rho, mu);
         assert!((creeping - 1.15).abs() < 0.01, "{creeping}");

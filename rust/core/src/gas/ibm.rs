@@ -1,4 +1,4 @@
-//! The immersed boundary of the gas (SPEC §4.2): the walls that the particles see, seen by
+//! The immersed boundary of the gas (docs/method.md §4.2): the walls that the particles see, seen by
 //! the gas through the same signed distance functions.
 //!
 //! Every gas control volume — a cell, or the cube of side h centred on a face, which is the

@@ -1,4 +1,4 @@
-//! The gas phase (SPEC §2, §3): the locally volume-averaged Navier–Stokes equations on a
+//! The gas phase (docs/method.md §2, §3): the locally volume-averaged Navier–Stokes equations on a
 //! staggered grid, advanced by a projection scheme with the drag implicit in the momentum and
 //! in the pressure equation, and the coupling to the particles (void fraction, drag, pressure
 //! gradient force), and the walls as an immersed boundary.

@@ -1,4 +1,4 @@
-//! One gas step: the locally volume-averaged equations (SPEC §3, "model A", −ε∇p)
+//! One gas step: the locally volume-averaged equations (docs/method.md §3, "model A", −ε∇p)
 //!
 //!   ∂(ε ρ u)/∂t + ∇·(ε ρ u u) = −ε ∇p + f_d + ∇·(ε μ ∇u) + ε ρ g,     ∂ε/∂t + ∇·(ε u) = 0,
 //!
@@ -10,7 +10,7 @@
 //! 3. correction u = u* − a ∇φ,  p = p⁰ + φ,
 //!
 //! so the drag is implicit in the momentum and in the pressure equation: a dense bed, where
-//! K ≫ ερ/Δt, gives Darcy's law ε u = −(ε²/K) ∇p whatever the gas step (SPEC §2, C5).
+//! K ≫ ερ/Δt, gives Darcy's law ε u = −(ε²/K) ∇p whatever the gas step (docs/method.md §2, C5).
 //! At a face in a moving wall, ε u in the continuity is the flux of the mixture of gas and
 //! wall, ε u + α_p (1 − ε) U_B: the wall carries its whole volume
 //! ([`ImmersedBoundary::wall_flux_excess`]).
@@ -55,7 +55,7 @@ pub struct GasConfig {
     pub two_way: bool,
     /// How the pressure equation is solved.
     pub pressure_solver: PressureSolver,
-    /// Whether the scene's walls act on the gas as an immersed boundary (SPEC §4.2).
+    /// Whether the scene's walls act on the gas as an immersed boundary (docs/method.md §4.2).
     pub immersed_walls: bool,
     /// Times a control volume cut by a wall is split into 2³ for its solid fraction.
     pub wall_subdivisions: u32,

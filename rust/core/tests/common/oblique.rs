@@ -5,7 +5,7 @@
 //! accurate to round-off whatever the friction regime. Used by the convergence tests and the
 //! `tangential_convergence` benchmark.
 //!
-//! The model (as demcfd's contact law, SPEC §1 / docs/contact.md): with the contact starting
+//! The model (as demcfd's contact law, docs/method.md §1, docs/contact.md): with the contact starting
 //! at t = 0 at approach speed v₀, overlap δ(t) = v₀/ω_d e^{−γt} sin ω_d t (γ = η/2m,
 //! ω_d² = k/m − γ²), normal force F_n = k δ + η δ̇ (may turn tensile near the end), limit
 //! L(t) = μ max(F_n, 0). The contact point slips at u = v_x − r ω_y; its tangential spring ξ
