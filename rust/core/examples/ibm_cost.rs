@@ -10,8 +10,8 @@
 //!     cargo run --release --example ibm_cost -- 10 2     (gas steps, threads)
 
 use demcfd_core::gas::{Boundary, GasConfig, GasSolver, Grid, ParticleView};
-use demcfd_core::motion::Motion;
-use demcfd_core::sdf::Shape;
+use demcfd_core::walls::motion::Motion;
+use demcfd_core::walls::sdf::Shape;
 use demcfd_core::walls::Wall;
 use demcfd_core::Vec3;
 use std::time::Instant;

@@ -4,7 +4,7 @@
 //!
 //!     cargo run --release --example mesh_sampling -- [levels=5] [radius_mm=20] [spacing_mm=1]
 //!         [--no-brute]
-use demcfd_core::mesh::{icosphere, TriangleMesh};
+use demcfd_core::walls::mesh::{icosphere, TriangleMesh};
 use demcfd_core::Vec3;
 use rayon::prelude::*;
 use std::time::Instant;

@@ -1,5 +1,6 @@
-//! Numbers that are either one f64 or four f64 lanes (`wide::f64x4`), so that a contact kernel
-//! is written once and evaluated one contact at a time (walls) or four at a time (pairs).
+//! Vectors: [`Vec3`], the 3-vector of f64 every module uses, and numbers that are either one
+//! f64 or four f64 lanes (`wide::f64x4`), so that a contact kernel is written once and
+//! evaluated one contact at a time (walls) or four at a time (pairs).
 //!
 //! Every operation is the IEEE operation of each lane (no approximate reciprocals), so a
 //! contact gives the same bits whichever way it is evaluated. Branches are written as
@@ -7,6 +8,9 @@
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 use wide::f64x4;
+
+/// A 3-vector of f64 (SI units wherever it appears).
+pub type Vec3 = nalgebra::Vector3<f64>;
 
 /// A real number type of the kernels: `f64` or `f64x4`.
 pub trait Real:
@@ -245,23 +249,23 @@ impl<T: Real> Neg for V3<T> {
     }
 }
 
-impl From<crate::Vec3> for V3<f64> {
+impl From<Vec3> for V3<f64> {
     #[inline(always)]
-    fn from(v: crate::Vec3) -> Self {
+    fn from(v: Vec3) -> Self {
         V3 { x: v.x, y: v.y, z: v.z }
     }
 }
 
-impl From<V3<f64>> for crate::Vec3 {
+impl From<V3<f64>> for Vec3 {
     #[inline(always)]
     fn from(v: V3<f64>) -> Self {
-        crate::Vec3::new(v.x, v.y, v.z)
+        Vec3::new(v.x, v.y, v.z)
     }
 }
 
 /// Four vectors as one vector of lanes.
 #[inline(always)]
-pub fn pack(v: [crate::Vec3; 4]) -> V3<f64x4> {
+pub fn pack(v: [Vec3; 4]) -> V3<f64x4> {
     V3 {
         x: f64x4::new([v[0].x, v[1].x, v[2].x, v[3].x]),
         y: f64x4::new([v[0].y, v[1].y, v[2].y, v[3].y]),
@@ -271,6 +275,6 @@ pub fn pack(v: [crate::Vec3; 4]) -> V3<f64x4> {
 
 /// Lane `l` of a vector of lanes.
 #[inline(always)]
-pub fn lane(v: &V3<f64x4>, l: usize) -> crate::Vec3 {
-    crate::Vec3::new(v.x.as_array()[l], v.y.as_array()[l], v.z.as_array()[l])
+pub fn lane(v: &V3<f64x4>, l: usize) -> Vec3 {
+    Vec3::new(v.x.as_array()[l], v.y.as_array()[l], v.z.as_array()[l])
 }

@@ -4,8 +4,8 @@
 //! states are refused.
 
 use demcfd_core::gas::{Boundary, GasConfig, Grid};
-use demcfd_core::motion::Motion;
-use demcfd_core::sdf::Shape;
+use demcfd_core::walls::motion::Motion;
+use demcfd_core::walls::sdf::Shape;
 use demcfd_core::walls::{open_box, Wall};
 use demcfd_core::{ParticleInput, Simulation, SimulationConfig, State, Vec3};
 

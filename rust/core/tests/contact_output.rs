@@ -6,7 +6,7 @@
 mod common;
 
 use common::{config, material, plane, seed_mass, R};
-use demcfd_core::contact_output::Contacts;
+use demcfd_core::simulation::contact_output::Contacts;
 use demcfd_core::{ParticleInput, Simulation, TimeStep, Vec3};
 
 /// 27 particles stacked 3 × 3 × 3 in a box of four side walls and a floor, settled.

@@ -5,7 +5,7 @@
 
 mod common;
 use common::*;
-use demcfd_core::sdf::Shape;
+use demcfd_core::walls::sdf::Shape;
 use demcfd_core::{Simulation, TimeStep, Vec3, Wall};
 
 const G: f64 = 9.81;

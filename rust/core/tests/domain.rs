@@ -1,11 +1,11 @@
-//! Particles leaving the domain (see `demcfd_core::domain`): a bed half over a shelf, half
+//! Particles leaving the domain (see `demcfd_core::simulation::domain`): a bed half over a shelf, half
 //! over nothing, falls; the half that leaves the domain box is removed, each particle counted
 //! and recorded, mass accounted for; the run goes on with the same bits on 1 and 2 threads and
 //! continues exactly from a checkpoint taken after the first removals. With a gas the gas box
 //! is the default domain.
 
 use demcfd_core::gas::{Boundary, GasConfig, Grid};
-use demcfd_core::sdf::Shape;
+use demcfd_core::walls::sdf::Shape;
 use demcfd_core::walls::Wall;
 use demcfd_core::{Domain, ParticleInput, Simulation, SimulationConfig, Vec3};
 

@@ -6,8 +6,8 @@
 //! spike as cells are uncovered).
 
 use demcfd_core::gas::{Boundary, Forcing, GasConfig, GasSolver, Grid, ParticleView};
-use demcfd_core::motion::Motion;
-use demcfd_core::sdf::Shape;
+use demcfd_core::walls::motion::Motion;
+use demcfd_core::walls::sdf::Shape;
 use demcfd_core::walls::Wall;
 use demcfd_core::Vec3;
 

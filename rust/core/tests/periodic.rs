@@ -6,7 +6,7 @@
 mod common;
 
 use common::{material, seed_mass, R};
-use demcfd_core::neighbor::NO_IMAGE;
+use demcfd_core::dem::neighbor::NO_IMAGE;
 use demcfd_core::{Domain, ParticleInput, Simulation, SimulationConfig, Vec3};
 
 /// Box side \[m\]: 12 diameters.

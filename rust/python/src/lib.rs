@@ -4,7 +4,7 @@
 //! released for long calls with Ctrl-C checked between chunks of steps. Users reach this
 //! module through the documented Python classes of the `demcfd` package.
 
-use demcfd_core::diagnostics::Diagnostics;
+use demcfd_core::simulation::diagnostics::Diagnostics;
 use demcfd_core::{
     ContactParameters, DemError, Domain, LostParticle, Material, ParticleInput, Simulation, SimulationConfig, Stage,
     TimeStep, Vec3, Wall,
@@ -389,7 +389,7 @@ impl PyDemSystem {
         for (name, rows) in [("pairs", &contacts.pairs), ("walls", &contacts.walls)] {
             let table = PyDict::new(py);
             let m = rows.len();
-            let vectors = |f: &dyn Fn(&demcfd_core::contact_output::ContactRecord) -> demcfd_core::Vec3| {
+            let vectors = |f: &dyn Fn(&demcfd_core::simulation::contact_output::ContactRecord) -> demcfd_core::Vec3| {
                 let flat: Vec<f64> = rows
                     .iter()
                     .flat_map(|c| f(c).iter().copied().collect::<Vec<_>>())

@@ -3,8 +3,8 @@
 //! plus the module functions that evaluate shapes, sample meshes and query motions.
 
 use crate::{input_error, to_py_err, vectors};
-use demcfd_core::mesh::TriangleMesh;
-use demcfd_core::sdf::{Profile, Vec2};
+use demcfd_core::walls::mesh::TriangleMesh;
+use demcfd_core::walls::sdf::{Profile, Vec2};
 use demcfd_core::{Motion, SampledField, Shape, Vec3};
 use nalgebra::{Unit, UnitQuaternion};
 use numpy::ndarray::Array2;

@@ -10,7 +10,7 @@
 //! sums to zero exactly.
 
 use crate::gas::grid::Grid;
-use crate::Vec3;
+use crate::lanes::Vec3;
 use rayon::prelude::*;
 
 /// The 8 cells and weights of a point.

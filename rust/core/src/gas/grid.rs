@@ -5,7 +5,7 @@
 //! one more node along a (faces 0 and n_a lie on the box), indexed the same way.
 
 use crate::error::{require_finite3, require_positive, DemError, Result};
-use crate::Vec3;
+use crate::lanes::Vec3;
 
 /// A boundary condition on one face of the box.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -39,9 +39,9 @@
 //! volume); Fadlun, Verzicco, Orlandi & Mohd-Yusof, J. Comput. Phys. 161 (2000).
 
 use crate::gas::grid::Grid;
-use crate::sdf::{Aabb, Evaluation};
+use crate::lanes::Vec3;
+use crate::walls::sdf::{Aabb, Evaluation};
 use crate::walls::{PlacedWall, Wall};
-use crate::Vec3;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
@@ -834,8 +834,8 @@ fn evaluate_box(grid: &Grid, solid: &Solid<'_>, kind: usize, b: IndexBox, subdiv
 mod tests {
     use super::*;
     use crate::gas::grid::Boundary;
-    use crate::motion::Motion;
-    use crate::sdf::Shape;
+    use crate::walls::motion::Motion;
+    use crate::walls::sdf::Shape;
     use std::f64::consts::PI;
 
     /// Brute-force volume of {φ_c + g·(x − c) > 0} over the unit cube by a fine midpoint rule.

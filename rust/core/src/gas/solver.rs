@@ -27,8 +27,8 @@ use crate::gas::coupling::{in_packing, stencil, DragLaw, PackedSurface, Stencil}
 use crate::gas::grid::{Boundary, Grid};
 use crate::gas::ibm::{Forcing, ImmersedBoundary};
 use crate::gas::poisson::{CholeskySolver, Level, Multigrid, SolveReport};
+use crate::lanes::Vec3;
 use crate::walls::Wall;
-use crate::Vec3;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 

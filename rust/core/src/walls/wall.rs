@@ -8,9 +8,9 @@
 //! velocity of a contact.
 
 use crate::error::{require_finite3, DemError, Result};
-use crate::motion::{Motion, Pose};
-use crate::sdf::{Aabb, Evaluation, Shape};
-use crate::Vec3;
+use crate::lanes::Vec3;
+use crate::walls::motion::{Motion, Pose};
+use crate::walls::sdf::{Aabb, Evaluation, Shape};
 
 /// A wall: its shape as built (the reference placement), its material and its motion.
 #[derive(Debug, Clone, PartialEq)]

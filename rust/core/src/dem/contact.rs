@@ -17,9 +17,9 @@
 //!   tangential history is then erased. The Coulomb limit uses the compressive part only,
 //!   μ max(F_n, 0), so a tensile instant transmits no friction.
 
+use crate::dem::material::PairLaw;
+use crate::lanes::Vec3;
 use crate::lanes::{Real, V3};
-use crate::material::PairLaw;
-use crate::Vec3;
 use wide::f64x4;
 
 /// Force of one contact on particle i.
@@ -477,7 +477,7 @@ pub fn pair_relative_velocity(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::material::ContactParameters;
+    use crate::dem::material::ContactParameters;
     use proptest::prelude::*;
 
     fn law() -> PairLaw {

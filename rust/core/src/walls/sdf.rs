@@ -15,10 +15,10 @@
 //! sampled field conserves energy.
 //!
 //! References: Quílez, "distance functions" (exact box and extrusion formulas); Bærentzen &
-//! Aanæs, IEEE TVCG 11 (2005) (signed distance of triangle meshes, see [`crate::mesh`]).
+//! Aanæs, IEEE TVCG 11 (2005) (signed distance of triangle meshes, see [`crate::walls::mesh`]).
 
 use crate::error::{DemError, Result};
-use crate::Vec3;
+use crate::lanes::Vec3;
 use nalgebra::{UnitQuaternion, Vector2};
 
 /// A 2-vector of f64 \[m\].

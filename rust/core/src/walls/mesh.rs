@@ -10,12 +10,11 @@
 //! encloses is the solid (φ > 0); a container is the complement of its cavity's mesh.
 
 mod bvh;
-
 pub use bvh::MeshBvh;
 
 use crate::error::{DemError, Result};
-use crate::sdf::SampledField;
-use crate::Vec3;
+use crate::lanes::Vec3;
+use crate::walls::sdf::SampledField;
 use rayon::prelude::*;
 use std::collections::HashMap;
 
@@ -335,7 +334,7 @@ pub fn write_binary_stl(path: &std::path::Path, triangles: &[[Vec3; 3]]) -> std:
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sdf::Shape;
+    use crate::walls::sdf::Shape;
 
     fn cube() -> Vec<[Vec3; 3]> {
         let c = |x: f64, y: f64, z: f64| Vec3::new(x, y, z);

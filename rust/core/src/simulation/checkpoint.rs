@@ -10,14 +10,14 @@
 //! gives the same bits as the uninterrupted one. Scratch arrays that every step recomputes
 //! before reading (predicted velocities, pair results) are not saved.
 
-use crate::domain::LostParticle;
+use crate::dem::pairs::pair_damping;
 use crate::error::{DemError, Result};
-use crate::forces::pair_damping;
 use crate::gas::poisson::SolveReport;
-use crate::motion::Pose;
+use crate::lanes::Vec3;
+use crate::simulation::domain::LostParticle;
 use crate::simulation::Simulation;
+use crate::walls::motion::Pose;
 use crate::walls::WallLoad;
-use crate::Vec3;
 use nalgebra::{Quaternion, UnitQuaternion};
 
 /// Format of the state; a checkpoint of another version is refused.
@@ -301,7 +301,11 @@ impl Simulation {
         let wall_start = state.small("wall_start", Some(n + 1), u32::MAX as u64)?;
         let entries = *wall_start.last().expect("n + 1 entries") as usize;
         let wall_index = state.small("wall_index", Some(entries), walls.saturating_sub(1) as u64)?;
-        let wall_face = state.small("wall_face", Some(entries), crate::sdf::MAX_CONTACT_FACES as u64 - 1)?;
+        let wall_face = state.small(
+            "wall_face",
+            Some(entries),
+            crate::walls::sdf::MAX_CONTACT_FACES as u64 - 1,
+        )?;
         for (k, (&w, &f)) in wall_index.iter().zip(&wall_face).enumerate() {
             if f as usize >= self.walls[w as usize].faces().len() {
                 return Err(damaged("wall_face", format!("entry {k}: face {f} of wall {w}")));

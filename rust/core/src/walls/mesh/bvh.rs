@@ -18,7 +18,7 @@
 //! brute force at every node of a sampled grid.
 
 use super::{closest_on_triangle, triangle_solid_angle, TriangleMesh};
-use crate::Vec3;
+use crate::lanes::Vec3;
 
 /// A cluster is one dipole when the point is farther than this many cluster radii.
 pub const FAR: f64 = 2.0;

@@ -10,13 +10,13 @@
 //! The dashpots depend on velocity; evaluating them with the second-order prediction v*
 //! instead of the half-step velocity keeps the damped contact second order in Δt (a half-step
 //! lag would make it first order). The tangential spring is a displacement: it is advanced with
-//! the half-step velocities, as the positions are (see [`crate::contact::spring_dashpot_contact`]),
+//! the half-step velocities, as the positions are (see [`crate::dem::contact::spring_dashpot_contact`]),
 //! so the contact rows carry both (v* and the kick Δt/2 · F/m). Reference: Allen & Tildesley,
 //! Computer Simulation of Liquids, 2nd ed., §3.2.
 
-use crate::forces::ContactInputs;
-use crate::neighbor::CHUNK;
-use crate::Vec3;
+use crate::dem::contact_rows::ContactInputs;
+use crate::determinism::CHUNK;
+use crate::lanes::Vec3;
 use rayon::prelude::*;
 use wide::f64x4;
 

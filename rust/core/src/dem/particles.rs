@@ -4,9 +4,9 @@
 //! cell order for memory locality); `id` is the stable identity: the index the particle had
 //! when the user passed it in.
 
+use crate::dem::material::Material;
 use crate::error::{require_finite3, DemError, Result};
-use crate::material::Material;
-use crate::Vec3;
+use crate::lanes::Vec3;
 
 /// What a user gives to create particles (SI units; arrays of equal length).
 #[derive(Debug, Clone, Default)]

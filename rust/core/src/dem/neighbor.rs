@@ -19,20 +19,11 @@
 //! pairs of earlier blocks in which j is the partner. Fixed blocks and fixed orders make the
 //! forces the same bits for any thread count, without atomics.
 
-use crate::particles::Particles;
+use crate::dem::particles::Particles;
+use crate::determinism::{block_size, CHUNK, WALL_CHUNK};
+use crate::lanes::Vec3;
 use crate::walls::PlacedWall;
-use crate::Vec3;
 use rayon::prelude::*;
-
-/// Particles per parallel work item. Fixed, so that results never depend on the thread count.
-pub const CHUNK: usize = 1024;
-
-/// Slots per block of the pair stage for `n` particles: a whole number of [`CHUNK`]s, about a
-/// sixteenth of the particles (work for any thread count; a block's pairs whose partner lies
-/// beyond it — about one cell layer's worth — are gathered afterwards). Depends on `n` only.
-pub fn block_size(n: usize) -> usize {
-    n.div_ceil(CHUNK).div_ceil(16).max(1) * CHUNK
-}
 
 /// The image code of a partner that acts from where it is (no periodic shift).
 pub const NO_IMAGE: u8 = 13;
@@ -199,10 +190,6 @@ pub struct NeighborList {
     pub(crate) wall_particle_bounds: Vec<usize>,
 }
 
-/// Near-wall particles per parallel work item of the wall stage (fixed, so that wall loads
-/// never depend on the thread count).
-pub const WALL_CHUNK: usize = 256;
-
 /// Lists of one chunk of particles, built in parallel and then concatenated in order:
 /// (pair counts, partners, pair histories, wall counts, (wall, face) of each wall entry,
 /// wall histories).
@@ -215,17 +202,6 @@ type ChunkLists = (
     Vec<(u16, u16)>,
     Vec<Vec3>,
 );
-
-/// Splits `data` into consecutive mutable pieces at the offsets `bounds` (first 0, last len).
-pub fn split_at_bounds<'a, T>(mut data: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
-    let mut pieces = Vec::with_capacity(bounds.len().saturating_sub(1));
-    for w in bounds.windows(2) {
-        let (head, tail) = data.split_at_mut(w[1] - w[0]);
-        pieces.push(head);
-        data = tail;
-    }
-    pieces
-}
 
 impl NeighborList {
     /// An empty list with the given skin \[m\].
@@ -392,7 +368,7 @@ impl NeighborList {
     pub fn build(&mut self, particles: &Particles, walls: &[PlacedWall<'_>], order: &[u32]) {
         let n = particles.len();
         let skin = self.skin;
-        let wall_reach: Vec<Vec<(crate::sdf::Aabb, bool)>> = walls
+        let wall_reach: Vec<Vec<(crate::walls::sdf::Aabb, bool)>> = walls
             .iter()
             .map(|w| {
                 (0..w.wall.faces().len())
@@ -730,8 +706,8 @@ impl NeighborList {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::material::Material;
-    use crate::particles::ParticleInput;
+    use crate::dem::material::Material;
+    use crate::dem::particles::ParticleInput;
 
     fn cloud(n: usize, seed: u64) -> Particles {
         // A deterministic pseudo-random cloud (xorshift), radii 0.8..1.2 mm.

@@ -12,7 +12,7 @@
 //! Along a periodic axis nothing leaves: the particle re-enters at the opposite face.
 
 use crate::error::{DemError, Result};
-use crate::Vec3;
+use crate::lanes::Vec3;
 
 /// An axis-aligned box that bounds the particle centres \[m\].
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -11,8 +11,8 @@
 //! solid); a contact slides when |F_t| reaches μ max(F·n, 0) (to 1e-9 relative).
 
 use crate::error::{DemError, Result};
+use crate::lanes::Vec3;
 use crate::simulation::Simulation;
-use crate::Vec3;
 
 /// One contact between two particles, or a particle and a wall face.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -7,7 +7,7 @@
 //! pose. The signed distance at time t is φ(x, t) = φ_ref(Rᵀ (x − d)) and ∇φ = R ∇φ_ref.
 
 use crate::error::{require_finite3, DemError, Result};
-use crate::Vec3;
+use crate::lanes::Vec3;
 use nalgebra::{Unit, UnitQuaternion};
 
 /// A rigid placement with its rates at one time.

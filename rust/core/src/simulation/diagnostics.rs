@@ -4,8 +4,8 @@
 //! [`CHUNK`] items, each summed in order, and the chunk sums then added in order, so the result
 //! is the same bits for any number of threads.
 
-use crate::neighbor::CHUNK;
-use crate::Vec3;
+use crate::determinism::CHUNK;
+use crate::lanes::Vec3;
 use rayon::prelude::*;
 
 /// Σ_{i<n} f(i), in a fixed order independent of the thread count.
@@ -60,7 +60,7 @@ pub struct Diagnostics {
     /// Particles whose centre lies inside a wall (φ(x) > 0): escaped through it or placed
     /// inside; zero in a sound run.
     pub particles_inside_walls: usize,
-    /// Particles removed so far because they left the domain (see [`crate::domain`]).
+    /// Particles removed so far because they left the domain (see [`crate::simulation::domain`]).
     pub particles_lost: usize,
     /// Their total mass \[kg\].
     pub mass_lost: f64,
