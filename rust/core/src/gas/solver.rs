@@ -207,6 +207,20 @@ pub struct GasSolver {
     rv_cell: Vec<Vec3>,
     /// The Cholesky solver's symbolic analysis, made at its first use.
     cholesky: Option<std::sync::Arc<CholeskySolver>>,
+    /// Buffers passed between the stages of a step (never saved).
+    scratch: GasScratch,
+}
+
+/// What the stages of a gas step hand to each other, kept between steps so that their buffers
+/// are reused (not state: a checkpoint does not save it, and every step overwrites it).
+#[derive(Debug, Clone, Default)]
+struct GasScratch {
+    /// ε⁰: the void fraction at the start of the step \[-\].
+    previous_void: Vec<f64>,
+    /// u*: the predicted face velocities per axis \[m/s\], after the correction the new ones.
+    predicted: [Vec<f64>; 3],
+    /// a = ε¹/(ε¹ρ/Δt + K) of every face per axis \[m³ s kg⁻¹\].
+    coefficient: [Vec<f64>; 3],
 }
 
 impl GasSolver {
@@ -258,6 +272,7 @@ impl GasSolver {
             k_cell: vec![0.0; n],
             kv_cell: vec![Vec3::zeros(); n],
             cholesky: None,
+            scratch: GasScratch::default(),
             config,
         })
     }
@@ -343,44 +358,77 @@ impl GasSolver {
     }
 
     /// Advances the gas by `dt` \[s\] with the particles at their current state, and writes the
-    /// gas force on each particle (drag + pressure gradient, \[N\]) into `forces`.
+    /// gas force on each particle (drag + pressure gradient, \[N\]) into `forces`. The stages
+    /// in the order listed here (the module documentation gives the equations): the walls
+    /// placed at t + Δt, the void fraction, the drag spread to the cells, 1. the momentum
+    /// predictor, 2.–3. the projection, and the forces on the particles; each is timed.
     pub fn step(&mut self, particles: &ParticleView<'_>, dt: f64, forces: &mut [Vec3]) -> Result<()> {
         require_positive("gas time step", dt)?;
-        let t0 = Instant::now();
-        let g = self.config.grid.clone();
         let step = self.steps + 1;
-        check_faces(&g, &self.velocity, step, "gas state", "velocity")?;
-        check_cells(&g, &self.pressure, step, "gas state", "pressure")?;
-        let n = g.cell_count();
+        check_faces(&self.config.grid, &self.velocity, step, "gas state", "velocity")?;
+        check_cells(&self.config.grid, &self.pressure, step, "gas state", "pressure")?;
         if let Some(ibm) = &mut self.immersed {
+            let t = Instant::now();
             ibm.update(self.time + dt);
-            self.timers.immersed_boundary += t0.elapsed();
+            self.timers.immersed_boundary += t.elapsed();
         }
-        let t0 = Instant::now();
+        let t = Instant::now();
+        self.update_void_fraction(particles);
+        self.timers.void_fraction += t.elapsed();
+        let t = Instant::now();
+        let packed = self.spread_drag(particles);
+        self.timers.coupling += t.elapsed();
+        let t = Instant::now();
+        self.predict_momentum(dt);
+        self.timers.momentum += t.elapsed();
+        check_faces(
+            &self.config.grid,
+            &self.scratch.predicted,
+            step,
+            "gas momentum",
+            "predicted velocity",
+        )?;
+        let t = Instant::now();
+        self.project(dt, step)?;
+        self.timers.pressure += t.elapsed();
+        let t = Instant::now();
+        self.particle_forces(particles, packed, forces);
+        self.timers.coupling += t.elapsed();
+        self.time += dt;
+        self.steps += 1;
+        check_faces(&self.config.grid, &self.velocity, step, "gas projection", "velocity")
+    }
+
+    /// The void fraction at the end of the step from the particles ([`Self::compute_void_fraction`]),
+    /// the one at its start kept in the scratch (ε⁰ of ∂ε/∂t), and the box faces' velocities
+    /// set from it.
+    fn update_void_fraction(&mut self, particles: &ParticleView<'_>) {
         let (eps_new, open_new) = self.compute_void_fraction(particles);
-        let eps_old = std::mem::replace(&mut self.void_fraction, eps_new);
+        self.scratch.previous_void = std::mem::replace(&mut self.void_fraction, eps_new);
         self.open_void_fraction = open_new;
         for a in 0..3 {
-            set_boundary_velocities(&g, a, &self.void_fraction, &mut self.velocity[a]);
+            set_boundary_velocities(&self.config.grid, a, &self.void_fraction, &mut self.velocity[a]);
         }
-        self.timers.void_fraction += t0.elapsed();
+    }
 
-        // Drag coefficient of each particle, K_p = β V_p/(1 − ε_p) [kg/s], from the slip at the
-        // start of the step; spread to cells as K [kg m⁻³ s⁻¹] and K v̄. A particle in a packing
-        // (docs/coupling.md) takes β at its packing's ε_pk and the slip in it, ε |u − v|/ε_pk,
-        // and is spread as R_p = K_p q_pk (q_pk the mean ε_f^−2 of the faces inside its
-        // packing), which a face converts with its own ε_f²: its share of the face's pressure
-        // drop, K U/ε_f², is then what it would be inside the packing, K_p q_pk U, however
-        // smeared the faces it lands on.
-        let t1 = Instant::now();
+    /// Drag coefficient of each particle, K_p = β V_p/(1 − ε_p) \[kg/s\], from the slip at the
+    /// start of the step; spread to cells as K \[kg m⁻³ s⁻¹\] and K v̄. A particle in a packing
+    /// (docs/coupling.md) takes β at its packing's ε_pk and the slip in it, ε |u − v|/ε_pk,
+    /// and is spread as R_p = K_p q_pk (q_pk the mean ε_f^−2 of the faces inside its
+    /// packing), which a face converts with its own ε_f²: its share of the face's pressure
+    /// drop, K U/ε_f², is then what it would be inside the packing, K_p q_pk U, however
+    /// smeared the faces it lands on. Returns whether any particle has such a share.
+    fn spread_drag(&mut self, particles: &ParticleView<'_>) -> bool {
+        let g = &self.config.grid;
+        let n = g.cell_count();
         let rho = self.config.density;
         let mu = self.config.viscosity;
         let eps = &self.open_void_fraction;
-        let cell_u = cell_velocities(&g, &self.velocity);
+        let cell_u = cell_velocities(g, &self.velocity);
         let drag = self.config.drag;
         let min_void = self.config.min_void_fraction;
         let surface = (self.config.packed_surfaces && particles.contacts.iter().any(|&z| in_packing(z)))
-            .then(|| PackedSurface::new(&g, eps, &self.void_fraction));
+            .then(|| PackedSurface::new(g, eps, &self.void_fraction));
         let immersed = self.immersed.as_ref();
         let sample_weights = |st: &mut Stencil| {
             if let Some(ibm) = immersed {
@@ -402,7 +450,7 @@ impl GasSolver {
                     let beta = drag.beta(e, (u - v).norm(), d, rho, mu);
                     return (beta * vol / (1.0 - e), e, 0.0);
                 };
-                let (e_pk, q_pk, share) = surface.packing_void(&g, s, &particles.positions[p], d, e, sample_weights);
+                let (e_pk, q_pk, share) = surface.packing_void(g, s, &particles.positions[p], d, e, sample_weights);
                 if share == 0.0 {
                     let beta = drag.beta(e, (u - v).norm(), d, rho, mu);
                     return (beta * vol / (1.0 - e), e, 0.0);
@@ -415,18 +463,22 @@ impl GasSolver {
         self.drag_coefficient = kp.iter().map(|p| p.0).collect();
         self.void_at_particle = kp.iter().map(|p| p.1).collect();
         let any_surface = kp.iter().any(|p| p.2 > 0.0);
-        self.surface_resistance = if any_surface {
-            kp.iter().map(|p| p.2).collect()
-        } else {
-            Vec::new()
-        };
-        let mut k_cell = vec![0.0; n];
-        let mut kv_cell = vec![Vec3::zeros(); n];
-        let (mut r_cell, mut rv_cell) = if any_surface {
-            (vec![0.0; n], vec![Vec3::zeros(); n])
-        } else {
-            (Vec::new(), Vec::new())
-        };
+        self.surface_resistance.clear();
+        if any_surface {
+            self.surface_resistance.extend(kp.iter().map(|p| p.2));
+        }
+        let (k_cell, kv_cell) = (&mut self.k_cell, &mut self.kv_cell);
+        k_cell.clear();
+        k_cell.resize(n, 0.0);
+        kv_cell.clear();
+        kv_cell.resize(n, Vec3::zeros());
+        let (r_cell, rv_cell) = (&mut self.r_cell, &mut self.rv_cell);
+        r_cell.clear();
+        rv_cell.clear();
+        if any_surface {
+            r_cell.resize(n, 0.0);
+            rv_cell.resize(n, Vec3::zeros());
+        }
         if self.config.two_way {
             let inv_v = 1.0 / g.cell_volume();
             for (p, ((s, &kpi), v)) in self
@@ -447,21 +499,32 @@ impl GasSolver {
                 }
             }
         }
-        self.timers.coupling += t1.elapsed();
+        any_surface
+    }
 
-        // 1. Predictor.
-        let t2 = Instant::now();
-        let h = g.spacing;
-        let mut a_coef: [Vec<f64>; 3] = [vec![], vec![], vec![]];
-        let mut u_star: [Vec<f64>; 3] = [vec![], vec![], vec![]];
+    /// Stage 1, the momentum predictor: u* and a = ε¹/(ε¹ρ/Δt + K) of every face (into the
+    /// scratch), with the drag implicit, then the immersed boundary's forcing and the box
+    /// faces.
+    fn predict_momentum(&mut self, dt: f64) {
+        let g = &self.config.grid;
+        let (rho, mu, h) = (self.config.density, self.config.viscosity, g.spacing);
+        let (k_cell, kv_cell, r_cell, rv_cell) = (&self.k_cell, &self.kv_cell, &self.r_cell, &self.rv_cell);
+        let GasScratch {
+            previous_void,
+            predicted,
+            coefficient,
+        } = &mut self.scratch;
         for a in 0..3 {
             let dims = g.face_dims(a);
-            let mut us = self.velocity[a].clone();
-            let mut aa = vec![0.0; us.len()];
+            let us = &mut predicted[a];
+            us.clone_from(&self.velocity[a]);
+            let aa = &mut coefficient[a];
+            aa.clear();
+            aa.resize(us.len(), 0.0);
             let field = Fields {
-                grid: &g,
+                grid: g,
                 u: &self.velocity,
-                eps_old: &eps_old,
+                eps_old: previous_void,
                 eps: &self.void_fraction,
             };
             let ibm = self.immersed.as_ref();
@@ -485,7 +548,7 @@ impl GasSolver {
                                     let idx = [i, j, k];
                                     let (lo, hi) = field.face_cells(a, idx);
                                     let ef1 = field.face_eps(field.eps, lo, hi);
-                                    let kf = face_drag(&k_cell, &r_cell, ef1, lo, hi);
+                                    let kf = face_drag(k_cell, r_cell, ef1, lo, hi);
                                     let diag = ef1 * rho / dt + kf;
                                     let at = i + dims[0] * j;
                                     row_a[at] = ef1 / diag;
@@ -501,7 +564,7 @@ impl GasSolver {
                                     (carry_x, carry_y[i], carry_z[at]) =
                                         (Some(highs[0]), Some(highs[1]), Some(highs[2]));
                                     let ef0 = field.face_eps(field.eps_old, lo, hi);
-                                    let kv = face_drag_velocity(&kv_cell, &rv_cell, a, ef1, lo, hi);
+                                    let kv = face_drag_velocity(kv_cell, rv_cell, a, ef1, lo, hi);
                                     let dpdx = (self.pressure[hi.expect("solved face")]
                                         - self.pressure[lo.expect("solved face")])
                                         / h;
@@ -539,29 +602,36 @@ impl GasSolver {
                 let pressure = &self.pressure;
                 ibm.force(
                     a,
-                    &mut us,
-                    &mut aa,
+                    us,
+                    aa,
                     |f| (along(f) > 0 && along(f) < n_a) || (periodic && along(f) == 0),
                     |f| {
                         let mut idx = [f % dims[0], (f / dims[0]) % dims[1], f / (dims[0] * dims[1])];
                         idx[a] = along(f);
-                        match face_cells(&g, a, idx) {
+                        match face_cells(g, a, idx) {
                             (Some(lo), Some(hi)) => (pressure[hi] - pressure[lo]) / h,
                             _ => 0.0,
                         }
                     },
                 );
             }
-            outlet_and_periodic_faces(&g, a, &mut us, &mut aa);
-            u_star[a] = us;
-            a_coef[a] = aa;
+            outlet_and_periodic_faces(g, a, us, aa);
         }
-        self.timers.momentum += t2.elapsed();
-        check_faces(&g, &u_star, step, "gas momentum", "predicted velocity")?;
+    }
 
-        // 2. Pressure equation.
-        let t3 = Instant::now();
+    /// Stages 2 and 3: the pressure equation −∇·(ε a ∇φ) = −(∇·(ε u*) + (ε¹ − ε⁰)/Δt), assembled and
+    /// solved (warm-started from the last correction), then the correction u = u* − a ∇φ,
+    /// p += φ, after which u* (in the scratch) is the new velocity.
+    fn project(&mut self, dt: f64, step: u64) -> Result<()> {
+        let g = &self.config.grid;
+        let h = g.spacing;
+        let n = g.cell_count();
         let eps = &self.void_fraction;
+        let GasScratch {
+            previous_void: eps_old,
+            predicted: u_star,
+            coefficient: a_coef,
+        } = &mut self.scratch;
         let mut k_faces: [Vec<f64>; 3] = [vec![], vec![], vec![]];
         let dirichlet = g
             .boundaries
@@ -574,7 +644,7 @@ impl GasSolver {
                 for j in 0..dims[1] {
                     for i in 0..dims[0] {
                         let f = g.face(a, i, j, k);
-                        let (lo, hi) = face_cells(&g, a, [i, j, k]);
+                        let (lo, hi) = face_cells(g, a, [i, j, k]);
                         let c = face_eps_of(eps, lo, hi) * a_coef[a][f] / (h * h);
                         plane[i + dims[0] * j] = match g.box_face(a, [i, j, k]) {
                             None | Some(Boundary::Periodic) => c,
@@ -599,7 +669,7 @@ impl GasSolver {
                         let mut hi = [i, j, k];
                         hi[a] += 1;
                         let (flo, fhi) = (g.face(a, lo[0], lo[1], lo[2]), g.face(a, hi[0], hi[1], hi[2]));
-                        let (clo, chi) = (face_cells(&g, a, lo), face_cells(&g, a, hi));
+                        let (clo, chi) = (face_cells(g, a, lo), face_cells(g, a, hi));
                         div += (face_volume_flux(eps, ibm, a, fhi, chi, u_star[a][fhi])
                             - face_volume_flux(eps, ibm, a, flo, clo, u_star[a][flo]))
                             / h;
@@ -616,11 +686,11 @@ impl GasSolver {
             }
         }
         let level = Level::new(g.cells, [g.periodic(0), g.periodic(1), g.periodic(2)], k_faces);
-        let mut phi = std::mem::take(&mut self.correction);
+        let phi = &mut self.correction;
         let solved = match self.config.pressure_solver {
             PressureSolver::MultigridCg => Multigrid::new(level, !dirichlet).solve(
                 &rhs,
-                &mut phi,
+                phi,
                 self.config.pressure_tolerance,
                 self.config.max_pressure_iterations,
             ),
@@ -629,19 +699,18 @@ impl GasSolver {
                     self.cholesky = Some(std::sync::Arc::new(CholeskySolver::new(&level)?));
                 }
                 let chol = self.cholesky.as_ref().expect("made above");
-                chol.solve(&level, !dirichlet, &rhs, &mut phi)
+                chol.solve(&level, !dirichlet, &rhs, phi)
             }
         };
-        let report = solved.map_err(|e| match e {
+        self.last_solve = solved.map_err(|e| match e {
             DemError::Unstable { stage, detail, .. } => DemError::Unstable {
-                step: self.steps + 1,
+                step,
                 stage,
-                detail: format!("gas step {}: {detail}", self.steps + 1),
+                detail: format!("gas step {step}: {detail}"),
             },
             other => other,
         })?;
-        self.last_solve = report;
-        check_cells(&g, &phi, step, "gas pressure", "pressure correction")?;
+        check_cells(g, phi, step, "gas pressure", "pressure correction")?;
         // 3. Correction.
         for a in 0..3 {
             let dims = g.face_dims(a);
@@ -653,7 +722,7 @@ impl GasSolver {
                     for j in 0..dims[1] {
                         for i in 0..dims[0] {
                             let f = g.face(a, i, j, k);
-                            let (lo, hi) = face_cells(&g, a, [i, j, k]);
+                            let (lo, hi) = face_cells(g, a, [i, j, k]);
                             let grad = match g.box_face(a, [i, j, k]) {
                                 None | Some(Boundary::Periodic) => {
                                     (phi[hi.expect("cell")] - phi[lo.expect("cell")]) / h
@@ -670,27 +739,25 @@ impl GasSolver {
                     }
                 });
         }
-        for (p, d) in self.pressure.iter_mut().zip(&phi) {
+        for (p, d) in self.pressure.iter_mut().zip(phi.iter()) {
             *p += d;
         }
         if let Some(ibm) = &self.immersed {
-            extend_pressure_into_walls(&g, &ibm.excluded, &mut self.pressure);
+            extend_pressure_into_walls(g, &ibm.excluded, &mut self.pressure);
         }
-        self.correction = phi;
-        self.velocity = u_star;
-        self.k_cell = k_cell;
-        self.kv_cell = kv_cell;
-        self.r_cell = r_cell;
-        self.rv_cell = rv_cell;
-        self.timers.pressure += t3.elapsed();
+        std::mem::swap(&mut self.velocity, u_star);
+        Ok(())
+    }
 
-        // Forces on the particles: drag with the new gas velocity, and −V ∇p. A particle in a
-        // packing receives exactly what the faces took from the gas, R_p Σ_f ω_f ε_f² (u_f − v):
-        // the gather of the cells' face means of ε_f² u_f and ε_f² (`packed_faces`).
-        let t4 = Instant::now();
-        let cell_u = cell_velocities(&g, &self.velocity);
-        let grad_p = pressure_gradient(&g, &self.pressure, self.immersed.as_ref());
-        let packed_faces = any_surface.then(|| packed_faces(&g, &self.void_fraction, &self.velocity));
+    /// Forces on the particles: drag with the new gas velocity, and −V ∇p. A particle in a
+    /// packing (`packed`: some particle is) receives exactly what the faces took from the gas,
+    /// R_p Σ_f ω_f ε_f² (u_f − v): the gather of the cells' face means of ε_f² u_f and ε_f²
+    /// (`packed_faces`).
+    fn particle_forces(&self, particles: &ParticleView<'_>, packed: bool, forces: &mut [Vec3]) {
+        let g = &self.config.grid;
+        let cell_u = cell_velocities(g, &self.velocity);
+        let grad_p = pressure_gradient(g, &self.pressure, self.immersed.as_ref());
+        let packed_faces = packed.then(|| packed_faces(g, &self.void_fraction, &self.velocity));
         let resistance = &self.surface_resistance;
         forces
             .par_iter_mut()
@@ -710,10 +777,6 @@ impl GasSolver {
                     *f += surface_drag(s, eu, e2, v, resistance[p]);
                 }
             });
-        self.timers.coupling += t4.elapsed();
-        self.time += dt;
-        self.steps += 1;
-        check_faces(&g, &self.velocity, step, "gas projection", "velocity")
     }
 
     /// max over the cells of |∇·(ε u)| \[1/s\] for the current fields (the mixture flux at faces
