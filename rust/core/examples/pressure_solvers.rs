@@ -64,7 +64,7 @@ fn main() {
         let cells = lv.len();
         let b: Vec<f64> = (0..cells).map(|c| ((c * 7919) % 1009) as f64 / 1009.0 - 0.5).collect();
         let t = Instant::now();
-        let mg = Multigrid::new(lv.clone(), false);
+        let mut mg = Multigrid::new(lv.clone(), false);
         let setup = t.elapsed().as_secs_f64();
         let mut phi = vec![0.0; cells];
         let cold = mg.solve(&b, &mut phi, 1e-8, 500).unwrap();

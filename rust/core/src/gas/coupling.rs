@@ -14,7 +14,7 @@ use crate::lanes::Vec3;
 use rayon::prelude::*;
 
 /// The 8 cells and weights of a point.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Stencil {
     /// Cell indices.
     pub cells: [u32; 8],
@@ -164,8 +164,24 @@ impl PackedSurface {
     /// The fields on `grid` from the drag's void fraction `open_void` and the equations' `void`
     /// \[-\] per cell.
     pub fn new(grid: &Grid, open_void: &[f64], void: &[f64]) -> Self {
-        let solid: Vec<f64> = open_void.iter().map(|e| 1.0 - e).collect();
-        let [nx, ny, nz] = grid.cells;
+        let mut surface = PackedSurface::default();
+        surface.refresh(grid, open_void, void);
+        surface
+    }
+
+    /// [`PackedSurface::new`] in place, reusing the fields' buffers.
+    pub fn refresh(&mut self, grid: &Grid, open_void: &[f64], void: &[f64]) {
+        let PackedSurface {
+            solid,
+            gradient,
+            conversion,
+        } = self;
+        solid.clear();
+        solid.extend(open_void.iter().map(|e| 1.0 - e));
+        let [nx, ny, _] = grid.cells;
+        let n = grid.cell_count();
+        gradient.resize(n, Vec3::zeros());
+        conversion.resize(n, 0.0);
         let neighbour = |idx: [usize; 3], a: usize, up: bool| -> Option<usize> {
             let n = grid.cells[a];
             let mut x = idx;
@@ -187,36 +203,33 @@ impl PackedSurface {
             Some(grid.cell(x[0], x[1], x[2]))
         };
         let h = grid.spacing;
+        let solid = &*solid;
         // Planes in parallel; each cell's values depend on its neighbours only (no sums across
         // cells), so the split changes no bit.
-        let (gradient, conversion): (Vec<Vec3>, Vec<f64>) = (0..nz)
-            .into_par_iter()
-            .flat_map_iter(|k| {
-                let solid = &solid;
-                (0..ny).flat_map(move |j| {
-                    (0..nx).map(move |i| {
+        gradient
+            .par_chunks_mut(nx * ny)
+            .zip(conversion.par_chunks_mut(nx * ny))
+            .enumerate()
+            .for_each(|(k, (gradients, conversions))| {
+                for j in 0..ny {
+                    for i in 0..nx {
                         let idx = [i, j, k];
                         let c = grid.cell(i, j, k);
-                        let mut gradient = Vec3::zeros();
-                        let mut conversion = 0.0;
+                        let mut g = Vec3::zeros();
+                        let mut q = 0.0;
                         for a in 0..3 {
                             let (lo, hi) = (neighbour(idx, a, false), neighbour(idx, a, true));
                             let (s_lo, s_hi) = (lo.map_or(solid[c], |n| solid[n]), hi.map_or(solid[c], |n| solid[n]));
                             let span = if lo.is_some() && hi.is_some() { 2.0 } else { 1.0 };
-                            gradient[a] = (s_hi - s_lo) / (span * h);
+                            g[a] = (s_hi - s_lo) / (span * h);
                             let face = |other: Option<usize>| other.map_or(void[c], |n| 0.5 * (void[c] + void[n]));
-                            conversion += (face(lo).powi(-2) + face(hi).powi(-2)) / 6.0;
+                            q += (face(lo).powi(-2) + face(hi).powi(-2)) / 6.0;
                         }
-                        (gradient, conversion)
-                    })
-                })
-            })
-            .unzip();
-        PackedSurface {
-            solid,
-            gradient,
-            conversion,
-        }
+                        gradients[i + nx * j] = g;
+                        conversions[i + nx * j] = q;
+                    }
+                }
+            });
     }
 
     /// (ε_pk \[-\], q_pk \[-\]) of a particle in a packing, of diameter `d` \[m\] at `x` \[m\]

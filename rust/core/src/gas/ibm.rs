@@ -40,6 +40,7 @@
 
 use crate::gas::grid::Grid;
 use crate::lanes::Vec3;
+use crate::walls::motion::Pose;
 use crate::walls::sdf::{Aabb, Evaluation};
 use crate::walls::{PlacedWall, Wall};
 use rayon::prelude::*;
@@ -96,16 +97,26 @@ pub fn cube_solid_fraction(value: f64, gradient: Vec3, h: f64) -> f64 {
 
 /// The walls at one time, as one solid: φ = max over the walls, and which wall that is.
 struct Solid<'a> {
-    walls: Vec<PlacedWall<'a>>,
+    /// All the walls; `placed` names those of the solid.
+    walls: &'a [Wall],
+    /// (index into `walls`, pose, whether displaced) of each wall of the solid.
+    placed: &'a [(usize, Pose, bool)],
     lipschitz: f64,
 }
 
-impl Solid<'_> {
+impl<'a> Solid<'a> {
+    /// Wall `k` of the solid at its pose.
+    #[inline]
+    fn wall(&self, k: usize) -> PlacedWall<'a> {
+        let (w, pose, displaced) = self.placed[k];
+        PlacedWall::from_parts(&self.walls[w], pose, displaced)
+    }
+
     #[inline]
     fn evaluate(&self, x: &Vec3) -> (Evaluation, usize) {
-        let mut best = (self.walls[0].evaluate(x), 0);
-        for (w, wall) in self.walls.iter().enumerate().skip(1) {
-            let e = wall.evaluate(x);
+        let mut best = (self.wall(0).evaluate(x), 0);
+        for w in 1..self.placed.len() {
+            let e = self.wall(w).evaluate(x);
             if e.value > best.0.value {
                 best = (e, w);
             }
@@ -123,16 +134,14 @@ impl Solid<'_> {
             return 0.0;
         }
         if subdivisions == 0 {
-            if self.walls.len() == 1 {
+            if self.placed.len() == 1 {
                 return cube_solid_fraction(e.value, e.gradient, h);
             }
             // Walls that touch without overlapping (a punch in its die) fill the leaf
             // together: their fractions add (overlaps are clipped at 1).
-            let total: f64 = self
-                .walls
-                .iter()
+            let total: f64 = (0..self.placed.len())
                 .map(|w| {
-                    let e = w.evaluate(c);
+                    let e = self.wall(w).evaluate(c);
                     if e.value <= -reach {
                         0.0
                     } else {
@@ -250,6 +259,21 @@ pub struct ImmersedBoundary {
     moving_boxes: Vec<[IndexBox; KINDS]>,
     grid: Grid,
     lipschitz: f64,
+    /// The buffers of [`ImmersedBoundary::update`], reused from one update to the next.
+    scratch: UpdateScratch,
+}
+
+/// Buffers of a moving-wall update (not state: every update overwrites them).
+#[derive(Debug, Clone, Default)]
+struct UpdateScratch {
+    /// The moving walls: (index, pose, whether displaced).
+    placed: Vec<(usize, Pose, bool)>,
+    /// Their indices.
+    moving: Vec<usize>,
+    /// The samples of each moving wall's boxes, per kind of control volume.
+    samples: Vec<[Vec<Option<Sample>>; KINDS]>,
+    /// The predictor and correction coefficients before forcing ([`ImmersedBoundary::force`]).
+    unforced: (Vec<f64>, Vec<f64>),
 }
 
 /// A box of indices, `lo` inclusive, `hi` exclusive.
@@ -330,6 +354,7 @@ impl ImmersedBoundary {
             static_probe: Default::default(),
             static_role: Default::default(),
             moving_boxes: Vec::new(),
+            scratch: UpdateScratch::default(),
             grid: grid.clone(),
             lipschitz,
             forcing,
@@ -340,8 +365,16 @@ impl ImmersedBoundary {
             .filter(|&w| ibm.walls[w].motion.is_static())
             .collect();
         if !fixed.is_empty() {
+            let placed: Vec<(usize, Pose, bool)> = fixed
+                .iter()
+                .map(|&w| {
+                    let wall = PlacedWall::at(&ibm.walls[w], t);
+                    (w, wall.pose, wall.displaced())
+                })
+                .collect();
             let solid = Solid {
-                walls: fixed.iter().map(|&w| PlacedWall::at(&ibm.walls[w], t)).collect(),
+                walls: &ibm.walls,
+                placed: &placed,
                 lipschitz,
             };
             let whole: [IndexBox; KINDS] = std::array::from_fn(|kind| IndexBox {
@@ -489,54 +522,59 @@ impl ImmersedBoundary {
     fn place_moving(&mut self, t: f64) {
         self.time = t;
         let grid = self.grid.clone();
-        for boxes in std::mem::take(&mut self.moving_boxes) {
-            for (kind, b) in boxes.iter().enumerate() {
-                self.restore_static(kind, *b);
+        for m in 0..self.moving_boxes.len() {
+            for (kind, b) in self.moving_boxes[m].into_iter().enumerate() {
+                self.restore_static(kind, b);
             }
         }
+        self.moving_boxes.clear();
         self.last_update_volumes = 0;
-        let moving: Vec<usize> = (0..self.walls.len())
-            .filter(|&w| !self.walls[w].motion.is_static())
-            .collect();
+        let mut scratch = std::mem::take(&mut self.scratch);
+        let UpdateScratch {
+            placed,
+            moving,
+            samples,
+            ..
+        } = &mut scratch;
+        moving.clear();
+        moving.extend((0..self.walls.len()).filter(|&w| !self.walls[w].motion.is_static()));
         if !moving.is_empty() {
-            let placed: Vec<PlacedWall<'_>> = self.walls.iter().map(|w| PlacedWall::at(w, t)).collect();
             let margin = self.lipschitz * grid.spacing;
-            let boxes: Vec<[IndexBox; KINDS]> = moving
-                .iter()
-                .map(|&w| {
-                    let bounds = placed[w].surface_bounds();
-                    std::array::from_fn(|kind| index_box(&grid, kind, &bounds, margin))
-                })
-                .collect();
+            placed.clear();
+            for &w in moving.iter() {
+                let wall = PlacedWall::at(&self.walls[w], t);
+                let bounds = wall.surface_bounds();
+                self.moving_boxes
+                    .push(std::array::from_fn(|kind| index_box(&grid, kind, &bounds, margin)));
+                placed.push((w, wall.pose, wall.displaced()));
+            }
             // The moving walls alone; their fractions add to the static ones.
             let solid = Solid {
-                walls: moving.iter().map(|&w| placed[w]).collect(),
+                walls: &self.walls,
+                placed,
                 lipschitz: self.lipschitz,
             };
-            let samples: Vec<Vec<Vec<Option<Sample>>>> = boxes
-                .iter()
-                .map(|bs| {
-                    bs.iter()
-                        .enumerate()
-                        .map(|(kind, b)| evaluate_box_near(&grid, &solid, kind, *b, self.subdivisions))
-                        .collect()
-                })
-                .collect();
-            drop(solid);
-            for (bs, values) in boxes.iter().zip(samples) {
-                for (kind, v) in values.iter().enumerate() {
+            samples.resize_with(moving.len(), Default::default);
+            for (bs, values) in self.moving_boxes.iter().zip(samples.iter_mut()) {
+                for (kind, b) in bs.iter().enumerate() {
+                    evaluate_box_near_into(&grid, &solid, kind, *b, self.subdivisions, &mut values[kind]);
+                }
+            }
+            for m in 0..moving.len() {
+                let bs = self.moving_boxes[m];
+                for (kind, v) in samples[m].iter().enumerate() {
                     self.last_update_volumes += v.iter().filter(|s| s.is_some()).count();
-                    self.store_over_static(kind, bs[kind], v, &moving);
+                    self.store_over_static(kind, bs[kind], v, moving);
                 }
             }
-            for bs in &boxes {
-                for (a, b) in bs.iter().take(3).enumerate() {
-                    self.assign_roles(a, *b);
+            for m in 0..self.moving_boxes.len() {
+                for (a, b) in self.moving_boxes[m].into_iter().take(3).enumerate() {
+                    self.assign_roles(a, b);
                 }
             }
-            self.moving_boxes = boxes;
         }
-        self.excluded = excluded_cells(&grid, &self.role);
+        self.scratch = scratch;
+        excluded_cells_into(&grid, &self.role, &mut self.excluded);
     }
 
     fn restore_static(&mut self, kind: usize, b: IndexBox) {
@@ -611,15 +649,18 @@ impl ImmersedBoundary {
     /// incremental pressure would accumulate the correction that puts it back until the
     /// coupled flow runs away.)
     pub fn force(
-        &self,
+        &mut self,
         a: usize,
         u: &mut [f64],
         coefficient: &mut [f64],
         solved: impl Fn(usize) -> bool,
         pressure_gradient: impl Fn(usize) -> f64,
     ) {
-        let predictor = u.to_vec();
-        let open_coefficient = coefficient.to_vec();
+        let (predictor, open_coefficient) = &mut self.scratch.unforced;
+        predictor.clear();
+        predictor.extend_from_slice(u);
+        open_coefficient.clear();
+        open_coefficient.extend_from_slice(coefficient);
         for f in 0..u.len() {
             let u_wall = self.wall_velocity[a][f];
             match self.role[a][f] {
@@ -666,10 +707,10 @@ fn reaches_into_box(grid: &Grid, solid: &[Vec<f64>; KINDS]) -> bool {
     })
 }
 
-/// Cells whose six faces are all in walls.
-fn excluded_cells(grid: &Grid, role: &[Vec<FaceRole>; 3]) -> Vec<bool> {
+/// Cells whose six faces are all in walls, into `out`.
+fn excluded_cells_into(grid: &Grid, role: &[Vec<FaceRole>; 3], out: &mut Vec<bool>) {
     let [nx, ny, nz] = grid.cells;
-    let mut out = vec![false; grid.cell_count()];
+    out.resize(grid.cell_count(), false);
     for k in 0..nz {
         for j in 0..ny {
             for i in 0..nx {
@@ -682,7 +723,6 @@ fn excluded_cells(grid: &Grid, role: &[Vec<FaceRole>; 3]) -> Vec<bool> {
             }
         }
     }
-    out
 }
 
 /// The control volumes of `kind` whose centres lie within `bounds` grown by `margin` and
@@ -719,51 +759,56 @@ fn index_box(grid: &Grid, kind: usize, bounds: &Aabb, margin: f64) -> IndexBox {
 /// The samples of `solid` (the moving walls) for the control volumes of `b`, in index order;
 /// None where every wall of `solid` is farther than a cell (the static values stand). Deep
 /// inside, one evaluation; only the control volumes the surface cuts are subdivided.
-fn evaluate_box_near(
+fn evaluate_box_near_into(
     grid: &Grid,
     solid: &Solid<'_>,
     kind: usize,
     b: IndexBox,
     subdivisions: u32,
-) -> Vec<Option<Sample>> {
+    out: &mut Vec<Option<Sample>>,
+) {
+    out.clear();
     if b.count() == 0 {
-        return Vec::new();
+        return;
     }
+    // A moving wall's box keeps its size within a layer as the wall moves: room for one more
+    // layer on every side, so that the next updates reuse the buffer.
+    let grown: usize = (0..3).map(|a| b.hi[a] - b.lo[a] + 2).product();
+    out.reserve(grown);
+    out.resize(b.count(), None);
     let h = grid.spacing;
     // Beyond `far` a wall neither cuts the control volume nor forces its face (d < h).
     let far = 1.01 * h * (0.5 * 3f64.sqrt() * solid.lipschitz).max(1.0);
-    let planes: Vec<Vec<Option<Sample>>> = (b.lo[2]..b.hi[2])
-        .into_par_iter()
-        .map(|k| {
-            let mut out = Vec::with_capacity((b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]));
-            for j in b.lo[1]..b.hi[1] {
-                for i in b.lo[0]..b.hi[0] {
-                    let c = centre_of(grid, kind, [i, j, k]);
-                    let (e, w) = solid.evaluate(&c);
-                    out.push(if e.value <= -far {
-                        None
-                    } else if e.value >= far {
-                        Some(Sample {
-                            alpha: 1.0,
-                            owner: w,
-                            velocity: solid.walls[w].velocity_at(&c),
-                            probe: probe_of(&e),
-                        })
-                    } else {
-                        let alpha = solid.fraction_from(&c, h, subdivisions, e);
-                        Some(Sample {
-                            alpha: snap(alpha),
-                            owner: w,
-                            velocity: solid.walls[w].velocity_at(&c),
-                            probe: probe_of(&e),
-                        })
-                    });
-                }
+    let plane = (b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]);
+    out.par_chunks_mut(plane).enumerate().for_each(|(kk, values)| {
+        let k = b.lo[2] + kk;
+        let mut n = 0;
+        for j in b.lo[1]..b.hi[1] {
+            for i in b.lo[0]..b.hi[0] {
+                let c = centre_of(grid, kind, [i, j, k]);
+                let (e, w) = solid.evaluate(&c);
+                values[n] = if e.value <= -far {
+                    None
+                } else if e.value >= far {
+                    Some(Sample {
+                        alpha: 1.0,
+                        owner: w,
+                        velocity: solid.wall(w).velocity_at(&c),
+                        probe: probe_of(&e),
+                    })
+                } else {
+                    let alpha = solid.fraction_from(&c, h, subdivisions, e);
+                    Some(Sample {
+                        alpha: snap(alpha),
+                        owner: w,
+                        velocity: solid.wall(w).velocity_at(&c),
+                        probe: probe_of(&e),
+                    })
+                };
+                n += 1;
             }
-            out
-        })
-        .collect();
-    planes.into_iter().flatten().collect()
+        }
+    });
 }
 
 /// A solid fraction within 1e-9 of 1 is 1: a face left open by rounding alone would carry a
@@ -798,7 +843,7 @@ fn sample_at(solid: &Solid<'_>, c: &Vec3, h: f64, subdivisions: u32) -> Sample {
     Sample {
         alpha: snap(alpha),
         owner: w,
-        velocity: solid.walls[w].velocity_at(c),
+        velocity: solid.wall(w).velocity_at(c),
         probe: probe_of(&e),
     }
 }

@@ -56,6 +56,22 @@ impl Level {
         level
     }
 
+    /// A level whose face coefficients are all zero, to be filled in place (then
+    /// [`Level::refresh_diagonal`]).
+    pub fn zeros(dims: [usize; 3], periodic: [bool; 3]) -> Self {
+        let k = [0, 1, 2].map(|a| {
+            let mut d = dims;
+            d[a] += 1;
+            vec![0.0; d.iter().product()]
+        });
+        Level::new(dims, periodic, k)
+    }
+
+    /// Recomputes the diagonal after the face coefficients `k` were changed in place.
+    pub fn refresh_diagonal(&mut self) {
+        self.compute_diagonal();
+    }
+
     fn compute_diagonal(&mut self) {
         let [nx, ny, nz] = self.dims;
         for kk in 0..nz {
@@ -257,52 +273,58 @@ impl Level {
 
     /// out = A φ.
     pub fn apply(&self, phi: &[f64], out: &mut [f64]) {
-        self.map_operator(phi, out, |_, a_phi| a_phi, false);
+        self.map_operator(phi, out, |_, a_phi| a_phi, None);
     }
 
-    /// out[c] = `value`(c, (A φ)_c) for every cell, over planes in parallel; returns
-    /// Σ φ·out summed as [`dot`] sums when `with_dot` (else 0).
+    /// out[c] = `value`(c, (A φ)_c) for every cell, over planes in parallel; with `partials`,
+    /// returns Σ φ·out summed as [`dot`] sums (the per-plane sums kept there), else 0.
     fn map_operator(
         &self,
         phi: &[f64],
         out: &mut [f64],
         value: impl Fn(usize, f64) -> f64 + Sync,
-        with_dot: bool,
+        partials: Option<&mut Vec<f64>>,
     ) -> f64 {
         let [nx, ny, _] = self.dims;
         assert!(phi.len() == self.len() && out.len() == self.len());
         // SAFETY (the reads): `row_sums` reads only cells of this level, and phi has them all.
         let read = |n: usize| unsafe { *phi.get_unchecked(n) };
         let diag = &self.diag_eff[..];
-        let partial: Vec<f64> = out
+        let fill = |kk: usize, plane: &mut [f64]| {
+            let base = kk * nx * ny;
+            for j in 0..ny {
+                // SAFETY: `row_sums` visits cells c of plane kk only.
+                self.row_sums(read, j, kk, 0, 1, |c, sum| unsafe {
+                    *plane.get_unchecked_mut(c - base) = value(c, diag.get_unchecked(c) * read(c) - sum);
+                });
+            }
+        };
+        let planes = out
             .par_chunks_mut(nx * ny)
             .enumerate()
-            .with_min_len(min_planes(nx * ny))
+            .with_min_len(min_planes(nx * ny));
+        let Some(partials) = partials else {
+            planes.for_each(|(kk, plane)| fill(kk, plane));
+            return 0.0;
+        };
+        planes
             .map(|(kk, plane)| {
+                fill(kk, plane);
                 let base = kk * nx * ny;
-                for j in 0..ny {
-                    // SAFETY: `row_sums` visits cells c of plane kk only.
-                    self.row_sums(read, j, kk, 0, 1, |c, sum| unsafe {
-                        *plane.get_unchecked_mut(c - base) = value(c, diag.get_unchecked(c) * read(c) - sum);
-                    });
-                }
-                if with_dot {
-                    phi[base..base + plane.len()]
-                        .iter()
-                        .zip(&*plane)
-                        .map(|(p, q)| p * q)
-                        .sum::<f64>()
-                } else {
-                    0.0
-                }
+                phi[base..base + plane.len()]
+                    .iter()
+                    .zip(&*plane)
+                    .map(|(p, q)| p * q)
+                    .sum::<f64>()
             })
-            .collect();
-        partial.iter().sum()
+            .collect_into_vec(partials);
+        partials.iter().sum()
     }
 
-    /// out = A φ, returning Σ φ·(A φ) summed as [`dot`] sums (the same bits).
-    pub fn apply_dot(&self, phi: &[f64], out: &mut [f64]) -> f64 {
-        self.map_operator(phi, out, |_, a_phi| a_phi, true)
+    /// out = A φ, returning Σ φ·(A φ) summed as [`dot`] sums (the same bits; `partials` holds
+    /// the per-plane sums).
+    pub fn apply_dot(&self, phi: &[f64], out: &mut [f64], partials: &mut Vec<f64>) -> f64 {
+        self.map_operator(phi, out, |_, a_phi| a_phi, Some(partials))
     }
 
     /// Whether red–black colouring is consistent (no odd periodic axis longer than 1).
@@ -380,7 +402,7 @@ impl Level {
     /// out = b − A φ.
     fn residual(&self, phi: &[f64], b: &[f64], out: &mut [f64]) {
         assert_eq!(b.len(), self.len());
-        self.map_operator(phi, out, |c, a_phi| b[c] - a_phi, false);
+        self.map_operator(phi, out, |c, a_phi| b[c] - a_phi, None);
     }
 }
 
@@ -415,15 +437,15 @@ impl SharedSlice {
     }
 }
 
-/// Σ a_i b_i over fixed planes of `plane` entries, in order (thread-count independent).
-fn dot(a: &[f64], b: &[f64], plane: usize) -> f64 {
-    let partial: Vec<f64> = a
-        .par_chunks(plane)
+/// Σ a_i b_i over fixed planes of `plane` entries, in order (thread-count independent);
+/// `partials` holds the per-plane sums.
+fn dot(a: &[f64], b: &[f64], plane: usize, partials: &mut Vec<f64>) -> f64 {
+    a.par_chunks(plane)
         .zip(b.par_chunks(plane))
         .with_min_len(min_planes(plane))
         .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>())
-        .collect();
-    partial.iter().sum()
+        .collect_into_vec(partials);
+    partials.iter().sum()
 }
 
 /// The cells of a level that no face couples (zero diagonal: cells inside walls, which the
@@ -437,11 +459,19 @@ struct Inactive {
 
 impl Inactive {
     fn of(level: &Level) -> Self {
-        let cells: Vec<usize> = (0..level.len()).filter(|&c| level.diag_eff[c] == 0.0).collect();
-        Inactive {
-            active: level.len() - cells.len(),
-            cells,
-        }
+        let mut inactive = Inactive::default();
+        inactive.refresh(level);
+        inactive
+    }
+
+    /// The inactive cells of `level`, in place.
+    fn refresh(&mut self, level: &Level) {
+        self.cells.clear();
+        // Room for every cell once, so that walls moving in or out never grow the buffer.
+        self.cells.reserve(level.len());
+        self.cells
+            .extend((0..level.len()).filter(|&c| level.diag_eff[c] == 0.0));
+        self.active = level.len() - self.cells.len();
     }
 
     fn zero(&self, v: &mut [f64]) {
@@ -450,11 +480,15 @@ impl Inactive {
         }
     }
 
-    /// Zeroes the inactive cells and removes the mean over the active ones.
-    fn remove_mean(&self, v: &mut [f64], plane: usize) {
+    /// Zeroes the inactive cells and removes the mean over the active ones (the sum taken
+    /// as [`dot`] of v with ones sums: v·1 is v exactly).
+    fn remove_mean(&self, v: &mut [f64], plane: usize, partials: &mut Vec<f64>) {
         self.zero(v);
-        let ones = vec![1.0; v.len()];
-        let m = dot(v, &ones, plane) / self.active.max(1) as f64;
+        v.par_chunks(plane)
+            .with_min_len(min_planes(plane))
+            .map(|x| x.iter().sum::<f64>())
+            .collect_into_vec(partials);
+        let m = partials.iter().sum::<f64>() / self.active.max(1) as f64;
         v.iter_mut().for_each(|x| *x -= m);
         self.zero(v);
     }
@@ -469,6 +503,27 @@ pub struct Multigrid {
     halved: Vec<[bool; 3]>,
     /// Whether A is singular (no Dirichlet face): solutions and residuals are kept at zero mean.
     pub singular: bool,
+    /// The vectors of a solve, sized with the hierarchy and reused by every solve.
+    buffers: SolveBuffers,
+}
+
+/// The vectors of a multigrid-preconditioned CG solve (every entry written before it is read
+/// in each solve, so reusing them changes no bit).
+#[derive(Debug, Clone, Default)]
+struct SolveBuffers {
+    /// The V-cycle's per-level vectors.
+    work: Workspace,
+    /// The right-hand side with the inactive cells zeroed (or its mean removed).
+    rhs: Vec<f64>,
+    /// Residual r, preconditioned residual z, direction p and A p.
+    r: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    q: Vec<f64>,
+    /// Per-plane partial sums of the dot products.
+    partials: Vec<f64>,
+    /// The cells left out of the solve.
+    inactive: Inactive,
 }
 
 /// Pre- and post-smoothing sweeps per level.
@@ -504,10 +559,35 @@ impl Multigrid {
             levels.push(coarse);
             halved.push(cut);
         }
-        Multigrid {
+        let n = levels[0].len();
+        let mut mg = Multigrid {
             levels,
             halved,
             singular,
+            buffers: SolveBuffers::default(),
+        };
+        mg.buffers = SolveBuffers {
+            work: Workspace::new(&mg),
+            rhs: vec![0.0; n],
+            r: vec![0.0; n],
+            z: vec![0.0; n],
+            p: vec![0.0; n],
+            q: vec![0.0; n],
+            partials: Vec::with_capacity(mg.levels[0].dims[2]),
+            inactive: Inactive::default(),
+        };
+        mg
+    }
+
+    /// Re-discretises the hierarchy for new fine-level face coefficients, in place: `fill`
+    /// writes every k_f of level 0 ([`Level::k`]), then each level's diagonal and the coarse
+    /// levels' coefficients are recomputed (the same bits as a new hierarchy, no allocation).
+    pub fn update_coefficients(&mut self, fill: impl FnOnce(&mut [Vec<f64>; 3])) {
+        fill(&mut self.levels[0].k);
+        self.levels[0].compute_diagonal();
+        for l in 1..self.levels.len() {
+            let (fine, coarse) = self.levels.split_at_mut(l);
+            coarsen_into(&fine[l - 1], self.halved[l], &mut coarse[0]);
         }
     }
 
@@ -554,20 +634,43 @@ impl Multigrid {
 
     /// Solves A φ = b to ‖b − Aφ‖ ≤ `tolerance` ‖b‖, starting from `phi` (warm start).
     /// Returns the iterations taken; refuses to return an unconverged answer.
-    pub fn solve(&self, b: &[f64], phi: &mut [f64], tolerance: f64, max_iterations: usize) -> Result<SolveReport> {
+    pub fn solve(&mut self, b: &[f64], phi: &mut [f64], tolerance: f64, max_iterations: usize) -> Result<SolveReport> {
+        let mut buffers = std::mem::take(&mut self.buffers);
+        let report = self.solve_with(&mut buffers, b, phi, tolerance, max_iterations);
+        self.buffers = buffers;
+        report
+    }
+
+    fn solve_with(
+        &self,
+        buffers: &mut SolveBuffers,
+        b: &[f64],
+        phi: &mut [f64],
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> Result<SolveReport> {
         let started = std::time::Instant::now();
+        let SolveBuffers {
+            work,
+            rhs,
+            r,
+            z,
+            p,
+            q,
+            partials,
+            inactive,
+        } = buffers;
         let fine = &self.levels[0];
         let plane = fine.dims[0] * fine.dims[1];
-        let n = fine.len();
-        let inactive = Inactive::of(fine);
-        let mut rhs = b.to_vec();
+        inactive.refresh(fine);
+        rhs.copy_from_slice(b);
         if self.singular {
-            inactive.remove_mean(&mut rhs, plane);
+            inactive.remove_mean(rhs, plane, partials);
         } else {
-            inactive.zero(&mut rhs);
+            inactive.zero(rhs);
         }
         inactive.zero(phi);
-        let norm_b = dot(&rhs, &rhs, plane).sqrt();
+        let norm_b = dot(rhs, rhs, plane, partials).sqrt();
         if norm_b == 0.0 {
             phi.iter_mut().for_each(|v| *v = 0.0);
             return Ok(SolveReport {
@@ -576,17 +679,12 @@ impl Multigrid {
                 seconds: started.elapsed().as_secs_f64(),
             });
         }
-        let mut work = Workspace::new(self);
-        let mut r = vec![0.0; n];
-        fine.apply(phi, &mut r);
-        for (ri, bi) in r.iter_mut().zip(&rhs) {
+        fine.apply(phi, r);
+        for (ri, bi) in r.iter_mut().zip(rhs.iter()) {
             *ri = bi - *ri;
         }
-        let mut z = vec![0.0; n];
-        let mut p = vec![0.0; n];
-        let mut q = vec![0.0; n];
         let mut rz = 0.0;
-        let mut rr = dot(&r, &r, plane);
+        let mut rr = dot(r, r, plane, partials);
         for it in 0..=max_iterations {
             let res = rr.sqrt() / norm_b;
             if !res.is_finite() {
@@ -594,7 +692,7 @@ impl Multigrid {
             }
             if res <= tolerance {
                 if self.singular {
-                    inactive.remove_mean(phi, plane);
+                    inactive.remove_mean(phi, plane, partials);
                 } else {
                     inactive.zero(phi);
                 }
@@ -602,8 +700,14 @@ impl Multigrid {
                 // separates them when a warm start is large against a small source (1e-4
                 // seen); a system without solution (gas cells cut off from every outlet with
                 // a net source) drives φ so far that the true residual is of order one.
-                fine.apply(phi, &mut q);
-                let true_res = rhs.iter().zip(&q).map(|(b, a)| (b - a) * (b - a)).sum::<f64>().sqrt() / norm_b;
+                fine.apply(phi, q);
+                let true_res = rhs
+                    .iter()
+                    .zip(q.iter())
+                    .map(|(b, a)| (b - a) * (b - a))
+                    .sum::<f64>()
+                    .sqrt()
+                    / norm_b;
                 if true_res.is_nan() || true_res > 1e-2 {
                     return Err(DemError::Unstable {
                         step: 0,
@@ -628,31 +732,30 @@ impl Multigrid {
                     ),
                 });
             }
-            self.precondition(&mut r, &mut z, &mut work);
+            self.precondition(r, z, work);
             if self.singular {
-                inactive.remove_mean(&mut z, plane);
+                inactive.remove_mean(z, plane, partials);
             } else {
-                inactive.zero(&mut z);
+                inactive.zero(z);
             }
-            let rz_new = dot(&r, &z, plane);
+            let rz_new = dot(r, z, plane, partials);
             if it == 0 {
-                p.copy_from_slice(&z);
+                p.copy_from_slice(z);
             } else {
                 let beta = rz_new / rz;
                 p.par_iter_mut()
-                    .zip(&z)
+                    .zip(z.par_iter())
                     .with_min_len(MIN_TASK_CELLS)
                     .for_each(|(pi, zi)| *pi = zi + beta * *pi);
             }
             rz = rz_new;
-            let alpha = rz / fine.apply_dot(&p, &mut q);
+            let alpha = rz / fine.apply_dot(p, q, partials);
             phi.par_iter_mut()
-                .zip(&p)
+                .zip(p.par_iter())
                 .with_min_len(MIN_TASK_CELLS)
                 .for_each(|(x, pi)| *x += alpha * pi);
             // r −= α q, with r·r for the next test summed as `dot` sums (the same bits).
-            let partial: Vec<f64> = r
-                .par_chunks_mut(plane)
+            r.par_chunks_mut(plane)
                 .zip(q.par_chunks(plane))
                 .with_min_len(min_planes(plane))
                 .map(|(rs, qs)| {
@@ -661,8 +764,8 @@ impl Multigrid {
                     }
                     rs.iter().map(|v| v * v).sum::<f64>()
                 })
-                .collect();
-            rr = partial.iter().sum();
+                .collect_into_vec(partials);
+            rr = partials.iter().sum();
         }
         Err(DemError::Unstable {
             step: 0,
@@ -684,6 +787,7 @@ pub struct SolveReport {
 }
 
 /// Per-level vectors of a V-cycle.
+#[derive(Debug, Clone, Default)]
 struct Workspace {
     x: Vec<Vec<f64>>,
     rhs: Vec<Vec<f64>>,
@@ -706,17 +810,26 @@ fn coarse_dims(dims: [usize; 3], cut: [bool; 3]) -> [usize; 3] {
     [0, 1, 2].map(|a| if cut[a] { dims[a] / 2 } else { dims[a] })
 }
 
-/// Re-discretises on the grid with the `cut` axes halved: a coarse face's c is the mean of
-/// the fine faces it covers; k = c / H² picks up the factor 4 of a halved axis normal to it.
+/// Re-discretises on the grid with the `cut` axes halved (see [`coarsen_into`]).
 fn coarsen(fine: &Level, cut: [bool; 3]) -> Level {
+    let mut coarse = Level::zeros(coarse_dims(fine.dims, cut), fine.periodic);
+    coarsen_into(fine, cut, &mut coarse);
+    coarse
+}
+
+/// Writes `coarse` (dims `coarse_dims(fine.dims, cut)`) from `fine`: a coarse face's c is the
+/// mean of the fine faces it covers; k = c / H² picks up the factor 4 of a halved axis normal
+/// to it.
+fn coarsen_into(fine: &Level, cut: [bool; 3], coarse: &mut Level) {
     let cd = coarse_dims(fine.dims, cut);
+    debug_assert_eq!(cd, coarse.dims);
     let f = [0, 1, 2].map(|a| if cut[a] { 2 } else { 1 });
-    let k = [0, 1, 2].map(|a| {
+    for a in 0..3 {
         let mut fd = fine.dims;
         fd[a] += 1;
         let mut dd = cd;
         dd[a] += 1;
-        let mut out = vec![0.0; dd.iter().product()];
+        let out = &mut coarse.k[a];
         for kk in 0..dd[2] {
             for j in 0..dd[1] {
                 for i in 0..dd[0] {
@@ -745,9 +858,8 @@ fn coarsen(fine: &Level, cut: [bool; 3]) -> Level {
                 }
             }
         }
-        out
-    });
-    Level::new(cd, fine.periodic, k)
+    }
+    coarse.compute_diagonal();
 }
 
 /// Coarse residual = mean of the fine children.
@@ -886,9 +998,10 @@ impl CholeskySolver {
         let n = level.len();
         let plane = level.dims[0] * level.dims[1];
         let inactive = Inactive::of(level);
+        let mut partials = Vec::new();
         let mut rhs = b.to_vec();
         if singular {
-            inactive.remove_mean(&mut rhs, plane);
+            inactive.remove_mean(&mut rhs, plane, &mut partials);
         } else {
             inactive.zero(&mut rhs);
         }
@@ -917,7 +1030,7 @@ impl CholeskySolver {
             *p = x[(i, 0)];
         }
         if singular {
-            inactive.remove_mean(phi, plane);
+            inactive.remove_mean(phi, plane, &mut partials);
         } else {
             inactive.zero(phi);
         }
@@ -926,9 +1039,9 @@ impl CholeskySolver {
         for (ri, bi) in r.iter_mut().zip(&rhs) {
             *ri = bi - *ri;
         }
-        let norm_b = dot(&rhs, &rhs, plane).sqrt();
+        let norm_b = dot(&rhs, &rhs, plane, &mut partials).sqrt();
         let res = if norm_b > 0.0 {
-            dot(&r, &r, plane).sqrt() / norm_b
+            dot(&r, &r, plane, &mut partials).sqrt() / norm_b
         } else {
             0.0
         };
@@ -976,7 +1089,7 @@ mod tests {
             let level = laplacian(dims, h, periodic);
             let n = level.len();
             let b: Vec<f64> = (0..n).map(|c| ((c * 7919) % 113) as f64 / 113.0 - 0.5).collect();
-            let mg = Multigrid::new(level.clone(), periodic);
+            let mut mg = Multigrid::new(level.clone(), periodic);
             let mut phi = vec![0.0; n];
             let report = mg.solve(&b, &mut phi, 1e-10, 100).unwrap();
             let mut r = vec![0.0; n];
@@ -995,6 +1108,41 @@ mod tests {
             );
             assert!(res < 1e-9, "{res}");
             assert!(report.iterations < 40, "{}", report.iterations);
+        }
+    }
+
+    #[test]
+    fn a_reused_hierarchy_gives_the_bits_of_a_new_one() {
+        // Coefficients that change from solve to solve (as the void fraction does), in a
+        // singular and a non-singular problem: update_coefficients and the reused buffers
+        // must give what a hierarchy built afresh for each solve gives, bit for bit.
+        for (dims, periodic) in [([16, 8, 12], true), ([12, 12, 10], false)] {
+            let base = laplacian(dims, 0.1, periodic);
+            let n = base.len();
+            // Each axis scaled by its own factor per solve (a periodic axis's last face repeats
+            // its first, so a factor per face would make A unsymmetric).
+            let scaled = |s: usize| {
+                let k = [0, 1, 2].map(|a| {
+                    let factor = 1.0 + 0.3 * (((a * 7 + s * 5) % 11) as f64 / 11.0);
+                    base.k[a].iter().map(|v| v * factor).collect::<Vec<f64>>()
+                });
+                Level::new(dims, [periodic; 3], k)
+            };
+            let mut reused = Multigrid::new(Level::zeros(dims, [periodic; 3]), periodic);
+            let (mut phi_new, mut phi_reused) = (vec![0.0; n], vec![0.0; n]);
+            for s in 0..3 {
+                let level = scaled(s);
+                let b: Vec<f64> = (0..n).map(|c| ((c * 7919 + s) % 113) as f64 / 113.0 - 0.5).collect();
+                let fresh = Multigrid::new(level.clone(), periodic).solve(&b, &mut phi_new, 1e-10, 100);
+                reused.update_coefficients(|k| {
+                    for a in 0..3 {
+                        k[a].copy_from_slice(&level.k[a]);
+                    }
+                });
+                let again = reused.solve(&b, &mut phi_reused, 1e-10, 100);
+                assert_eq!(fresh.unwrap().iterations, again.unwrap().iterations);
+                assert!(phi_new.iter().zip(&phi_reused).all(|(x, y)| x.to_bits() == y.to_bits()));
+            }
         }
     }
 
@@ -1075,7 +1223,7 @@ mod tests {
     fn non_convergence_is_an_error_with_the_residual() {
         let level = laplacian([16, 16, 16], 1.0 / 16.0, false);
         let b = vec![1.0; level.len()];
-        let mg = Multigrid::new(level, false);
+        let mut mg = Multigrid::new(level, false);
         let mut phi = vec![0.0; b.len()];
         let e = mg.solve(&b, &mut phi, 1e-14, 1).unwrap_err().to_string();
         assert!(e.contains("pressure solve") && e.contains("after 1 iterations"), "{e}");

@@ -211,6 +211,10 @@ pub struct GasSolver {
     scratch: GasScratch,
 }
 
+/// The control-volume fluxes a slab of the predictor carries to the next face: along z, one
+/// per face of a plane, and along y, one per row (None: none to carry).
+type SlabCarries = (Vec<Option<f64>>, Vec<Option<f64>>);
+
 /// What the stages of a gas step hand to each other, kept between steps so that their buffers
 /// are reused (not state: a checkpoint does not save it, and every step overwrites it).
 #[derive(Debug, Clone, Default)]
@@ -221,6 +225,26 @@ struct GasScratch {
     predicted: [Vec<f64>; 3],
     /// a = ε¹/(ε¹ρ/Δt + K) of every face per axis \[m³ s kg⁻¹\].
     coefficient: [Vec<f64>; 3],
+    /// Particle volume per cell \[m³\].
+    solid_volume: Vec<f64>,
+    /// Cell-centred gas velocity \[m/s\] and pressure gradient \[Pa/m\].
+    cell_velocity: Vec<Vec3>,
+    pressure_gradient: Vec<Vec3>,
+    /// Per particle: (K_p outside packings \[kg/s\], the ε it sees, R_p \[kg/s\]).
+    particle_drag: Vec<(f64, f64, f64)>,
+    /// The packed-surface fields (docs/coupling.md), when a particle is in a packing.
+    packed_surface: PackedSurface,
+    /// The cells' face means of ε_f² u_f and ε_f² per axis, for particles in packings.
+    packed_faces: (Vec<Vec3>, Vec<Vec3>),
+    /// The carries of the predictor's slabs: per slab the control-volume fluxes along z (one
+    /// per face of a plane) and along y (one per row).
+    carries: Vec<SlabCarries>,
+    /// The right-hand side of the pressure equation per cell.
+    rhs: Vec<f64>,
+    /// The pressure operator (the Cholesky solver's; the multigrid keeps its own).
+    pressure_level: Option<Level>,
+    /// The multigrid hierarchy of the pressure operator, re-discretised every step.
+    multigrid: Option<Multigrid>,
 }
 
 impl GasSolver {
@@ -311,16 +335,23 @@ impl GasSolver {
     /// cells and renormalised, so its volume lands in open, solved cells only (Σ over cells of
     /// solid volume = Σ of particle volumes still holds); a cut cell's solid volume is clipped at
     /// (1 − ε_min)(1 − α) V_cell, the same clip for both fractions.
-    fn compute_void_fraction(&mut self, particles: &ParticleView<'_>) -> (Vec<f64>, Vec<f64>) {
+    fn compute_void_fraction(&mut self, particles: &ParticleView<'_>) {
         let g = &self.config.grid;
-        self.stencils = particles.positions.par_iter().map(|x| stencil(g, x)).collect();
+        let n = g.cell_count();
+        self.stencils.resize(particles.positions.len(), Stencil::default());
+        self.stencils
+            .par_iter_mut()
+            .zip(particles.positions.par_iter())
+            .for_each(|(s, x)| *s = stencil(g, x));
         if let Some(ibm) = &self.immersed {
             let (alpha, excluded) = (ibm.cell_solid(), &ibm.excluded);
             self.stencils
                 .par_iter_mut()
                 .for_each(|s| open_weights(s, alpha, excluded));
         }
-        let mut solid = vec![0.0; g.cell_count()];
+        let solid = &mut self.scratch.solid_volume;
+        solid.clear();
+        solid.resize(n, 0.0);
         for (s, r) in self.stencils.iter().zip(particles.radii) {
             let v = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
             for (c, w) in s.cells.iter().zip(&s.weights) {
@@ -329,32 +360,41 @@ impl GasSolver {
         }
         let cell_volume = g.cell_volume();
         let floor = self.config.min_void_fraction;
+        let (eps, open) = (&mut self.void_fraction, &mut self.open_void_fraction);
+        eps.resize(n, 0.0);
+        open.resize(n, 0.0);
         let Some(ibm) = &self.immersed else {
-            let eps: Vec<f64> = solid.iter().map(|s| (1.0 - s / cell_volume).max(floor)).collect();
-            return (eps.clone(), eps);
+            for ((e, o), s) in eps.iter_mut().zip(open.iter_mut()).zip(solid.iter()) {
+                *e = (1.0 - s / cell_volume).max(floor);
+                *o = *e;
+            }
+            return;
         };
-        solid
-            .iter()
+        for (((e, o), &s), &alpha) in eps
+            .iter_mut()
+            .zip(open.iter_mut())
+            .zip(solid.iter())
             .zip(ibm.cell_solid())
-            .map(|(&s, &alpha)| {
-                if alpha == 0.0 {
-                    let e = (1.0 - s / cell_volume).max(floor);
-                    return (e, e);
-                }
+        {
+            (*e, *o) = if alpha == 0.0 {
+                let e = (1.0 - s / cell_volume).max(floor);
+                (e, e)
+            } else {
                 let open = (1.0 - alpha) * cell_volume;
                 if open <= 0.0 {
-                    return (1.0, 1.0);
+                    (1.0, 1.0)
+                } else {
+                    let s = s.min((1.0 - floor) * open);
+                    (1.0 - s / cell_volume, 1.0 - s / open)
                 }
-                let s = s.min((1.0 - floor) * open);
-                (1.0 - s / cell_volume, 1.0 - s / open)
-            })
-            .unzip()
+            };
+        }
     }
 
     /// Takes the void fraction of the particles as the starting state (no ∂ε/∂t source from
     /// the particles appearing in the first step). Call once before the first step.
     pub fn start(&mut self, particles: &ParticleView<'_>) {
-        (self.void_fraction, self.open_void_fraction) = self.compute_void_fraction(particles);
+        self.compute_void_fraction(particles);
     }
 
     /// Advances the gas by `dt` \[s\] with the particles at their current state, and writes the
@@ -403,9 +443,8 @@ impl GasSolver {
     /// the one at its start kept in the scratch (ε⁰ of ∂ε/∂t), and the box faces' velocities
     /// set from it.
     fn update_void_fraction(&mut self, particles: &ParticleView<'_>) {
-        let (eps_new, open_new) = self.compute_void_fraction(particles);
-        self.scratch.previous_void = std::mem::replace(&mut self.void_fraction, eps_new);
-        self.open_void_fraction = open_new;
+        std::mem::swap(&mut self.scratch.previous_void, &mut self.void_fraction);
+        self.compute_void_fraction(particles);
         for a in 0..3 {
             set_boundary_velocities(&self.config.grid, a, &self.void_fraction, &mut self.velocity[a]);
         }
@@ -424,29 +463,33 @@ impl GasSolver {
         let rho = self.config.density;
         let mu = self.config.viscosity;
         let eps = &self.open_void_fraction;
-        let cell_u = cell_velocities(g, &self.velocity);
+        let cell_u = &mut self.scratch.cell_velocity;
+        cell_velocities_into(g, &self.velocity, cell_u);
+        let cell_u = &*cell_u;
         let drag = self.config.drag;
         let min_void = self.config.min_void_fraction;
-        let surface = (self.config.packed_surfaces && particles.contacts.iter().any(|&z| in_packing(z)))
-            .then(|| PackedSurface::new(g, eps, &self.void_fraction));
+        let surface = (self.config.packed_surfaces && particles.contacts.iter().any(|&z| in_packing(z))).then(|| {
+            self.scratch.packed_surface.refresh(g, eps, &self.void_fraction);
+            &self.scratch.packed_surface
+        });
         let immersed = self.immersed.as_ref();
         let sample_weights = |st: &mut Stencil| {
             if let Some(ibm) = immersed {
                 open_weights(st, ibm.cell_solid(), &ibm.excluded);
             }
         };
-        let kp: Vec<(f64, f64, f64)> = self
-            .stencils
+        let kp = &mut self.scratch.particle_drag;
+        self.stencils
             .par_iter()
             .zip(particles.velocities.par_iter().zip(particles.radii.par_iter()))
             .enumerate()
             .map(|(p, (s, (v, r)))| {
                 let e = gather_scalar(s, eps).clamp(min_void, 1.0 - 1e-12);
-                let u = gather_vector(s, &cell_u);
+                let u = gather_vector(s, cell_u);
                 let d = 2.0 * r;
                 let vol = std::f64::consts::PI / 6.0 * d * d * d;
                 let packed = particles.contacts.get(p).is_some_and(|&z| in_packing(z));
-                let Some(surface) = surface.as_ref().filter(|_| packed) else {
+                let Some(surface) = surface.filter(|_| packed) else {
                     let beta = drag.beta(e, (u - v).norm(), d, rho, mu);
                     return (beta * vol / (1.0 - e), e, 0.0);
                 };
@@ -459,9 +502,11 @@ impl GasSolver {
                 let k = drag.beta(e_pk, (u - v).norm() * e / e_pk, d, rho, mu) * vol / (1.0 - e_pk);
                 ((1.0 - share) * k, e_pk, share * k * q_pk)
             })
-            .collect();
-        self.drag_coefficient = kp.iter().map(|p| p.0).collect();
-        self.void_at_particle = kp.iter().map(|p| p.1).collect();
+            .collect_into_vec(kp);
+        self.drag_coefficient.clear();
+        self.drag_coefficient.extend(kp.iter().map(|p| p.0));
+        self.void_at_particle.clear();
+        self.void_at_particle.extend(kp.iter().map(|p| p.1));
         let any_surface = kp.iter().any(|p| p.2 > 0.0);
         self.surface_resistance.clear();
         if any_surface {
@@ -513,6 +558,8 @@ impl GasSolver {
             previous_void,
             predicted,
             coefficient,
+            carries,
+            ..
         } = &mut self.scratch;
         for a in 0..3 {
             let dims = g.face_dims(a);
@@ -530,71 +577,64 @@ impl GasSolver {
             let ibm = self.immersed.as_ref();
             // Slabs of planes in parallel; within a slab each control-volume flux is evaluated
             // once and carried to the next face along x, y and z (the slab size changes no bit).
-            let slabs: Vec<Vec<(Vec<f64>, Vec<f64>)>> = (0..dims[2])
-                .into_par_iter()
-                .step_by(PREDICTOR_SLAB)
-                .map(|k0| {
-                    let plane = dims[0] * dims[1];
-                    let mut carry_z = vec![None; plane];
-                    let mut carry_y = vec![None; dims[0]];
-                    (k0..(k0 + PREDICTOR_SLAB).min(dims[2]))
-                        .map(|k| {
-                            let mut row_u = vec![0.0; plane];
-                            let mut row_a = vec![0.0; plane];
-                            carry_y.fill(None);
-                            for j in 0..dims[1] {
-                                let mut carry_x = None;
-                                for i in 0..dims[0] {
-                                    let idx = [i, j, k];
-                                    let (lo, hi) = field.face_cells(a, idx);
-                                    let ef1 = field.face_eps(field.eps, lo, hi);
-                                    let kf = face_drag(k_cell, r_cell, ef1, lo, hi);
-                                    let diag = ef1 * rho / dt + kf;
-                                    let at = i + dims[0] * j;
-                                    row_a[at] = ef1 / diag;
-                                    // Faces inside walls take the wall's velocity afterwards.
-                                    if !field.solved(a, idx)
-                                        || ibm.is_some_and(|b| b.is_solid_face(a, g.face(a, i, j, k)))
-                                    {
-                                        (carry_x, carry_y[i], carry_z[at]) = (None, None, None);
-                                        continue;
+            let plane = dims[0] * dims[1];
+            // Never shrunk: the axis with the most slabs keeps its buffers for the next step.
+            let slabs = dims[2].div_ceil(PREDICTOR_SLAB);
+            if carries.len() < slabs {
+                carries.resize_with(slabs, Default::default);
+            }
+            us.par_chunks_mut(PREDICTOR_SLAB * plane)
+                .zip(aa.par_chunks_mut(PREDICTOR_SLAB * plane))
+                .zip(carries[..slabs].par_iter_mut())
+                .enumerate()
+                .for_each(|(slab, ((us, aa), (carry_z, carry_y)))| {
+                    let k0 = slab * PREDICTOR_SLAB;
+                    carry_z.clear();
+                    carry_z.resize(plane, None);
+                    carry_y.clear();
+                    carry_y.resize(dims[0], None);
+                    for k in k0..(k0 + PREDICTOR_SLAB).min(dims[2]) {
+                        let base = (k - k0) * plane;
+                        carry_y.fill(None);
+                        for j in 0..dims[1] {
+                            let mut carry_x = None;
+                            for i in 0..dims[0] {
+                                let idx = [i, j, k];
+                                let (lo, hi) = field.face_cells(a, idx);
+                                let ef1 = field.face_eps(field.eps, lo, hi);
+                                let kf = face_drag(k_cell, r_cell, ef1, lo, hi);
+                                let diag = ef1 * rho / dt + kf;
+                                let at = i + dims[0] * j;
+                                aa[base + at] = ef1 / diag;
+                                let solved = field.solved(a, idx);
+                                // Faces inside walls take the wall's velocity afterwards.
+                                if !solved || ibm.is_some_and(|b| b.is_solid_face(a, g.face(a, i, j, k))) {
+                                    if solved {
+                                        us[base + at] = 0.0;
                                     }
-                                    let (advection, highs) =
-                                        field.advection_carrying(a, idx, [carry_x, carry_y[i], carry_z[at]]);
-                                    (carry_x, carry_y[i], carry_z[at]) =
-                                        (Some(highs[0]), Some(highs[1]), Some(highs[2]));
-                                    let ef0 = field.face_eps(field.eps_old, lo, hi);
-                                    let kv = face_drag_velocity(kv_cell, rv_cell, a, ef1, lo, hi);
-                                    let dpdx = (self.pressure[hi.expect("solved face")]
-                                        - self.pressure[lo.expect("solved face")])
-                                        / h;
-                                    let u0 = field.u[a][g.face(a, i, j, k)];
-                                    let rhs = ef0 * rho * u0 / dt - rho * advection
-                                        + mu * field.diffusion(a, idx)
-                                        + ef1 * rho * self.config.gravity[a]
-                                        - ef1 * dpdx
-                                        + kv;
-                                    row_u[at] = rhs / diag;
+                                    (carry_x, carry_y[i], carry_z[at]) = (None, None, None);
+                                    continue;
                                 }
+                                let (advection, highs) =
+                                    field.advection_carrying(a, idx, [carry_x, carry_y[i], carry_z[at]]);
+                                (carry_x, carry_y[i], carry_z[at]) = (Some(highs[0]), Some(highs[1]), Some(highs[2]));
+                                let ef0 = field.face_eps(field.eps_old, lo, hi);
+                                let kv = face_drag_velocity(kv_cell, rv_cell, a, ef1, lo, hi);
+                                let dpdx = (self.pressure[hi.expect("solved face")]
+                                    - self.pressure[lo.expect("solved face")])
+                                    / h;
+                                let u0 = field.u[a][g.face(a, i, j, k)];
+                                let rhs = ef0 * rho * u0 / dt - rho * advection
+                                    + mu * field.diffusion(a, idx)
+                                    + ef1 * rho * self.config.gravity[a]
+                                    - ef1 * dpdx
+                                    + kv;
+                                us[base + at] = rhs / diag;
                             }
-                            (row_u, row_a)
-                        })
-                        .collect()
-                })
-                .collect();
-            let rows = slabs.into_iter().flatten();
-            for (k, (ru, ra)) in rows.enumerate() {
-                for j in 0..dims[1] {
-                    for i in 0..dims[0] {
-                        let f = g.face(a, i, j, k);
-                        aa[f] = ra[i + dims[0] * j];
-                        if field.solved(a, [i, j, k]) {
-                            us[f] = ru[i + dims[0] * j];
                         }
                     }
-                }
-            }
-            if let Some(ibm) = &self.immersed {
+                });
+            if let Some(ibm) = &mut self.immersed {
                 let (dims, n_a) = (g.face_dims(a), g.cells[a]);
                 let stride = [1, dims[0], dims[0] * dims[1]][a];
                 let periodic = g.periodic(a);
@@ -631,32 +671,38 @@ impl GasSolver {
             previous_void: eps_old,
             predicted: u_star,
             coefficient: a_coef,
+            rhs,
+            pressure_level,
+            multigrid,
+            ..
         } = &mut self.scratch;
-        let mut k_faces: [Vec<f64>; 3] = [vec![], vec![], vec![]];
         let dirichlet = g
             .boundaries
             .iter()
             .any(|b| matches!(b, Boundary::PressureOutlet { .. }));
-        for a in 0..3 {
-            let dims = g.face_dims(a);
-            let mut kf = vec![0.0; g.face_count(a)];
-            kf.par_chunks_mut(dims[0] * dims[1]).enumerate().for_each(|(k, plane)| {
-                for j in 0..dims[1] {
-                    for i in 0..dims[0] {
-                        let f = g.face(a, i, j, k);
-                        let (lo, hi) = face_cells(g, a, [i, j, k]);
-                        let c = face_eps_of(eps, lo, hi) * a_coef[a][f] / (h * h);
-                        plane[i + dims[0] * j] = match g.box_face(a, [i, j, k]) {
-                            None | Some(Boundary::Periodic) => c,
-                            Some(Boundary::PressureOutlet { .. }) => 2.0 * c,
-                            Some(_) => 0.0,
-                        };
-                    }
-                }
-            });
-            k_faces[a] = kf;
-        }
-        let mut rhs = vec![0.0; n];
+        let face_coefficients = |k_faces: &mut [Vec<f64>; 3]| {
+            for a in 0..3 {
+                let dims = g.face_dims(a);
+                k_faces[a]
+                    .par_chunks_mut(dims[0] * dims[1])
+                    .enumerate()
+                    .for_each(|(k, plane)| {
+                        for j in 0..dims[1] {
+                            for i in 0..dims[0] {
+                                let f = g.face(a, i, j, k);
+                                let (lo, hi) = face_cells(g, a, [i, j, k]);
+                                let c = face_eps_of(eps, lo, hi) * a_coef[a][f] / (h * h);
+                                plane[i + dims[0] * j] = match g.box_face(a, [i, j, k]) {
+                                    None | Some(Boundary::Periodic) => c,
+                                    Some(Boundary::PressureOutlet { .. }) => 2.0 * c,
+                                    Some(_) => 0.0,
+                                };
+                            }
+                        }
+                    });
+            }
+        };
+        rhs.resize(n, 0.0);
         let [nx, ny, _] = g.cells;
         let ibm = self.immersed.as_ref();
         rhs.par_chunks_mut(nx * ny).enumerate().for_each(|(k, plane)| {
@@ -685,21 +731,28 @@ impl GasSolver {
                 }
             }
         }
-        let level = Level::new(g.cells, [g.periodic(0), g.periodic(1), g.periodic(2)], k_faces);
+        let periodic = [g.periodic(0), g.periodic(1), g.periodic(2)];
         let phi = &mut self.correction;
         let solved = match self.config.pressure_solver {
-            PressureSolver::MultigridCg => Multigrid::new(level, !dirichlet).solve(
-                &rhs,
-                phi,
-                self.config.pressure_tolerance,
-                self.config.max_pressure_iterations,
-            ),
+            PressureSolver::MultigridCg => {
+                let mg = multigrid.get_or_insert_with(|| Multigrid::new(Level::zeros(g.cells, periodic), !dirichlet));
+                mg.update_coefficients(face_coefficients);
+                mg.solve(
+                    rhs,
+                    phi,
+                    self.config.pressure_tolerance,
+                    self.config.max_pressure_iterations,
+                )
+            }
             PressureSolver::Cholesky => {
+                let level = pressure_level.get_or_insert_with(|| Level::zeros(g.cells, periodic));
+                face_coefficients(&mut level.k);
+                level.refresh_diagonal();
                 if self.cholesky.is_none() {
-                    self.cholesky = Some(std::sync::Arc::new(CholeskySolver::new(&level)?));
+                    self.cholesky = Some(std::sync::Arc::new(CholeskySolver::new(level)?));
                 }
                 let chol = self.cholesky.as_ref().expect("made above");
-                chol.solve(&level, !dirichlet, &rhs, phi)
+                chol.solve(level, !dirichlet, rhs, phi)
             }
         };
         self.last_solve = solved.map_err(|e| match e {
@@ -753,11 +806,21 @@ impl GasSolver {
     /// packing (`packed`: some particle is) receives exactly what the faces took from the gas,
     /// R_p Σ_f ω_f ε_f² (u_f − v): the gather of the cells' face means of ε_f² u_f and ε_f²
     /// (`packed_faces`).
-    fn particle_forces(&self, particles: &ParticleView<'_>, packed: bool, forces: &mut [Vec3]) {
+    fn particle_forces(&mut self, particles: &ParticleView<'_>, packed: bool, forces: &mut [Vec3]) {
         let g = &self.config.grid;
-        let cell_u = cell_velocities(g, &self.velocity);
-        let grad_p = pressure_gradient(g, &self.pressure, self.immersed.as_ref());
-        let packed_faces = packed.then(|| packed_faces(g, &self.void_fraction, &self.velocity));
+        let scratch = &mut self.scratch;
+        cell_velocities_into(g, &self.velocity, &mut scratch.cell_velocity);
+        pressure_gradient_into(
+            g,
+            &self.pressure,
+            self.immersed.as_ref(),
+            &mut scratch.pressure_gradient,
+        );
+        if packed {
+            packed_faces_into(g, &self.void_fraction, &self.velocity, &mut scratch.packed_faces);
+        }
+        let (cell_u, grad_p) = (&scratch.cell_velocity, &scratch.pressure_gradient);
+        let packed_faces = packed.then_some(&scratch.packed_faces);
         let resistance = &self.surface_resistance;
         forces
             .par_iter_mut()
@@ -769,11 +832,11 @@ impl GasSolver {
                     .zip(particles.velocities.par_iter().zip(particles.radii.par_iter())),
             )
             .for_each(|(((p, f), s), (kp, (v, r)))| {
-                let u = gather_vector(s, &cell_u);
-                let gp = gather_vector(s, &grad_p);
+                let u = gather_vector(s, cell_u);
+                let gp = gather_vector(s, grad_p);
                 let vol = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
                 *f = (u - v) * *kp - gp * vol;
-                if let Some((eu, e2)) = &packed_faces {
+                if let Some((eu, e2)) = packed_faces {
                     *f += surface_drag(s, eu, e2, v, resistance[p]);
                 }
             });
@@ -840,8 +903,11 @@ impl GasSolver {
             }
         }
         let cell_u = cell_velocities(g, &self.velocity);
-        let packed_faces =
-            (!self.surface_resistance.is_empty()).then(|| packed_faces(g, &self.void_fraction, &self.velocity));
+        let packed_faces = (!self.surface_resistance.is_empty()).then(|| {
+            let mut faces = Default::default();
+            packed_faces_into(g, &self.void_fraction, &self.velocity, &mut faces);
+            faces
+        });
         let on_particles = self
             .stencils
             .iter()
@@ -1047,12 +1113,18 @@ fn surface_drag(s: &Stencil, eu: &[Vec3], e2: &[Vec3], v: &Vec3, resistance: f64
 /// Per cell and axis, the means over the cell's two faces normal to the axis of ε_f² u_f
 /// \[m/s\] and of ε_f² \[-\] (ε_f the faces' void fraction from `eps`): what a particle in a
 /// packing gathers for its drag, so that it receives exactly what the faces' ε_f² R took.
-fn packed_faces(g: &Grid, eps: &[f64], u: &[Vec<f64>; 3]) -> (Vec<Vec3>, Vec<Vec3>) {
-    (0..g.cells[2])
-        .into_par_iter()
-        .flat_map_iter(|k| {
-            (0..g.cells[1]).flat_map(move |j| {
-                (0..g.cells[0]).map(move |i| {
+fn packed_faces_into(g: &Grid, eps: &[f64], u: &[Vec<f64>; 3], out: &mut (Vec<Vec3>, Vec<Vec3>)) {
+    let [nx, ny, _] = g.cells;
+    let (eu_cells, e2_cells) = out;
+    eu_cells.resize(g.cell_count(), Vec3::zeros());
+    e2_cells.resize(g.cell_count(), Vec3::zeros());
+    eu_cells
+        .par_chunks_mut(nx * ny)
+        .zip(e2_cells.par_chunks_mut(nx * ny))
+        .enumerate()
+        .for_each(|(k, (eu_plane, e2_plane))| {
+            for j in 0..ny {
+                for i in 0..nx {
                     let (mut eu, mut e2) = (Vec3::zeros(), Vec3::zeros());
                     for a in 0..3 {
                         let lo = [i, j, k];
@@ -1065,11 +1137,10 @@ fn packed_faces(g: &Grid, eps: &[f64], u: &[Vec<f64>; 3]) -> (Vec<Vec3>, Vec<Vec
                             e2[a] += 0.5 * e * e;
                         }
                     }
-                    (eu, e2)
-                })
-            })
-        })
-        .unzip()
+                    (eu_plane[i + nx * j], e2_plane[i + nx * j]) = (eu, e2);
+                }
+            }
+        });
 }
 
 fn face_eps_of(eps: &[f64], lo: Option<usize>, hi: Option<usize>) -> f64 {
@@ -1143,7 +1214,14 @@ fn outlet_and_periodic_faces(g: &Grid, a: usize, us: &mut [f64], aa: &mut [f64])
 }
 
 fn cell_velocities(g: &Grid, u: &[Vec<f64>; 3]) -> Vec<Vec3> {
-    let mut out = vec![Vec3::zeros(); g.cell_count()];
+    let mut out = Vec::new();
+    cell_velocities_into(g, u, &mut out);
+    out
+}
+
+/// [`cell_velocities`] into `out`, reusing its buffer.
+fn cell_velocities_into(g: &Grid, u: &[Vec<f64>; 3], out: &mut Vec<Vec3>) {
+    out.resize(g.cell_count(), Vec3::zeros());
     for k in 0..g.cells[2] {
         for j in 0..g.cells[1] {
             for i in 0..g.cells[0] {
@@ -1156,16 +1234,15 @@ fn cell_velocities(g: &Grid, u: &[Vec<f64>; 3]) -> Vec<Vec3> {
             }
         }
     }
-    out
 }
 
 /// Cell-centred ∇p by central differences (one-sided at box faces, using the outlet pressure
 /// half a cell away where there is one, and zero normal gradient at walls, through which no
 /// gas flows; at an inlet, through which the gas is driven, the gradient of the next face
 /// inside); faces inside an immersed wall are skipped, the other face's gradient used.
-fn pressure_gradient(g: &Grid, p: &[f64], solid: Option<&ImmersedBoundary>) -> Vec<Vec3> {
+fn pressure_gradient_into(g: &Grid, p: &[f64], solid: Option<&ImmersedBoundary>, out: &mut Vec<Vec3>) {
     let h = g.spacing;
-    let mut out = vec![Vec3::zeros(); g.cell_count()];
+    out.resize(g.cell_count(), Vec3::zeros());
     for k in 0..g.cells[2] {
         for j in 0..g.cells[1] {
             for i in 0..g.cells[0] {
@@ -1204,7 +1281,6 @@ fn pressure_gradient(g: &Grid, p: &[f64], solid: Option<&ImmersedBoundary>) -> V
             }
         }
     }
-    out
 }
 
 /// Scales the weights of `s` by the open fraction 1 − α of their cells (0 for a cell left out

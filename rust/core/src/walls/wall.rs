@@ -105,6 +105,16 @@ impl<'a> PlacedWall<'a> {
         PlacedWall { wall, pose, displaced }
     }
 
+    /// Whether the pose moves the wall from its reference placement.
+    pub(crate) fn displaced(&self) -> bool {
+        self.displaced
+    }
+
+    /// `wall` at `pose`, with [`Self::displaced`] as [`Self::new`] found it (no recomputation).
+    pub(crate) fn from_parts(wall: &'a Wall, pose: Pose, displaced: bool) -> Self {
+        PlacedWall { wall, pose, displaced }
+    }
+
     /// φ \[m\] and ∇φ at world point `x` \[m\].
     #[inline]
     pub fn evaluate(&self, x: &Vec3) -> Evaluation {
