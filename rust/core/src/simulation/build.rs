@@ -144,6 +144,7 @@ impl Simulation {
                 }
                 Some(GasCoupling {
                     solver,
+                    held_force: Vec::new(),
                     interval: 1,
                     since: 0,
                     max_step: config.max_gas_step,
@@ -210,7 +211,6 @@ impl Simulation {
                 pairs: PairBuffers::default(),
                 wall_results: Vec::new(),
                 wall_loads: Vec::new(),
-                gas_force: Vec::new(),
             },
             timers: StageTimers::default(),
             domain,

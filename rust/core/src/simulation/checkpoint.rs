@@ -186,7 +186,7 @@ impl Simulation {
                 .flat_map(|l| [l.force.x, l.force.y, l.force.z, l.torque.x, l.torque.y, l.torque.z])
                 .collect(),
         );
-        s.put("gas_force", flat(&self.workspace.gas_force));
+        s.put("gas_force", flat(self.gas_forces()));
         s.put_int("lost_id", self.lost.iter().map(|l| l.id as u64).collect());
         s.put_int("lost_step", self.lost.iter().map(|l| l.step).collect());
         s.put(
@@ -320,7 +320,7 @@ impl Simulation {
         let extent = state.real("wall_extent_at_build", Some(at_build.len() / 13))?;
         let loads = state.real("wall_load", Some(6 * walls))?;
         let gas_force = state.vectors("gas_force", None)?;
-        if !(gas_force.is_empty() || gas_force.len() == n) {
+        if !(gas_force.is_empty() || gas_force.len() == n) || (self.gas.is_none() && !gas_force.is_empty()) {
             return Err(damaged("gas_force", format!("{} forces", gas_force.len())));
         }
         if let Some(g) = &mut self.gas {
@@ -404,7 +404,9 @@ impl Simulation {
                 torque: Vec3::new(c[3], c[4], c[5]),
             })
             .collect();
-        self.workspace.gas_force = gas_force;
+        if let Some(gas) = &mut self.gas {
+            gas.held_force = gas_force;
+        }
         self.workspace.pairs.inputs.fill(&self.particles);
         pair_damping(&self.particles, &self.neighbors, &self.laws, &mut self.workspace.pairs);
         Ok(())

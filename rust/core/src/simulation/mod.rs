@@ -142,8 +142,6 @@ pub struct StageTimers {
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Workspace {
     pub(crate) pairs: PairBuffers,
-    /// Gas force (drag and −V∇p) on each particle, held between gas steps \[N\].
-    pub(crate) gas_force: Vec<Vec3>,
     /// This step's result of each particle–wall entry.
     pub(crate) wall_results: Vec<WallResult>,
     /// Per-chunk wall loads of the wall stage, `chunks × walls` (summed in chunk order).
@@ -168,6 +166,9 @@ pub(crate) struct WallPlacement {
 #[derive(Debug)]
 pub(crate) struct GasCoupling {
     pub(crate) solver: GasSolver,
+    /// Gas force (drag and −V∇p) on each particle by slot, held between gas steps \[N\]
+    /// (state: a checkpoint saves it; empty until the first gas step).
+    pub(crate) held_force: Vec<Vec3>,
     /// DEM steps per gas step now.
     pub(crate) interval: u64,
     /// DEM steps since the last gas step.
@@ -343,7 +344,7 @@ impl Simulation {
 
     /// Gas force (drag and −V∇p) on each particle, by slot \[N\] (empty without gas).
     pub fn gas_forces(&self) -> &[Vec3] {
-        &self.workspace.gas_force
+        self.gas.as_ref().map_or(&[], |g| &g.held_force[..])
     }
 
     /// Pose of each wall at the current time.

@@ -21,7 +21,7 @@ impl Simulation {
             radii: &self.particles.radius,
             contacts: &contacts,
         };
-        let forces = &mut self.workspace.gas_force;
+        let forces = &mut gas.held_force;
         forces.resize(view.positions.len(), Vec3::zeros());
         let steps = self.steps;
         gas.solver
@@ -262,8 +262,8 @@ impl Simulation {
         };
         self.particles.permute(&order);
         self.workspace.pairs.inputs.permute(&order);
-        if !self.workspace.gas_force.is_empty() {
-            permute(&mut self.workspace.gas_force, &order);
+        if let Some(gas) = self.gas.as_mut().filter(|g| !g.held_force.is_empty()) {
+            permute(&mut gas.held_force, &order);
         }
         let placed = place(&self.walls, &self.placement.now);
         self.neighbors.build(&self.particles, &placed, &order);
@@ -332,7 +332,7 @@ impl Simulation {
                 results: &pairs.results,
                 sums: &pairs.sums,
                 wall_results: &self.workspace.wall_results,
-                external: (!self.workspace.gas_force.is_empty()).then_some(&self.workspace.gas_force[..]),
+                external: self.gas.as_ref().map(|g| &g.held_force[..]).filter(|f| !f.is_empty()),
                 gravity: self.gravity,
                 time_step: self.time_step,
                 kick,
