@@ -314,7 +314,8 @@ def _write_contacts(h5: Any, sim: Simulation) -> int:
 
 def _no_contacts() -> dict[str, np.ndarray]:
     """An empty table of :meth:`demcfd.Simulation.contacts`, with its dtypes and shapes."""
-    table = {"id": np.empty(0, dtype=np.uint32), "other": np.empty(0, dtype=np.uint32)}
+    table: dict[str, np.ndarray] = {"id": np.empty(0, dtype=np.uint32)}
+    table["other"] = np.empty(0, dtype=np.uint32)
     table |= {"face": np.empty(0, dtype=np.uint16), "overlap": np.empty(0)}
     table |= {k: np.empty((0, 3)) for k in ("point", "normal", "normal_force", "tangential_force")}
     return table | {"sliding": np.empty(0, dtype=bool)}
