@@ -140,6 +140,24 @@ def test_core_checks_again_without_the_python_layer() -> None:
         )
 
 
+def test_the_exceptions_are_defined_once_in_the_engine_and_raised_from_it() -> None:
+    """demcfd.errors re-exports the compiled module's classes; a core error arrives as its
+    class, which is also the built-in exception users may catch."""
+    from demcfd import errors
+
+    for name in ("DemcfdError", "InputError", "TimeStepError", "StabilityError"):
+        assert getattr(errors, name) is getattr(_core, name) is getattr(demcfd, name)
+        assert getattr(errors, name).__module__ == "demcfd.errors"
+    assert issubclass(errors.InputError, ValueError) and issubclass(
+        errors.StabilityError, RuntimeError
+    )
+    assert issubclass(errors.TimeStepError, errors.InputError)
+    mat = [(1500.0, 50.0, 0.9, 0.3, 1.0, 1.0)]
+    with pytest.raises(ValueError) as info:  # raised by the engine itself (no Python check)
+        _core.DemSystem(GOOD, np.array([R, R]), mat, time_step=1e-4)
+    assert type(info.value) is errors.TimeStepError and "stability limit" in str(info.value)
+
+
 def test_nan_during_a_run_raises_stability_error(small_bed: demcfd.Simulation) -> None:
     with pytest.raises(demcfd.InputError, match=r"velocities\[0, 0\]"):
         small_bed.velocities = np.full((small_bed.particle_count, 3), np.nan)

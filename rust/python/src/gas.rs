@@ -5,19 +5,19 @@
 //! `("wall", velocity)`, `("free_slip",)`, `("inlet", velocity)`, `("outlet", pressure)` or
 //! `("periodic",)`.
 
-use crate::{input_error, to_py_err};
+use crate::errors::{invalid, Result};
 use demcfd_core::gas::{Boundary, DragLaw, Forcing, GasConfig, Grid, PressureSolver};
 use demcfd_core::Vec3;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-fn boundary(spec: &Bound<'_, PyAny>, face: &str) -> PyResult<Boundary> {
+fn boundary(spec: &Bound<'_, PyAny>, face: &str) -> Result<Boundary> {
     let field = format!("gas.boundaries['{face}']");
     let t = spec
         .cast::<PyTuple>()
-        .map_err(|_| input_error(&field, "not a boundary description".into(), "a demcfd.gas boundary"))?;
+        .map_err(|_| invalid(&field, "not a boundary description".into(), "a demcfd.gas boundary"))?;
     let kind: String = t.get_item(0)?.extract()?;
-    let v3 = |k: usize| -> PyResult<Vec3> { Ok(Vec3::from(t.get_item(k)?.extract::<[f64; 3]>()?)) };
+    let v3 = |k: usize| -> Result<Vec3> { Ok(Vec3::from(t.get_item(k)?.extract::<[f64; 3]>()?)) };
     Ok(match kind.as_str() {
         "wall" => Boundary::Wall { velocity: v3(1)? },
         "free_slip" => Boundary::FreeSlip,
@@ -27,7 +27,7 @@ fn boundary(spec: &Bound<'_, PyAny>, face: &str) -> PyResult<Boundary> {
         },
         "periodic" => Boundary::Periodic,
         other => {
-            return Err(input_error(
+            return Err(invalid(
                 &field,
                 format!("unknown boundary '{other}'"),
                 "wall, free_slip, inlet, outlet or periodic",
@@ -37,27 +37,23 @@ fn boundary(spec: &Bound<'_, PyAny>, face: &str) -> PyResult<Boundary> {
 }
 
 /// Builds and validates the core [`GasConfig`].
-pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> PyResult<GasConfig> {
+pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> Result<GasConfig> {
     let t = spec
         .cast::<PyTuple>()
-        .map_err(|_| input_error("gas", "not a gas description".into(), "a demcfd.Gas"))?;
+        .map_err(|_| invalid("gas", "not a gas description".into(), "a demcfd.Gas"))?;
     let cells: [usize; 3] = t.get_item(0)?.extract()?;
     let spacing: f64 = t.get_item(1)?.extract()?;
     let origin: [f64; 3] = t.get_item(2)?.extract()?;
     let faces: Vec<Bound<'_, PyAny>> = t.get_item(3)?.extract()?;
     if faces.len() != 6 {
-        return Err(input_error(
-            "gas.boundaries",
-            format!("{} faces", faces.len()),
-            "6 faces",
-        ));
+        return Err(invalid("gas.boundaries", format!("{} faces", faces.len()), "6 faces"));
     }
     let names = demcfd_core::gas::grid::FACE_NAMES;
     let mut b = [Boundary::FreeSlip; 6];
     for (k, f) in faces.iter().enumerate() {
         b[k] = boundary(f, names[k])?;
     }
-    let grid = Grid::new(cells, spacing, origin, b).map_err(to_py_err)?;
+    let grid = Grid::new(cells, spacing, origin, b)?;
     let drag: String = t.get_item(7)?.extract()?;
     let config = GasConfig {
         grid,
@@ -67,7 +63,7 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> PyResult<GasConfig> {
         drag: match drag.as_str() {
             "gidaspow" => DragLaw::Gidaspow,
             "blended" => DragLaw::Blended,
-            other => return Err(input_error("gas.drag", format!("'{other}'"), "'gidaspow' or 'blended'")),
+            other => return Err(invalid("gas.drag", format!("'{other}'"), "'gidaspow' or 'blended'")),
         },
         min_void_fraction: t.get_item(8)?.extract()?,
         pressure_tolerance: t.get_item(9)?.extract()?,
@@ -77,7 +73,7 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> PyResult<GasConfig> {
             "multigrid" => PressureSolver::MultigridCg,
             "cholesky" => PressureSolver::Cholesky,
             other => {
-                return Err(input_error(
+                return Err(invalid(
                     "gas.pressure_solver",
                     format!("'{other}'"),
                     "'multigrid' or 'cholesky'",
@@ -90,7 +86,7 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> PyResult<GasConfig> {
             "interpolated" => Forcing::Interpolated,
             "volume_fraction" => Forcing::VolumeFraction,
             other => {
-                return Err(input_error(
+                return Err(invalid(
                     "gas.wall_forcing",
                     format!("'{other}'"),
                     "'interpolated' or 'volume_fraction'",
@@ -99,6 +95,6 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> PyResult<GasConfig> {
         },
         packed_surfaces: t.get_item(16)?.extract()?,
     };
-    config.validate().map_err(to_py_err)?;
+    config.validate()?;
     Ok(config)
 }

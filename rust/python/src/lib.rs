@@ -1,52 +1,31 @@
 //! The PyO3 binding of demcfd-core, built by maturin into `demcfd._core`.
 //!
-//! Only wrapping lives here: arrays in and out, errors mapped onto `demcfd.errors`, the GIL
+//! Only wrapping lives here: arrays in and out, the exceptions (defined in [`errors`] and
+//! re-exported by `demcfd.errors`), the GIL
 //! released for long calls with Ctrl-C checked between chunks of steps. Users reach this
 //! module through the documented Python classes of the `demcfd` package.
 
 use demcfd_core::simulation::diagnostics::Diagnostics;
 use demcfd_core::{
-    ContactParameters, DemError, Domain, LostParticle, Material, ParticleInput, Simulation, SimulationConfig, Stage,
-    TimeStep, Vec3, Wall,
+    ContactParameters, Domain, LostParticle, Material, ParticleInput, Simulation, SimulationConfig, Stage, TimeStep,
+    Vec3, Wall,
 };
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::time::Duration;
 
+mod errors;
 mod gas;
 mod shapes;
 
-/// Raises the `demcfd.errors` exception that matches a core error.
-fn to_py_err(err: DemError) -> PyErr {
-    let class = match &err {
-        DemError::InvalidInput { .. } => "InputError",
-        DemError::TimeStepTooLarge { .. } => "TimeStepError",
-        DemError::Unstable { .. } => "StabilityError",
-    };
-    let message = err.to_string();
-    Python::attach(|py| {
-        let made = py
-            .import("demcfd.errors")
-            .and_then(|m| m.getattr(class))
-            .and_then(|c| c.call1((message.clone(),)));
-        match made {
-            Ok(instance) => PyErr::from_value(instance),
-            Err(_) => PyRuntimeError::new_err(message),
-        }
-    })
-}
-
-fn input_error(field: &str, problem: String, allowed: &str) -> PyErr {
-    to_py_err(DemError::invalid(field, problem, allowed))
-}
+use errors::{invalid, Result};
 
 /// Reads an (N, 3) float64 array; `expected_rows` checks N when given.
-fn vectors(field: &str, value: &Bound<'_, PyAny>, expected_rows: Option<usize>) -> PyResult<Vec<[f64; 3]>> {
+fn vectors(field: &str, value: &Bound<'_, PyAny>, expected_rows: Option<usize>) -> Result<Vec<[f64; 3]>> {
     let array: PyReadonlyArray2<'_, f64> = value.extract().map_err(|_| {
-        input_error(
+        invalid(
             field,
             "not a 2-D float64 array".into(),
             "a float64 array of shape (N, 3)",
@@ -55,7 +34,7 @@ fn vectors(field: &str, value: &Bound<'_, PyAny>, expected_rows: Option<usize>) 
     let shape = array.shape();
     if shape[1] != 3 || expected_rows.is_some_and(|n| n != shape[0]) {
         let rows = expected_rows.map_or("N".to_string(), |n| n.to_string());
-        return Err(input_error(
+        return Err(invalid(
             field,
             format!("shape {shape:?}"),
             &format!("shape ({rows}, 3)"),
@@ -65,12 +44,12 @@ fn vectors(field: &str, value: &Bound<'_, PyAny>, expected_rows: Option<usize>) 
     Ok(view.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
 }
 
-fn scalars(field: &str, value: &Bound<'_, PyAny>, expected: usize) -> PyResult<Vec<f64>> {
+fn scalars(field: &str, value: &Bound<'_, PyAny>, expected: usize) -> Result<Vec<f64>> {
     let array: PyReadonlyArray1<'_, f64> = value
         .extract()
-        .map_err(|_| input_error(field, "not a 1-D float64 array".into(), "a float64 array of shape (N,)"))?;
+        .map_err(|_| invalid(field, "not a 1-D float64 array".into(), "a float64 array of shape (N,)"))?;
     if array.len() != expected {
-        return Err(input_error(
+        return Err(invalid(
             field,
             format!("length {}", array.len()),
             &format!("length {expected}"),
@@ -140,7 +119,7 @@ impl PyDemSystem {
         domain: Option<([f64; 3], [f64; 3])>,
         periodic: [bool; 3],
         fixed: Option<Vec<bool>>,
-    ) -> PyResult<Self> {
+    ) -> Result<Self> {
         let positions = vectors("positions", positions, None)?;
         let n = positions.len();
         let input = ParticleInput {
@@ -166,7 +145,7 @@ impl PyDemSystem {
                 let motion = shapes::motion_from_py(motion, &format!("{field}.motion"))?;
                 Ok(Wall::new(shape, *material).moving(motion))
             })
-            .collect::<PyResult<Vec<_>>>()?;
+            .collect::<Result<Vec<_>>>()?;
         let config = SimulationConfig {
             materials: materials.iter().map(material).collect(),
             pair_laws: pair_laws
@@ -184,19 +163,16 @@ impl PyDemSystem {
             threads,
             gas: gas.map(gas::gas_from_py).transpose()?,
             max_gas_step,
-            domain: domain
-                .map(|(lower, upper)| Domain::new(lower, upper))
-                .transpose()
-                .map_err(to_py_err)?,
+            domain: domain.map(|(lower, upper)| Domain::new(lower, upper)).transpose()?,
             periodic,
         };
-        let sim = Simulation::new(&input, config).map_err(to_py_err)?;
+        let sim = Simulation::new(&input, config)?;
         Ok(PyDemSystem { sim })
     }
 
     /// Advances `steps` time steps with the GIL released, checking for Ctrl-C about every
     /// 0.1 s; an interrupt stops at a step boundary and raises KeyboardInterrupt.
-    fn step(&mut self, py: Python<'_>, steps: u64) -> PyResult<()> {
+    fn step(&mut self, py: Python<'_>, steps: u64) -> Result<()> {
         let sim = &mut self.sim;
         let mut interrupt = None;
         let go_on = || match Python::attach(|py| py.check_signals()) {
@@ -206,10 +182,9 @@ impl PyDemSystem {
                 false
             }
         };
-        py.detach(|| sim.step_n_checked(steps, Duration::from_millis(100), go_on))
-            .map_err(to_py_err)?;
+        py.detach(|| sim.step_n_checked(steps, Duration::from_millis(100), go_on))?;
         match interrupt {
-            Some(e) => Err(e),
+            Some(e) => Err(e.into()),
             None => Ok(()),
         }
     }
@@ -232,9 +207,9 @@ impl PyDemSystem {
     }
 
     #[setter]
-    fn set_velocities(&mut self, value: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn set_velocities(&mut self, value: &Bound<'_, PyAny>) -> Result<()> {
         let v = vectors("velocities", value, Some(self.sim.particles().len()))?;
-        self.sim.set_velocities_by_id(&v).map_err(to_py_err)
+        Ok(self.sim.set_velocities_by_id(&v)?)
     }
 
     /// Angular velocities by particle id, shape (N, 3) \[rad/s\].
@@ -265,7 +240,7 @@ impl PyDemSystem {
     /// The particles removed because they left the domain, in removal order, as a dict of
     /// arrays: id (M,), step (M,), time (M,) \[s\], position (M, 3) \[m\], velocity (M, 3)
     /// \[m/s\], mass (M,) \[kg\].
-    fn lost_particles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    fn lost_particles<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
         let lost = self.sim.lost_particles();
         let m = lost.len();
         let rows = |f: fn(&LostParticle) -> Vec3| {
@@ -288,8 +263,8 @@ impl PyDemSystem {
     }
 
     /// Writes NaN into one value of `field` (tests of the instability checks only).
-    fn _inject_nan(&mut self, field: &str, index: usize) -> PyResult<()> {
-        self.sim.inject_nan(field, index).map_err(to_py_err)
+    fn _inject_nan(&mut self, field: &str, index: usize) -> Result<()> {
+        Ok(self.sim.inject_nan(field, index)?)
     }
 
     /// The box bounding the particle centres, `(lower, upper)` \[m\], or None.
@@ -383,8 +358,8 @@ impl PyDemSystem {
     /// The contacts of the last force evaluation: `{"pairs": {...}, "walls": {...}}`, each a
     /// dict of arrays (`id`, `other`, `face`, `overlap`, `point`, `normal`, `normal_force`,
     /// `tangential_force`, `sliding`).
-    fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let contacts = self.sim.contacts().map_err(to_py_err)?;
+    fn contacts<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
+        let contacts = self.sim.contacts()?;
         let out = PyDict::new(py);
         for (name, rows) in [("pairs", &contacts.pairs), ("walls", &contacts.walls)] {
             let table = PyDict::new(py);
@@ -420,7 +395,7 @@ impl PyDemSystem {
     }
 
     /// Energies \[J\], momentum \[kg m/s\], overlaps \[m\] and contact counts, as a dict.
-    fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    fn diagnostics<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
         let d: Diagnostics = py.detach(|| self.sim.diagnostics());
         let out = PyDict::new(py);
         out.set_item("kinetic_energy", d.kinetic_energy)?;
@@ -440,7 +415,7 @@ impl PyDemSystem {
     }
 
     /// Seconds spent per stage of the step, and neighbour-list statistics, as a dict.
-    fn timers<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    fn timers<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
         let out = PyDict::new(py);
         for stage in Stage::ALL {
             out.set_item(stage.name(), self.sim.timers().elapsed[stage as usize].as_secs_f64())?;
@@ -498,7 +473,7 @@ impl PyDemSystem {
     }
 
     /// Gas statistics: steps, time \[s\], DEM steps per gas step, last solve.
-    fn gas_stats<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+    fn gas_stats<'py>(&self, py: Python<'py>) -> Result<Option<Bound<'py, PyDict>>> {
         let Some(g) = self.sim.gas() else { return Ok(None) };
         let out = PyDict::new(py);
         out.set_item("steps", g.steps)?;
@@ -525,12 +500,12 @@ impl PyDemSystem {
         py: Python<'py>,
         axis: usize,
         index: usize,
-    ) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+    ) -> Result<Option<Bound<'py, PyArray2<f64>>>> {
         let Some(g) = self.sim.gas() else { return Ok(None) };
         if axis > 2 {
-            return Err(input_error("axis", format!("{axis}"), "0, 1 or 2"));
+            return Err(invalid("axis", format!("{axis}"), "0, 1 or 2"));
         }
-        let flux = g.face_flux(axis, index).map_err(to_py_err)?;
+        let flux = g.face_flux(axis, index)?;
         let cells = g.config.grid.cells;
         let (b, c) = match axis {
             0 => (1, 2),
@@ -554,7 +529,7 @@ impl PyDemSystem {
     }
 
     /// The dynamic state (checkpoint): a dict of named float64 and uint64 arrays.
-    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    fn state<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
         let state = self.sim.state();
         let out = PyDict::new(py);
         for (name, v) in state.reals {
@@ -567,7 +542,7 @@ impl PyDemSystem {
     }
 
     /// Continues from a state of `state()` (float64 and uint64 arrays by name).
-    fn restore(&mut self, state: &Bound<'_, PyDict>) -> PyResult<()> {
+    fn restore(&mut self, state: &Bound<'_, PyDict>) -> Result<()> {
         let mut s = demcfd_core::State::default();
         for (key, value) in state.iter() {
             let name: String = key.extract()?;
@@ -576,18 +551,18 @@ impl PyDemSystem {
             } else if let Ok(a) = value.extract::<PyReadonlyArray1<'_, u64>>() {
                 s.integers.push((name, a.as_array().to_vec()));
             } else {
-                return Err(input_error(
+                return Err(invalid(
                     "checkpoint",
                     format!("'{name}' is not a one-dimensional float64 or uint64 array"),
                     "a demcfd checkpoint",
                 ));
             }
         }
-        self.sim.restore(&s).map_err(to_py_err)
+        Ok(self.sim.restore(&s)?)
     }
 
     /// Neighbour-list statistics: builds, pairs in the list, skin \[m\].
-    fn neighbor_stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    fn neighbor_stats<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
         let nl = self.sim.neighbors();
         let out = PyDict::new(py);
         out.set_item("builds", nl.builds)?;
@@ -605,6 +580,7 @@ impl PyDemSystem {
 /// The compiled core of demcfd.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::add_classes(m)?;
     m.add_class::<PyDemSystem>()?;
     m.add_function(wrap_pyfunction!(shapes::evaluate_shape, m)?)?;
     m.add_function(wrap_pyfunction!(shapes::read_stl, m)?)?;

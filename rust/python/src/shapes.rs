@@ -2,7 +2,8 @@
 //! `demcfd.shapes` and `demcfd.motion` build (`("sphere", radius)`, `("union", [..])`, …),
 //! plus the module functions that evaluate shapes, sample meshes and query motions.
 
-use crate::{input_error, to_py_err, vectors};
+use crate::errors::{invalid, Result};
+use crate::vectors;
 use demcfd_core::walls::mesh::TriangleMesh;
 use demcfd_core::walls::sdf::{Profile, Vec2};
 use demcfd_core::{Motion, SampledField, Shape, Vec3};
@@ -15,22 +16,22 @@ use pyo3::types::PyTuple;
 /// (values (N,), gradients (N, 3)) or (vertices (V, 3), triangles (T, 3)) as numpy arrays.
 type ArrayPair<'py, A, B> = (Bound<'py, A>, Bound<'py, B>);
 
-fn bad(field: &str, what: String) -> PyErr {
-    input_error(field, what, "a shape built by the classes of demcfd.shapes")
+fn bad(field: &str, what: String) -> crate::errors::Error {
+    invalid(field, what, "a shape built by the classes of demcfd.shapes")
 }
 
-fn v3(t: &Bound<'_, PyTuple>, k: usize) -> PyResult<Vec3> {
+fn v3(t: &Bound<'_, PyTuple>, k: usize) -> Result<Vec3> {
     let a: [f64; 3] = t.get_item(k)?.extract()?;
     Ok(Vec3::from(a))
 }
 
 /// Builds a core [`Shape`] from its tuple description.
-pub fn shape_from_py(spec: &Bound<'_, PyAny>, field: &str) -> PyResult<Shape> {
+pub fn shape_from_py(spec: &Bound<'_, PyAny>, field: &str) -> Result<Shape> {
     let t = spec
         .cast::<PyTuple>()
         .map_err(|_| bad(field, "not a shape description".into()))?;
     let kind: String = t.get_item(0)?.extract()?;
-    let f = |k: usize| -> PyResult<f64> { t.get_item(k)?.extract() };
+    let f = |k: usize| -> Result<f64> { Ok(t.get_item(k)?.extract()?) };
     Ok(match kind.as_str() {
         "half_space" => {
             let normal = v3(t, 2)?;
@@ -78,7 +79,7 @@ pub fn shape_from_py(spec: &Bound<'_, PyAny>, field: &str) -> PyResult<Shape> {
                 .iter()
                 .enumerate()
                 .map(|(k, s)| shape_from_py(s, &format!("{field}[{k}]")))
-                .collect::<PyResult<Vec<_>>>()?;
+                .collect::<Result<Vec<_>>>()?;
             if kind == "union" {
                 Shape::Union(shapes)
             } else {
@@ -90,19 +91,24 @@ pub fn shape_from_py(spec: &Bound<'_, PyAny>, field: &str) -> PyResult<Shape> {
             let origin: [f64; 3] = t.get_item(1)?.extract()?;
             let dims: [usize; 3] = t.get_item(3)?.extract()?;
             let values: PyReadonlyArray1<'_, f64> = t.get_item(4)?.extract()?;
-            Shape::Sampled(SampledField::new(origin, f(2)?, dims, values.as_slice()?.to_vec()).map_err(to_py_err)?)
+            Shape::Sampled(SampledField::new(
+                origin,
+                f(2)?,
+                dims,
+                values.as_slice().map_err(PyErr::from)?.to_vec(),
+            )?)
         }
         other => return Err(bad(field, format!("unknown shape '{other}'"))),
     })
 }
 
 /// Builds a core [`Motion`] from its tuple description.
-pub fn motion_from_py(spec: &Bound<'_, PyAny>, field: &str) -> PyResult<Motion> {
+pub fn motion_from_py(spec: &Bound<'_, PyAny>, field: &str) -> Result<Motion> {
     let t = spec
         .cast::<PyTuple>()
-        .map_err(|_| input_error(field, "not a motion description".into(), "a demcfd.motion object"))?;
+        .map_err(|_| invalid(field, "not a motion description".into(), "a demcfd.motion object"))?;
     let kind: String = t.get_item(0)?.extract()?;
-    let f = |k: usize| -> PyResult<f64> { t.get_item(k)?.extract() };
+    let f = |k: usize| -> Result<f64> { Ok(t.get_item(k)?.extract()?) };
     Ok(match kind.as_str() {
         "static" => Motion::Static,
         "linear" => Motion::Linear {
@@ -131,7 +137,7 @@ pub fn motion_from_py(spec: &Bound<'_, PyAny>, field: &str) -> PyResult<Motion> 
             }
         }
         other => {
-            return Err(input_error(
+            return Err(invalid(
                 field,
                 format!("unknown motion '{other}'"),
                 "a demcfd.motion object",
@@ -146,9 +152,9 @@ pub fn evaluate_shape<'py>(
     py: Python<'py>,
     spec: &Bound<'py, PyAny>,
     points: &Bound<'py, PyAny>,
-) -> PyResult<ArrayPair<'py, PyArray1<f64>, PyArray2<f64>>> {
+) -> Result<ArrayPair<'py, PyArray1<f64>, PyArray2<f64>>> {
     let shape = shape_from_py(spec, "shape")?;
-    shape.validate("shape").map_err(to_py_err)?;
+    shape.validate("shape")?;
     let points = vectors("points", points, None)?;
     let (values, gradients) = py.detach(|| {
         let mut values = Vec::with_capacity(points.len());
@@ -172,8 +178,8 @@ pub fn read_stl<'py>(
     py: Python<'py>,
     path: std::path::PathBuf,
     scale: f64,
-) -> PyResult<ArrayPair<'py, PyArray2<f64>, PyArray2<u32>>> {
-    let mesh = TriangleMesh::read_stl(&path, scale).map_err(to_py_err)?;
+) -> Result<ArrayPair<'py, PyArray2<f64>, PyArray2<u32>>> {
+    let mesh = TriangleMesh::read_stl(&path, scale)?;
     Ok(mesh_arrays(py, &mesh))
 }
 
@@ -194,24 +200,24 @@ pub fn sample_mesh<'py>(
     triangles: PyReadonlyArray2<'py, i64>,
     spacing: f64,
     margin: f64,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, [f64; 3], [usize; 3])> {
+) -> Result<(Bound<'py, PyArray1<f64>>, [f64; 3], [usize; 3])> {
     let vertices: Vec<Vec3> = vectors("vertices", vertices, None)?
         .into_iter()
         .map(Vec3::from)
         .collect();
     let shape = triangles.shape();
     if shape[1] != 3 {
-        return Err(input_error(
+        return Err(invalid(
             "triangles",
             format!("shape {shape:?}"),
             "an integer array of shape (T, 3)",
         ));
     }
-    let flat = triangles.as_slice()?;
+    let flat = triangles.as_slice().map_err(PyErr::from)?;
     let mut tris = Vec::with_capacity(shape[0]);
     for (k, c) in flat.chunks(3).enumerate() {
         if c.iter().any(|&v| v < 0 || v as usize >= vertices.len()) {
-            return Err(input_error(
+            return Err(invalid(
                 "triangles",
                 format!("triangle {k} refers to vertex {c:?}"),
                 &format!("indices 0..{}", vertices.len()),
@@ -223,7 +229,7 @@ pub fn sample_mesh<'py>(
         vertices,
         triangles: tris,
     };
-    let field = py.detach(|| mesh.sample(spacing, margin)).map_err(to_py_err)?;
+    let field = py.detach(|| mesh.sample(spacing, margin))?;
     Ok((field.values.into_pyarray(py), field.origin.into(), field.dims))
 }
 
@@ -235,9 +241,9 @@ pub fn motion_pose<'py>(
     py: Python<'py>,
     spec: &Bound<'py, PyAny>,
     t: f64,
-) -> PyResult<([f64; 3], Bound<'py, PyArray2<f64>>, [f64; 3], [f64; 3], f64)> {
+) -> Result<([f64; 3], Bound<'py, PyArray2<f64>>, [f64; 3], [f64; 3], f64)> {
     let motion = motion_from_py(spec, "motion")?;
-    motion.validate("motion").map_err(to_py_err)?;
+    motion.validate("motion")?;
     let pose = motion.pose(t);
     let r = pose.rotation.to_rotation_matrix();
     let m = Array2::from_shape_fn((3, 3), |(i, j)| r[(i, j)]);
