@@ -158,6 +158,31 @@ def test_the_exceptions_are_defined_once_in_the_engine_and_raised_from_it() -> N
     assert type(info.value) is errors.TimeStepError and "stability limit" in str(info.value)
 
 
+def test_the_gas_settings_cross_the_binding_by_name() -> None:
+    """The engine reads the gas's settings by name: a missing or mistyped one is refused
+    naming it (the Python layer always sends them all, as Gas._spec() does)."""
+    from demcfd import gas
+
+    mat = [(1500.0, 50.0, 0.9, 0.3, 1.0, 1.0)]
+    spec = gas.Gas(cells=(4, 4, 4), cell_size=1e-3, origin=(-2e-3, -2e-3, -2e-3))._spec()
+    _core.DemSystem(GOOD * 0.5, np.array([R, R]), mat, gas=spec)
+    for key, value, message in (
+        ("cells", None, r"gas\.cells: missing"),
+        ("two_way", "yes", r"gas\.two_way: yes"),
+        ("drag", "stokes", r"gas\.drag: 'stokes'"),
+    ):
+        bad = dict(spec)
+        if value is None:
+            del bad[key]
+        else:
+            bad[key] = value
+        with pytest.raises(demcfd.InputError, match=message):
+            _core.DemSystem(GOOD * 0.5, np.array([R, R]), mat, gas=bad)
+    bad = dict(spec, boundaries=[{"kind": "inlet"}, *spec["boundaries"][1:]])
+    with pytest.raises(demcfd.InputError, match=r"gas\.boundaries\['x-'\]\.velocity: missing"):
+        _core.DemSystem(GOOD * 0.5, np.array([R, R]), mat, gas=bad)
+
+
 def test_nan_during_a_run_raises_stability_error(small_bed: demcfd.Simulation) -> None:
     with pytest.raises(demcfd.InputError, match=r"velocities\[0, 0\]"):
         small_bed.velocities = np.full((small_bed.particle_count, 3), np.nan)

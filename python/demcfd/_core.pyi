@@ -61,7 +61,7 @@ class DemSystem:
         skin: float | None = None,
         max_initial_overlap: float = 0.05,
         threads: int | None = None,
-        gas: tuple[Any, ...] | None = None,
+        gas: dict[str, Any] | None = None,
         max_gas_step: float = 1e-4,
         domain: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None,
         periodic: tuple[bool, bool, bool] = ...,

@@ -60,16 +60,16 @@ class Wall:
 
     velocity: Sequence[float] = (0.0, 0.0, 0.0)
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("wall", as_vector("gas wall velocity", self.velocity))
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": "wall", "velocity": as_vector("gas wall velocity", self.velocity)}
 
 
 @dataclass(frozen=True)
 class FreeSlip:
     """No normal flow and no shear."""
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("free_slip",)
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": "free_slip"}
 
 
 @dataclass(frozen=True)
@@ -85,8 +85,8 @@ class Inlet:
 
     velocity: Sequence[float]
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("inlet", as_vector("gas inlet velocity", self.velocity))
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": "inlet", "velocity": as_vector("gas inlet velocity", self.velocity)}
 
 
 @dataclass(frozen=True)
@@ -95,16 +95,16 @@ class Outlet:
 
     pressure: float = 0.0
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("outlet", real("gas outlet pressure", self.pressure))
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": "outlet", "pressure": real("gas outlet pressure", self.pressure)}
 
 
 @dataclass(frozen=True)
 class Periodic:
     """Periodic; the opposite face must be periodic too."""
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("periodic",)
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": "periodic"}
 
 
 Boundary = Wall | FreeSlip | Inlet | Outlet | Periodic
@@ -277,27 +277,28 @@ class Gas:
         c = tuple(self.cells)
         return tuple(o[a] + (np.arange(c[a]) + 0.5) * self.cell_size for a in range(3))  # type: ignore[return-value]
 
-    def _spec(self) -> tuple[Any, ...]:
+    def _spec(self) -> dict[str, Any]:
+        """The settings as the engine reads them, by name (rust/python/src/gas.rs)."""
         faces = self.boundaries
-        return (
-            tuple(self.cells),
-            float(self.cell_size),
-            as_vector("gas.origin", self.origin),
-            [faces[f]._spec() for f in FACES],
-            float(self.density),
-            float(self.viscosity),
-            as_vector("gas.gravity", self.gravity),
-            self.drag,
-            float(self.min_void_fraction),
-            float(self.pressure_tolerance),
-            500,
-            bool(self.two_way),
-            self.pressure_solver,
-            bool(self.immersed_walls),
-            int(self.wall_subdivisions),
-            self.wall_forcing,
-            bool(self.packed_surfaces),
-        )
+        return {
+            "cells": tuple(self.cells),
+            "cell_size": float(self.cell_size),
+            "origin": as_vector("gas.origin", self.origin),
+            "boundaries": [faces[f]._spec() for f in FACES],
+            "density": float(self.density),
+            "viscosity": float(self.viscosity),
+            "gravity": as_vector("gas.gravity", self.gravity),
+            "drag": self.drag,
+            "min_void_fraction": float(self.min_void_fraction),
+            "pressure_tolerance": float(self.pressure_tolerance),
+            "max_pressure_iterations": 500,
+            "two_way": bool(self.two_way),
+            "pressure_solver": self.pressure_solver,
+            "immersed_walls": bool(self.immersed_walls),
+            "wall_subdivisions": int(self.wall_subdivisions),
+            "wall_forcing": self.wall_forcing,
+            "packed_surfaces": bool(self.packed_surfaces),
+        }
 
     def describe(self) -> str:
         """One line for run summaries."""

@@ -1,29 +1,75 @@
-//! The gas of a scene from its Python description (`demcfd.Gas._spec()`):
-//! `(cells, cell_size, origin, [boundary × 6], density, viscosity, gravity, drag,
-//! min_void_fraction, pressure_tolerance, max_iterations, two_way, pressure_solver,
-//! immersed_walls, wall_subdivisions, wall_forcing, packed_surfaces)`, each boundary
-//! `("wall", velocity)`, `("free_slip",)`, `("inlet", velocity)`, `("outlet", pressure)` or
-//! `("periodic",)`.
+//! The gas of a scene from its Python description, `demcfd.Gas._spec()`: a dict of named
+//! settings (`cells`, `cell_size`, `origin`, `boundaries`, `density`, `viscosity`, `gravity`,
+//! `drag`, `min_void_fraction`, `pressure_tolerance`, `max_pressure_iterations`, `two_way`,
+//! `pressure_solver`, `immersed_walls`, `wall_subdivisions`, `wall_forcing`,
+//! `packed_surfaces`), each boundary a dict with its `kind` — `wall` (`velocity`),
+//! `free_slip`, `inlet` (`velocity`), `outlet` (`pressure`) or `periodic`.
 
 use crate::errors::{invalid, Result};
 use demcfd_core::gas::{Boundary, DragLaw, Forcing, GasConfig, Grid, PressureSolver};
 use demcfd_core::Vec3;
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
+use pyo3::types::PyDict;
+
+/// The settings dict `spec` of `owner` (a field name for errors).
+fn settings<'a, 'py>(spec: &'a Bound<'py, PyAny>, owner: &str, what: &str) -> Result<&'a Bound<'py, PyDict>> {
+    spec.cast::<PyDict>().map_err(|_| {
+        invalid(
+            owner,
+            format!("not {what}"),
+            &format!("{what} (a dict of named settings)"),
+        )
+    })
+}
+
+/// Setting `key` of `owner`'s settings, of type `T`; missing or of another type is an
+/// InputError naming `owner.key`.
+fn setting<'py, T>(spec: &Bound<'py, PyDict>, owner: &str, key: &str) -> Result<T>
+where
+    T: for<'a> FromPyObject<'a, 'py>,
+{
+    let field = format!("{owner}.{key}");
+    let value = spec
+        .get_item(key)?
+        .ok_or_else(|| invalid(&field, "missing".into(), "the setting given"))?;
+    value
+        .extract::<T>()
+        .map_err(|_| invalid(&field, format!("{value}"), python_type::<T>()))
+}
+
+/// What a setting of Rust type `T` must be, in Python's words.
+fn python_type<T>() -> &'static str {
+    let name = std::any::type_name::<T>();
+    match name {
+        "bool" => "True or False",
+        "f64" => "a float",
+        "u32" | "u64" | "usize" => "a non-negative integer",
+        "[f64; 3]" => "3 floats",
+        "[usize; 3]" => "3 non-negative integers",
+        _ if name.ends_with("String") => "a string",
+        _ if name.starts_with("alloc::vec::Vec") => "a list",
+        _ => "a value of the setting's type",
+    }
+}
+
+fn vector(spec: &Bound<'_, PyDict>, owner: &str, key: &str) -> Result<Vec3> {
+    Ok(Vec3::from(setting::<[f64; 3]>(spec, owner, key)?))
+}
 
 fn boundary(spec: &Bound<'_, PyAny>, face: &str) -> Result<Boundary> {
     let field = format!("gas.boundaries['{face}']");
-    let t = spec
-        .cast::<PyTuple>()
-        .map_err(|_| invalid(&field, "not a boundary description".into(), "a demcfd.gas boundary"))?;
-    let kind: String = t.get_item(0)?.extract()?;
-    let v3 = |k: usize| -> Result<Vec3> { Ok(Vec3::from(t.get_item(k)?.extract::<[f64; 3]>()?)) };
+    let b = settings(spec, &field, "a boundary description")?;
+    let kind: String = setting(b, &field, "kind")?;
     Ok(match kind.as_str() {
-        "wall" => Boundary::Wall { velocity: v3(1)? },
+        "wall" => Boundary::Wall {
+            velocity: vector(b, &field, "velocity")?,
+        },
         "free_slip" => Boundary::FreeSlip,
-        "inlet" => Boundary::VelocityInlet { velocity: v3(1)? },
+        "inlet" => Boundary::VelocityInlet {
+            velocity: vector(b, &field, "velocity")?,
+        },
         "outlet" => Boundary::PressureOutlet {
-            pressure: t.get_item(1)?.extract()?,
+            pressure: setting(b, &field, "pressure")?,
         },
         "periodic" => Boundary::Periodic,
         other => {
@@ -38,13 +84,8 @@ fn boundary(spec: &Bound<'_, PyAny>, face: &str) -> Result<Boundary> {
 
 /// Builds and validates the core [`GasConfig`].
 pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> Result<GasConfig> {
-    let t = spec
-        .cast::<PyTuple>()
-        .map_err(|_| invalid("gas", "not a gas description".into(), "a demcfd.Gas"))?;
-    let cells: [usize; 3] = t.get_item(0)?.extract()?;
-    let spacing: f64 = t.get_item(1)?.extract()?;
-    let origin: [f64; 3] = t.get_item(2)?.extract()?;
-    let faces: Vec<Bound<'_, PyAny>> = t.get_item(3)?.extract()?;
+    let g = settings(spec, "gas", "a gas description")?;
+    let faces: Vec<Bound<'_, PyAny>> = setting(g, "gas", "boundaries")?;
     if faces.len() != 6 {
         return Err(invalid("gas.boundaries", format!("{} faces", faces.len()), "6 faces"));
     }
@@ -53,23 +94,28 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> Result<GasConfig> {
     for (k, f) in faces.iter().enumerate() {
         b[k] = boundary(f, names[k])?;
     }
-    let grid = Grid::new(cells, spacing, origin, b)?;
-    let drag: String = t.get_item(7)?.extract()?;
+    let grid = Grid::new(
+        setting(g, "gas", "cells")?,
+        setting(g, "gas", "cell_size")?,
+        setting(g, "gas", "origin")?,
+        b,
+    )?;
+    let choice = |key: &str| setting::<String>(g, "gas", key);
     let config = GasConfig {
         grid,
-        density: t.get_item(4)?.extract()?,
-        viscosity: t.get_item(5)?.extract()?,
-        gravity: Vec3::from(t.get_item(6)?.extract::<[f64; 3]>()?),
-        drag: match drag.as_str() {
+        density: setting(g, "gas", "density")?,
+        viscosity: setting(g, "gas", "viscosity")?,
+        gravity: vector(g, "gas", "gravity")?,
+        drag: match choice("drag")?.as_str() {
             "gidaspow" => DragLaw::Gidaspow,
             "blended" => DragLaw::Blended,
             other => return Err(invalid("gas.drag", format!("'{other}'"), "'gidaspow' or 'blended'")),
         },
-        min_void_fraction: t.get_item(8)?.extract()?,
-        pressure_tolerance: t.get_item(9)?.extract()?,
-        max_pressure_iterations: t.get_item(10)?.extract()?,
-        two_way: t.get_item(11)?.extract()?,
-        pressure_solver: match t.get_item(12)?.extract::<String>()?.as_str() {
+        min_void_fraction: setting(g, "gas", "min_void_fraction")?,
+        pressure_tolerance: setting(g, "gas", "pressure_tolerance")?,
+        max_pressure_iterations: setting(g, "gas", "max_pressure_iterations")?,
+        two_way: setting(g, "gas", "two_way")?,
+        pressure_solver: match choice("pressure_solver")?.as_str() {
             "multigrid" => PressureSolver::MultigridCg,
             "cholesky" => PressureSolver::Cholesky,
             other => {
@@ -80,9 +126,9 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> Result<GasConfig> {
                 ))
             }
         },
-        immersed_walls: t.get_item(13)?.extract()?,
-        wall_subdivisions: t.get_item(14)?.extract()?,
-        wall_forcing: match t.get_item(15)?.extract::<String>()?.as_str() {
+        immersed_walls: setting(g, "gas", "immersed_walls")?,
+        wall_subdivisions: setting(g, "gas", "wall_subdivisions")?,
+        wall_forcing: match choice("wall_forcing")?.as_str() {
             "interpolated" => Forcing::Interpolated,
             "volume_fraction" => Forcing::VolumeFraction,
             other => {
@@ -93,7 +139,7 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> Result<GasConfig> {
                 ))
             }
         },
-        packed_surfaces: t.get_item(16)?.extract()?,
+        packed_surfaces: setting(g, "gas", "packed_surfaces")?,
     };
     config.validate()?;
     Ok(config)
