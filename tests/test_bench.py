@@ -1,14 +1,21 @@
-"""The speed-against-error bench (python -m demcfd.bench speed-vs-error): its cheap cases at
+"""The speed-against-error bench (python benchmarks/speed_vs_error.py): its cheap cases at
 their quick settings converge as their knob is refined, and it writes its tables and plots."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import sys
 from pathlib import Path
 
 import pytest
 
-from demcfd import bench
+BENCH = Path(__file__).parent.parent / "benchmarks" / "speed_vs_error.py"
+_spec = importlib.util.spec_from_file_location("speed_vs_error", BENCH)
+assert _spec is not None and _spec.loader is not None
+bench = importlib.util.module_from_spec(_spec)
+sys.modules["speed_vs_error"] = bench  # dataclasses look their module up
+_spec.loader.exec_module(bench)
 
 
 def test_quick_cases_converge_and_the_report_is_written(tmp_path: Path) -> None:
@@ -34,8 +41,7 @@ def test_quick_cases_converge_and_the_report_is_written(tmp_path: Path) -> None:
 
 
 def test_the_command_line_runs_a_case_and_refuses_an_unknown_one(tmp_path: Path) -> None:
-    assert bench.main(["speed-vs-error", "--cases", "oblique_impact", "--quick",
-                       "--output", str(tmp_path)]) == 0  # fmt: skip
+    assert bench.main(["--cases", "oblique_impact", "--quick", "--output", str(tmp_path)]) == 0
     assert "oblique_impact" in (tmp_path / "speed_vs_error.md").read_text()
     with pytest.raises(ValueError, match="unknown case"):
         bench.speed_vs_error(["no_such_case"])

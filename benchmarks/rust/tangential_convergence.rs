@@ -6,7 +6,7 @@
 //!
 //!     cargo run --release --example tangential_convergence
 
-#[path = "../tests/common/oblique.rs"]
+#[path = "../../rust/core/tests/common/oblique.rs"]
 mod oblique;
 
 use demcfd_core::{ContactParameters, Material, PairLaw, ParticleInput, Simulation, SimulationConfig, TimeStep, Wall};

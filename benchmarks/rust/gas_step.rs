@@ -43,7 +43,7 @@ fn main() {
         (s >> 11) as f64 / (1u64 << 53) as f64
     };
     let x: Vec<Vec3> = if std::env::args().nth(8).as_deref() == Some("packed") {
-        let tile: Vec<Vec3> = include_bytes!("../tests/data/packed_column_4mm.f32")
+        let tile: Vec<Vec3> = include_bytes!("../../rust/core/tests/data/packed_column_4mm.f32")
             .chunks(12)
             .map(|c| {
                 let f = |k: usize| f32::from_le_bytes(c[4 * k..4 * k + 4].try_into().unwrap()) as f64;

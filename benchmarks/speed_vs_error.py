@@ -1,9 +1,9 @@
 """Speed against error: the verification cases, each at several settings of its resolution
 knob, with the error against the analytic or published value and the wall time it took.
 
-    python -m demcfd.bench speed-vs-error                  # every case, ~12 minutes here
-    python -m demcfd.bench speed-vs-error --quick          # fewer settings, smaller cases
-    python -m demcfd.bench speed-vs-error --cases normal_impact ergun_bed
+    python benchmarks/speed_vs_error.py                  # every case, ~12 minutes here
+    python benchmarks/speed_vs_error.py --quick          # fewer settings, smaller cases
+    python benchmarks/speed_vs_error.py --cases normal_impact ergun_bed
 
 Writes ``speed_vs_error.md`` (one table per case), ``speed_vs_error.json`` and one log-log
 PNG of error against wall time per case into ``--output`` (default
@@ -44,12 +44,12 @@ from typing import Any
 
 import numpy as np
 
-from . import gas, plots, scenes
-from ._validate import FloatArray
-from .beds import box_walls
-from .materials import Material
-from .simulation import Simulation
-from .walls import PlaneWall
+from demcfd import gas, plots, scenes
+from demcfd._validate import FloatArray
+from demcfd.beds import box_walls
+from demcfd.materials import Material
+from demcfd.simulation import Simulation
+from demcfd.walls import PlaneWall
 
 R_SEED = 125e-6
 GHIA_U = [
@@ -559,13 +559,11 @@ def load(output: Path) -> list[Case]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m demcfd.bench", description=__doc__.splitlines()[0]
+        prog="python benchmarks/speed_vs_error.py", description=__doc__.splitlines()[0]
     )
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("speed-vs-error", help="the verification cases at several settings")
-    p.add_argument("--cases", nargs="+", default=None, help="case names (default: all)")
-    p.add_argument("--quick", action="store_true", help="fewer settings, smaller cases")
-    p.add_argument("--output", type=Path, default=Path("out/speed_vs_error"))
+    parser.add_argument("--cases", nargs="+", default=None, help="case names (default: all)")
+    parser.add_argument("--quick", action="store_true", help="fewer settings, smaller cases")
+    parser.add_argument("--output", type=Path, default=Path("out/speed_vs_error"))
     args = parser.parse_args(argv)
     speed_vs_error(args.cases, quick=args.quick, output=args.output)
     print(f"tables and plots in {args.output}")

@@ -6,7 +6,7 @@
 //!
 //!     cargo run --release --example bed_ends
 
-#[path = "../tests/common/plug.rs"]
+#[path = "../../rust/core/tests/common/plug.rs"]
 mod plug;
 
 use plug::{plug_drop, D};
