@@ -6,94 +6,26 @@ use super::*;
 
 impl Simulation {
     /// Validates the input, chooses the time step, builds the neighbour lists and evaluates
-    /// the initial forces.
+    /// the initial forces. The steps, in order: the settings on their own
+    /// ([`SimulationConfig::validate`]), the memory the scene needs, the particles, the walls
+    /// against the particles, the pair laws, the skin and the thread pool, the time step, the
+    /// gas, the domain and its periodic axes, then the first lists and forces.
     pub fn new(input: &ParticleInput, config: SimulationConfig) -> Result<Self> {
-        if config.materials.is_empty() {
-            return Err(DemError::invalid("materials", "empty list", "at least one material"));
-        }
-        if config.materials.len() > u16::MAX as usize {
-            return Err(DemError::invalid("materials", "too many", "< 65536 materials"));
-        }
-        for (k, m) in config.materials.iter().enumerate() {
-            m.validate(&format!("materials[{k}]."))?;
-        }
-        require_finite3("gravity", config.gravity)?;
-        for (k, w) in config.walls.iter().enumerate() {
-            if w.material as usize >= config.materials.len() {
-                return Err(DemError::invalid(
-                    format!("walls[{k}].material"),
-                    format!("got {}", w.material),
-                    format!("0..{}", config.materials.len()),
-                ));
-            }
-            w.validate(&format!("walls[{k}]"))?;
-        }
-        if config.walls.len() > u16::MAX as usize {
-            return Err(DemError::invalid("walls", "too many", "< 65536 walls"));
-        }
-        let m = config.max_initial_overlap;
-        if !(m.is_finite() && (0.0..=1.0).contains(&m)) {
-            return Err(DemError::invalid(
-                "max_initial_overlap",
-                format!("got {m}"),
-                "0 <= fraction <= 1",
-            ));
-        }
+        config.validate()?;
         let gas_cells = config.gas.as_ref().map_or(0, |g| g.grid.cells.iter().product());
         crate::memory::require_fits(input.positions.len(), gas_cells)?;
         let particles = Particles::from_input(input, &config.materials)?;
-        let smallest_radius = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
-        for (k, w) in config.walls.iter().enumerate() {
-            if let Some(h) = w.shape.coarsest_sample_spacing() {
-                if h > 2.0 * smallest_radius {
-                    return Err(DemError::invalid(
-                        format!("walls[{k}].spacing"),
-                        format!(
-                            "sampled SDF spacing {h:.3e} m is coarser than the smallest particle diameter {:.3e} m",
-                            2.0 * smallest_radius
-                        ),
-                        "spacing <= the smallest particle diameter",
-                    ));
-                }
-            }
-        }
+        check_wall_sampling(&config.walls, &particles)?;
         let contact: Vec<ContactParameters> = config.materials.iter().map(|m| m.contact).collect();
         let mut laws = PairTable::mixed(&contact);
         for (a, b, p) in &config.pair_laws {
             laws.set(*a, *b, p)?;
         }
-        let skin = match config.skin {
-            Some(s) => {
-                require_positive("skin", s)?;
-                s
-            }
-            None => 0.2 * particles.max_radius(),
-        };
-        let pool = {
-            let mut b = rayon::ThreadPoolBuilder::new();
-            if let Some(t) = config.threads {
-                let most = crate::memory::max_threads();
-                if t == 0 || t > most {
-                    return Err(DemError::invalid(
-                        "threads",
-                        format!("got {t}"),
-                        format!("1 to {most} (4 per core, at least 64)"),
-                    ));
-                }
-                b = b.num_threads(t);
-            }
-            std::sync::Arc::new(
-                b.build()
-                    .map_err(|e| DemError::invalid("threads", e.to_string(), "a thread count the system allows"))?,
-            )
-        };
-
+        let skin = config.skin.unwrap_or(0.2 * particles.max_radius());
+        let pool = thread_pool(config.threads)?;
         let (contact_time, critical, detail) = shortest_contact(&particles, &config.walls, &laws);
         let time_step = match config.time_step {
-            TimeStep::Fixed(dt) => {
-                require_positive("time_step", dt)?;
-                dt
-            }
+            TimeStep::Fixed(dt) => dt,
             TimeStep::FractionOfContactTime(_) if !contact_time.is_finite() => {
                 return Err(DemError::invalid(
                     "time_step",
@@ -101,16 +33,7 @@ impl Simulation {
                     "a fixed time_step for such a scene",
                 ));
             }
-            TimeStep::FractionOfContactTime(f) => {
-                if !(f.is_finite() && f > 0.0 && f <= 0.2) {
-                    return Err(DemError::invalid(
-                        "time_step_fraction",
-                        format!("got {f}"),
-                        "0 < fraction <= 0.2 of t_c",
-                    ));
-                }
-                f * contact_time
-            }
+            TimeStep::FractionOfContactTime(f) => f * contact_time,
         };
         if time_step > critical {
             return Err(DemError::TimeStepTooLarge {
@@ -121,67 +44,11 @@ impl Simulation {
                 detail,
             });
         }
-
         let gas = match config.gas {
             None => None,
-            Some(g) => {
-                require_positive("max_gas_step", config.max_gas_step)?;
-                let r_max = particles.max_radius();
-                if g.grid.spacing < r_max {
-                    return Err(DemError::invalid(
-                        "gas.cell_size",
-                        format!(
-                            "{:.3e} m is smaller than the largest particle radius {r_max:.3e} m",
-                            g.grid.spacing
-                        ),
-                        "cell size >= the particle radius (the cloud-in-cell void fraction needs cells at least a radius wide; 2 diameters or more recommended)",
-                    ));
-                }
-                let immersed = g.immersed_walls;
-                let mut solver = GasSolver::new(g)?;
-                if immersed {
-                    solver.set_walls(config.walls.clone());
-                }
-                Some(GasCoupling {
-                    solver,
-                    held_force: Vec::new(),
-                    interval: 1,
-                    since: 0,
-                    max_step: config.max_gas_step,
-                })
-            }
+            Some(g) => Some(gas_coupling(g, &config.walls, &particles, config.max_gas_step)?),
         };
-        let mut domain = config.domain.or_else(|| {
-            gas.as_ref().map(|g| Domain {
-                lower: g.solver.config.grid.origin,
-                upper: g.solver.config.grid.upper(),
-                periodic: [false; 3],
-            })
-        });
-        let periodicity = periodicity(
-            &config.periodic,
-            domain.as_ref(),
-            gas.as_ref().map(|g| &g.solver.config.grid),
-            2.0 * particles.max_radius() + skin,
-        )?;
-        if let Some(d) = &mut domain {
-            Domain::new(d.lower.into(), d.upper.into())?;
-            d.periodic = config.periodic;
-            if let Some(slot) = (0..particles.len()).find(|&s| !d.contains(&particles.position[s])) {
-                return Err(DemError::invalid(
-                    "positions",
-                    format!(
-                        "particle {} at {:?} lies outside the domain {:?}..{:?}{}",
-                        particles.id[slot],
-                        particles.position[slot].as_slice(),
-                        d.lower.as_slice(),
-                        d.upper.as_slice(),
-                        if config.domain.is_none() { " (the gas box)" } else { "" }
-                    ),
-                    "every particle centre inside the domain",
-                ));
-            }
-        }
+        let (domain, periodicity) = domain_of(config.domain, config.periodic, gas.as_ref(), &particles, skin)?;
         let placement = WallPlacement {
             now: config.walls.iter().map(|w| w.motion.pose(0.0)).collect(),
             any_moving: config.walls.iter().any(|w| !w.motion.is_static()),
@@ -253,6 +120,178 @@ impl Simulation {
         self.compute_wall_forces(true);
         self.gather_forces(false, false).map(|_| ())
     }
+}
+
+impl SimulationConfig {
+    /// Checks the settings on their own (before any particle is read), naming the field of
+    /// each refusal: materials, gravity, walls, the initial overlap allowed, the skin, the
+    /// thread count, the time step and the gas step.
+    pub fn validate(&self) -> Result<()> {
+        if self.materials.is_empty() {
+            return Err(DemError::invalid("materials", "empty list", "at least one material"));
+        }
+        if self.materials.len() > u16::MAX as usize {
+            return Err(DemError::invalid("materials", "too many", "< 65536 materials"));
+        }
+        for (k, m) in self.materials.iter().enumerate() {
+            m.validate(&format!("materials[{k}]."))?;
+        }
+        require_finite3("gravity", self.gravity)?;
+        for (k, w) in self.walls.iter().enumerate() {
+            if w.material as usize >= self.materials.len() {
+                return Err(DemError::invalid(
+                    format!("walls[{k}].material"),
+                    format!("got {}", w.material),
+                    format!("0..{}", self.materials.len()),
+                ));
+            }
+            w.validate(&format!("walls[{k}]"))?;
+        }
+        if self.walls.len() > u16::MAX as usize {
+            return Err(DemError::invalid("walls", "too many", "< 65536 walls"));
+        }
+        let m = self.max_initial_overlap;
+        if !(m.is_finite() && (0.0..=1.0).contains(&m)) {
+            return Err(DemError::invalid(
+                "max_initial_overlap",
+                format!("got {m}"),
+                "0 <= fraction <= 1",
+            ));
+        }
+        if let Some(s) = self.skin {
+            require_positive("skin", s)?;
+        }
+        if let Some(t) = self.threads {
+            let most = crate::memory::max_threads();
+            if t == 0 || t > most {
+                return Err(DemError::invalid(
+                    "threads",
+                    format!("got {t}"),
+                    format!("1 to {most} (4 per core, at least 64)"),
+                ));
+            }
+        }
+        match self.time_step {
+            TimeStep::Fixed(dt) => require_positive("time_step", dt)?,
+            TimeStep::FractionOfContactTime(f) => {
+                if !(f.is_finite() && f > 0.0 && f <= 0.2) {
+                    return Err(DemError::invalid(
+                        "time_step_fraction",
+                        format!("got {f}"),
+                        "0 < fraction <= 0.2 of t_c",
+                    ));
+                }
+            }
+        }
+        if self.gas.is_some() {
+            require_positive("max_gas_step", self.max_gas_step)?;
+        }
+        Ok(())
+    }
+}
+
+/// Refuses a sampled wall whose spacing is coarser than the smallest particle diameter.
+fn check_wall_sampling(walls: &[Wall], particles: &Particles) -> Result<()> {
+    let smallest_radius = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+    for (k, w) in walls.iter().enumerate() {
+        if let Some(h) = w.shape.coarsest_sample_spacing() {
+            if h > 2.0 * smallest_radius {
+                return Err(DemError::invalid(
+                    format!("walls[{k}].spacing"),
+                    format!(
+                        "sampled SDF spacing {h:.3e} m is coarser than the smallest particle diameter {:.3e} m",
+                        2.0 * smallest_radius
+                    ),
+                    "spacing <= the smallest particle diameter",
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The simulation's thread pool: `threads` workers (checked by [`SimulationConfig::validate`]),
+/// or rayon's default.
+fn thread_pool(threads: Option<usize>) -> Result<std::sync::Arc<rayon::ThreadPool>> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        b = b.num_threads(t);
+    }
+    let pool = b
+        .build()
+        .map_err(|e| DemError::invalid("threads", e.to_string(), "a thread count the system allows"))?;
+    Ok(std::sync::Arc::new(pool))
+}
+
+/// The gas of the scene coupled to `particles`: cells at least a particle radius wide, the
+/// walls as its immersed boundary when it has one.
+fn gas_coupling(g: GasConfig, walls: &[Wall], particles: &Particles, max_step: f64) -> Result<GasCoupling> {
+    let r_max = particles.max_radius();
+    if g.grid.spacing < r_max {
+        return Err(DemError::invalid(
+            "gas.cell_size",
+            format!(
+                "{:.3e} m is smaller than the largest particle radius {r_max:.3e} m",
+                g.grid.spacing
+            ),
+            "cell size >= the particle radius (the cloud-in-cell void fraction needs cells at least a radius wide; 2 diameters or more recommended)",
+        ));
+    }
+    let immersed = g.immersed_walls;
+    let mut solver = GasSolver::new(g)?;
+    if immersed {
+        solver.set_walls(walls.to_vec());
+    }
+    Ok(GasCoupling {
+        solver,
+        held_force: Vec::new(),
+        interval: 1,
+        since: 0,
+        max_step,
+    })
+}
+
+/// The particles' domain — the given one, else the gas box — and its periodic axes, checked:
+/// every particle centre inside it.
+fn domain_of(
+    given: Option<Domain>,
+    axes: [bool; 3],
+    gas: Option<&GasCoupling>,
+    particles: &Particles,
+    skin: f64,
+) -> Result<(Option<Domain>, Periodicity)> {
+    let mut domain = given.or_else(|| {
+        gas.map(|g| Domain {
+            lower: g.solver.config.grid.origin,
+            upper: g.solver.config.grid.upper(),
+            periodic: [false; 3],
+        })
+    });
+    let periodicity = periodicity(
+        &axes,
+        domain.as_ref(),
+        gas.map(|g| &g.solver.config.grid),
+        2.0 * particles.max_radius() + skin,
+    )?;
+    if let Some(d) = &mut domain {
+        Domain::new(d.lower.into(), d.upper.into())?;
+        d.periodic = axes;
+        if let Some(slot) = (0..particles.len()).find(|&s| !d.contains(&particles.position[s])) {
+            return Err(DemError::invalid(
+                "positions",
+                format!(
+                    "particle {} at {:?} lies outside the domain {:?}..{:?}{}",
+                    particles.id[slot],
+                    particles.position[slot].as_slice(),
+                    d.lower.as_slice(),
+                    d.upper.as_slice(),
+                    if given.is_none() { " (the gas box)" } else { "" }
+                ),
+                "every particle centre inside the domain",
+            ));
+        }
+    }
+    Ok((domain, periodicity))
 }
 
 /// The periodic axes `axes` of `domain`, checked: a periodic axis needs a domain at least three
