@@ -2,12 +2,31 @@
 
 from __future__ import annotations
 
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
 import numpy as np
 import pytest
 
 import demcfd
 
 R = 125e-6  # seed particle radius [m]
+
+
+def benchmark(name: str) -> ModuleType:
+    """The script ``benchmarks/<name>.py`` as a module (registered, so that its dataclasses
+    find it), for the tests that run a benchmark at a small size."""
+    if name in sys.modules:
+        return sys.modules[name]
+    path = Path(__file__).parent.parent / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
 
 
 def lattice_bed(nx: int, ny: int, nz: int, spacing: float = 2.2 * R) -> np.ndarray:

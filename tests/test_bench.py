@@ -3,19 +3,14 @@ their quick settings converge as their knob is refined, and it writes its tables
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
 
-BENCH = Path(__file__).parent.parent / "benchmarks" / "speed_vs_error.py"
-_spec = importlib.util.spec_from_file_location("speed_vs_error", BENCH)
-assert _spec is not None and _spec.loader is not None
-bench = importlib.util.module_from_spec(_spec)
-sys.modules["speed_vs_error"] = bench  # dataclasses look their module up
-_spec.loader.exec_module(bench)
+from conftest import benchmark
+
+bench = benchmark("speed_vs_error")
 
 
 def test_quick_cases_converge_and_the_report_is_written(tmp_path: Path) -> None:

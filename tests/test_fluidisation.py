@@ -4,18 +4,9 @@ velocities held 0.1 s each (about 90 s)."""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
-from types import ModuleType
 
-
-def load_benchmark() -> ModuleType:
-    path = Path(__file__).parent.parent / "benchmarks" / "fluidisation_curve.py"
-    spec = importlib.util.spec_from_file_location("fluidisation_curve", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from conftest import benchmark
 
 
 def test_fluidisation_curve_plateau_and_minimum_fluidisation(tmp_path: Path) -> None:
@@ -25,7 +16,7 @@ def test_fluidisation_curve_plateau_and_minimum_fluidisation(tmp_path: Path) -> 
     inertial term, about +5 % at Re_mf ≈ 4; the bed's ends short by 11 % before the
     packed-surface drag, docs/coupling.md) and above Wen–Yu's 0.135 m/s, whose constants
     stand for ε_mf ≈ 0.4."""
-    result = load_benchmark().main(
+    result = benchmark("fluidisation_curve").main(
         ["--particles", "1000", "--cells-across", "4", "--hold", "0.1", "--plateau-hold", "0.1",
          "--velocities", "0.05,0.1,0.2,0.25", "--output", str(tmp_path)]
     )  # fmt: skip

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import demcfd
+from conftest import benchmark
 from demcfd import gas
 
 D = 250e-6
@@ -176,8 +177,7 @@ def test_a_packed_plug_gives_ergun_to_its_ends() -> None:
     a Simulation (its contacts from the neighbour list): on 2 d cells its pressure drop within
     2 % of Ergun × depth (measured −0.04 %); with every particle's drag at its smooth void
     fraction 12.7 % short (about 1.3 h / depth at this ε of 0.476, 1.6 h / depth at 0.4)."""
-    from demcfd import bench
-
+    bench = benchmark("speed_vs_error")
     on, off = bench.packed_plug(2), bench.packed_plug_smooth(2)
     print(f"20 d plug, 2 d cells: {on:+.4f} with packed surfaces, {off:+.4f} without")
     assert abs(on) < 0.02
