@@ -7,6 +7,7 @@
 use crate::dem::material::Material;
 use crate::error::{require_finite3, DemError, Result};
 use crate::lanes::Vec3;
+use crate::state::{damaged, flat, State};
 
 /// What a user gives to create particles (SI units; arrays of equal length).
 #[derive(Debug, Clone, Default)]
@@ -56,6 +57,57 @@ pub struct Particles {
 }
 
 impl Particles {
+    /// Writes the particles, in their slot order, into a checkpoint's state.
+    pub fn save(&self, s: &mut State) {
+        s.put_int("particle_id", self.id.iter().map(|&i| i as u64).collect());
+        s.put_int("particle_material", self.material.iter().map(|&i| i as u64).collect());
+        s.put("particle_position", flat(&self.position));
+        s.put("particle_velocity", flat(&self.velocity));
+        s.put("particle_angular_velocity", flat(&self.angular_velocity));
+        s.put("particle_force", flat(&self.force));
+        s.put("particle_torque", flat(&self.torque));
+        s.put("particle_radius", self.radius.clone());
+        s.put("particle_mass", self.mass.clone());
+        s.put("particle_inverse_mass", self.inverse_mass.clone());
+        s.put("particle_inverse_inertia", self.inverse_inertia.clone());
+    }
+
+    /// The particles of a checkpoint's state, checked: between 1 and `n_scene` of them (the
+    /// rest left the domain), each id of the scene once, every array of their count.
+    pub fn read_state(state: &State, n_scene: usize) -> Result<Self> {
+        let n = state.integer("particle_id", None)?.len();
+        if n == 0 || n > n_scene {
+            return Err(DemError::invalid(
+                "checkpoint",
+                format!("{n} particles where this scene has {n_scene}"),
+                "a checkpoint of this scene (1 to the scene's count of particles)",
+            ));
+        }
+        let id = state.small("particle_id", Some(n), n_scene as u64 - 1)?;
+        let mut seen = vec![false; n_scene];
+        for &i in &id {
+            if std::mem::replace(&mut seen[i as usize], true) {
+                return Err(damaged("particle_id", format!("id {i} twice")));
+            }
+        }
+        let material = state.small("particle_material", Some(n), u16::MAX as u64)?;
+        let vectors = |name: &str| state.vectors(name, Some(n));
+        let reals = |name: &str| state.real(name, Some(n)).map(<[f64]>::to_vec);
+        Ok(Particles {
+            id,
+            material: material.iter().map(|&m| m as u16).collect(),
+            position: vectors("particle_position")?,
+            velocity: vectors("particle_velocity")?,
+            angular_velocity: vectors("particle_angular_velocity")?,
+            force: vectors("particle_force")?,
+            torque: vectors("particle_torque")?,
+            radius: reals("particle_radius")?,
+            mass: reals("particle_mass")?,
+            inverse_mass: reals("particle_inverse_mass")?,
+            inverse_inertia: reals("particle_inverse_inertia")?,
+        })
+    }
+
     /// Validates `input` against the material list and builds the state.
     pub fn from_input(input: &ParticleInput, materials: &[Material]) -> Result<Self> {
         let n = input.positions.len();

@@ -28,6 +28,7 @@ use crate::gas::grid::{Boundary, Grid};
 use crate::gas::ibm::{Forcing, ImmersedBoundary};
 use crate::gas::poisson::{CholeskySolver, Level, Multigrid, SolveReport};
 use crate::lanes::Vec3;
+use crate::state::State;
 use crate::walls::Wall;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -209,6 +210,19 @@ pub struct GasSolver {
     cholesky: Option<std::sync::Arc<CholeskySolver>>,
     /// Buffers passed between the stages of a step (never saved).
     scratch: GasScratch,
+}
+
+/// The gas state as a checkpoint holds it ([`GasSolver::read_state`]).
+#[derive(Debug, Clone)]
+pub struct SavedGas {
+    velocity: [Vec<f64>; 3],
+    pressure: Vec<f64>,
+    void_fraction: Vec<f64>,
+    open_void_fraction: Vec<f64>,
+    correction: Vec<f64>,
+    time: f64,
+    steps: u64,
+    last_solve: SolveReport,
 }
 
 /// The control-volume fluxes a slab of the predictor carries to the next face: along z, one
@@ -840,6 +854,75 @@ impl GasSolver {
                     *f += surface_drag(s, eu, e2, v, resistance[p]);
                 }
             });
+    }
+
+    /// Writes the gas's state into a checkpoint's: the clock and the last solve, the face
+    /// velocities, pressure, both void fractions and the pressure solver's warm start (the
+    /// step count goes with the coupling's counters, `simulation::checkpoint`).
+    pub fn save(&self, s: &mut State) {
+        s.put(
+            "gas_clock",
+            vec![self.time, self.last_solve.relative_residual, self.last_solve.seconds],
+        );
+        for (a, name) in ["gas_velocity_x", "gas_velocity_y", "gas_velocity_z"]
+            .iter()
+            .enumerate()
+        {
+            s.put(name, self.velocity[a].clone());
+        }
+        s.put("gas_pressure", self.pressure.clone());
+        s.put("gas_void_fraction", self.void_fraction.clone());
+        s.put("gas_open_void_fraction", self.open_void_fraction.clone());
+        s.put("gas_pressure_correction", self.correction.clone());
+    }
+
+    /// The gas state of a checkpoint, checked against this gas's grid, with its step count
+    /// and the last solve's iterations, to be put in place by [`Self::restore`].
+    pub fn read_state(&self, state: &State, steps: u64, iterations: usize) -> Result<SavedGas> {
+        let grid = &self.config.grid;
+        let cells = grid.cell_count();
+        let clock = state.real("gas_clock", Some(3))?;
+        let face = |a: usize, name: &str| state.real(name, Some(grid.face_count(a))).map(<[f64]>::to_vec);
+        let cell = |name: &str| state.real(name, Some(cells)).map(<[f64]>::to_vec);
+        Ok(SavedGas {
+            velocity: [
+                face(0, "gas_velocity_x")?,
+                face(1, "gas_velocity_y")?,
+                face(2, "gas_velocity_z")?,
+            ],
+            pressure: cell("gas_pressure")?,
+            void_fraction: cell("gas_void_fraction")?,
+            open_void_fraction: cell("gas_open_void_fraction")?,
+            correction: cell("gas_pressure_correction")?,
+            time: clock[0],
+            steps,
+            last_solve: SolveReport {
+                iterations,
+                relative_residual: clock[1],
+                seconds: clock[2],
+            },
+        })
+    }
+
+    /// Puts a gas state read back from a checkpoint ([`Self::read_state`]) in place, the
+    /// moving walls placed at its time.
+    pub fn restore(&mut self, saved: SavedGas) {
+        let SavedGas {
+            velocity,
+            pressure,
+            void_fraction,
+            open_void_fraction,
+            correction,
+            time,
+            steps,
+            last_solve,
+        } = saved;
+        (self.velocity, self.pressure, self.correction) = (velocity, pressure, correction);
+        (self.void_fraction, self.open_void_fraction) = (void_fraction, open_void_fraction);
+        (self.time, self.steps, self.last_solve) = (time, steps, last_solve);
+        if let Some(ibm) = &mut self.immersed {
+            ibm.update(time);
+        }
     }
 
     /// max over the cells of |∇·(ε u)| \[1/s\] for the current fields (the mixture flux at faces

@@ -10,112 +10,20 @@
 //! gives the same bits as the uninterrupted one. Scratch arrays that every step recomputes
 //! before reading (predicted velocities, pair results) are not saved.
 
+use crate::dem::neighbor::NeighborList;
 use crate::dem::pairs::pair_damping;
+use crate::dem::particles::Particles;
 use crate::error::{DemError, Result};
-use crate::gas::poisson::SolveReport;
 use crate::lanes::Vec3;
 use crate::simulation::domain::LostParticle;
 use crate::simulation::Simulation;
+use crate::state::{damaged, flat, State};
 use crate::walls::motion::Pose;
 use crate::walls::WallLoad;
 use nalgebra::{Quaternion, UnitQuaternion};
 
 /// Format of the state; a checkpoint of another version is refused.
 pub const STATE_VERSION: u64 = 2;
-
-/// The dynamic state of a run: named arrays of reals and of integers.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct State {
-    /// Real arrays (vectors flattened x, y, z per item).
-    pub reals: Vec<(String, Vec<f64>)>,
-    /// Integer arrays.
-    pub integers: Vec<(String, Vec<u64>)>,
-}
-
-impl State {
-    fn put(&mut self, name: &str, v: Vec<f64>) {
-        self.reals.push((name.into(), v));
-    }
-
-    fn put_int(&mut self, name: &str, v: Vec<u64>) {
-        self.integers.push((name.into(), v));
-    }
-
-    /// The real array `name`, which must hold `len` values (None: any length).
-    pub fn real(&self, name: &str, len: Option<usize>) -> Result<&[f64]> {
-        let v = self
-            .reals
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| v.as_slice())
-            .ok_or_else(|| missing(name))?;
-        check_len(name, v.len(), len)?;
-        Ok(v)
-    }
-
-    /// The integer array `name`, which must hold `len` values (None: any length).
-    pub fn integer(&self, name: &str, len: Option<usize>) -> Result<&[u64]> {
-        let v = self
-            .integers
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| v.as_slice())
-            .ok_or_else(|| missing(name))?;
-        check_len(name, v.len(), len)?;
-        Ok(v)
-    }
-
-    fn scalar(&self, name: &str) -> Result<f64> {
-        Ok(self.real(name, Some(1))?[0])
-    }
-
-    fn count(&self, name: &str) -> Result<u64> {
-        Ok(self.integer(name, Some(1))?[0])
-    }
-
-    fn vectors(&self, name: &str, len: Option<usize>) -> Result<Vec<Vec3>> {
-        let v = self.real(name, len.map(|n| 3 * n))?;
-        if v.len() % 3 != 0 {
-            return Err(damaged(name, format!("{} values, not a multiple of 3", v.len())));
-        }
-        Ok(v.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect())
-    }
-
-    fn small(&self, name: &str, len: Option<usize>, limit: u64) -> Result<Vec<u32>> {
-        let v = self.integer(name, len)?;
-        if let Some(bad) = v.iter().find(|&&x| x > limit) {
-            return Err(damaged(name, format!("value {bad} beyond {limit}")));
-        }
-        Ok(v.iter().map(|&x| x as u32).collect())
-    }
-}
-
-fn missing(name: &str) -> DemError {
-    DemError::invalid(
-        "checkpoint",
-        format!("no '{name}' array"),
-        "a complete demcfd checkpoint",
-    )
-}
-
-fn damaged(name: &str, problem: String) -> DemError {
-    DemError::invalid(
-        "checkpoint",
-        format!("'{name}': {problem}"),
-        "a checkpoint of this scene",
-    )
-}
-
-fn check_len(name: &str, got: usize, want: Option<usize>) -> Result<()> {
-    match want {
-        Some(n) if n != got => Err(damaged(name, format!("{got} values where this scene has {n}"))),
-        _ => Ok(()),
-    }
-}
-
-fn flat(v: &[Vec3]) -> Vec<f64> {
-    v.iter().flat_map(|x| [x.x, x.y, x.z]).collect()
-}
 
 fn pose_values(p: &Pose) -> [f64; 13] {
     let q = p.rotation.quaternion().coords;
@@ -146,36 +54,17 @@ fn pose_from(v: &[f64]) -> Pose {
 }
 
 impl Simulation {
-    /// The dynamic state now (see the module documentation).
+    /// The dynamic state now (see the module documentation): each component writes its own
+    /// arrays (particles, neighbour lists, gas), the simulation its clock, the walls'
+    /// placement and loads, the held gas forces and the particles that left the domain.
     pub fn state(&self) -> State {
         let mut s = State::default();
-        let p = &self.particles;
         s.put_int("version", vec![STATE_VERSION]);
         s.put("time", vec![self.time]);
         s.put("time_step", vec![self.time_step]);
         s.put_int("steps", vec![self.steps]);
-        s.put_int("particle_id", p.id.iter().map(|&i| i as u64).collect());
-        s.put_int("particle_material", p.material.iter().map(|&i| i as u64).collect());
-        s.put("particle_position", flat(&p.position));
-        s.put("particle_velocity", flat(&p.velocity));
-        s.put("particle_angular_velocity", flat(&p.angular_velocity));
-        s.put("particle_force", flat(&p.force));
-        s.put("particle_torque", flat(&p.torque));
-        s.put("particle_radius", p.radius.clone());
-        s.put("particle_mass", p.mass.clone());
-        s.put("particle_inverse_mass", p.inverse_mass.clone());
-        s.put("particle_inverse_inertia", p.inverse_inertia.clone());
-        let nl = &self.neighbors;
-        s.put("neighbor_skin", vec![nl.skin]);
-        s.put_int("neighbor_builds", vec![nl.builds]);
-        s.put_int("pair_start", nl.pair_start.iter().map(|&x| x as u64).collect());
-        s.put_int("pair_partner", nl.pair_partner.iter().map(|&x| x as u64).collect());
-        s.put("pair_history", flat(&nl.pair_history));
-        s.put_int("wall_start", nl.wall_start.iter().map(|&x| x as u64).collect());
-        s.put_int("wall_index", nl.wall_index.iter().map(|&x| x as u64).collect());
-        s.put_int("wall_face", nl.wall_face.iter().map(|&x| x as u64).collect());
-        s.put("wall_history", flat(&nl.wall_history));
-        s.put("position_at_build", flat(&nl.position_at_build));
+        self.particles.save(&mut s);
+        self.neighbors.save(&mut s);
         let pl = &self.placement;
         s.put("wall_pose_at_build", pl.at_build.iter().flat_map(pose_values).collect());
         s.put("wall_extent_at_build", pl.extent_at_build.clone());
@@ -205,30 +94,15 @@ impl Simulation {
                 "gas_counters",
                 vec![solver.steps, g.interval, g.since, solver.last_solve.iterations as u64],
             );
-            s.put(
-                "gas_clock",
-                vec![
-                    solver.time,
-                    solver.last_solve.relative_residual,
-                    solver.last_solve.seconds,
-                ],
-            );
-            for (a, name) in ["gas_velocity_x", "gas_velocity_y", "gas_velocity_z"]
-                .iter()
-                .enumerate()
-            {
-                s.put(name, solver.velocity[a].clone());
-            }
-            s.put("gas_pressure", solver.pressure.clone());
-            s.put("gas_void_fraction", solver.void_fraction.clone());
-            s.put("gas_open_void_fraction", solver.open_void_fraction.clone());
-            s.put("gas_pressure_correction", solver.correction.clone());
+            solver.save(&mut s);
         }
         s
     }
 
     /// Continues from `state`, taken from a simulation of the same scene; refuses a state of
     /// another format, particle count, wall count, grid or time step with a clear error.
+    /// Every component's arrays are read and checked first; nothing changes unless all are
+    /// sound.
     pub fn restore(&mut self, state: &State) -> Result<()> {
         let version = state.count("version")?;
         if version != STATE_VERSION {
@@ -236,16 +110,6 @@ impl Simulation {
                 "checkpoint",
                 format!("format version {version}"),
                 format!("version {STATE_VERSION} (written by this demcfd)"),
-            ));
-        }
-        // The scene's particle count; the state may hold fewer (the rest left the domain).
-        let n_scene = self.particles.len();
-        let n = state.integer("particle_id", None)?.len();
-        if n == 0 || n > n_scene {
-            return Err(DemError::invalid(
-                "checkpoint",
-                format!("{n} particles where this scene has {n_scene}"),
-                "a checkpoint of this scene (1 to the scene's count of particles)",
             ));
         }
         let dt = state.scalar("time_step")?;
@@ -256,63 +120,13 @@ impl Simulation {
                 "a checkpoint of this scene with its settings",
             ));
         }
+        // The scene's particle count; the state may hold fewer (the rest left the domain).
+        let n_scene = self.particles.len();
+        let particles = Particles::read_state(state, n_scene)?;
+        let n = particles.len();
         let walls = self.walls.len();
-        let ids = state.small("particle_id", Some(n), n_scene as u64 - 1)?;
-        let mut seen = vec![false; n_scene];
-        for &id in &ids {
-            if std::mem::replace(&mut seen[id as usize], true) {
-                return Err(damaged("particle_id", format!("id {id} twice")));
-            }
-        }
-        let lost_ids = state.small("lost_id", None, n_scene as u64 - 1).unwrap_or_default();
-        let lost_steps = match state.integer("lost_step", Some(lost_ids.len())) {
-            Ok(v) => v.to_vec(),
-            Err(_) if lost_ids.is_empty() => Vec::new(),
-            Err(e) => return Err(e),
-        };
-        let lost_state = match state.real("lost_state", Some(8 * lost_ids.len())) {
-            Ok(v) => v.to_vec(),
-            Err(_) if lost_ids.is_empty() => Vec::new(),
-            Err(e) => return Err(e),
-        };
-        if lost_ids.len() + n != n_scene {
-            return Err(damaged(
-                "lost_id",
-                format!(
-                    "{} lost and {n} remaining particles where the scene has {n_scene}",
-                    lost_ids.len()
-                ),
-            ));
-        }
-        let materials = state.small("particle_material", Some(n), u16::MAX as u64)?;
-        let vec3 = |name: &str| state.vectors(name, Some(n));
-        let position = vec3("particle_position")?;
-        let velocity = vec3("particle_velocity")?;
-        let angular_velocity = vec3("particle_angular_velocity")?;
-        let force = vec3("particle_force")?;
-        let torque = vec3("particle_torque")?;
-        let real_n = |name: &str| state.real(name, Some(n)).map(<[f64]>::to_vec);
-        let (radius, mass) = (real_n("particle_radius")?, real_n("particle_mass")?);
-        let (inverse_mass, inverse_inertia) = (real_n("particle_inverse_mass")?, real_n("particle_inverse_inertia")?);
-        let pair_start = state.small("pair_start", Some(n + 1), u32::MAX as u64)?;
-        let pairs = *pair_start.last().expect("n + 1 entries") as usize;
-        let pair_partner = state.small("pair_partner", Some(pairs), n as u64 - 1)?;
-        let pair_history = state.vectors("pair_history", Some(pairs))?;
-        let wall_start = state.small("wall_start", Some(n + 1), u32::MAX as u64)?;
-        let entries = *wall_start.last().expect("n + 1 entries") as usize;
-        let wall_index = state.small("wall_index", Some(entries), walls.saturating_sub(1) as u64)?;
-        let wall_face = state.small(
-            "wall_face",
-            Some(entries),
-            crate::walls::sdf::MAX_CONTACT_FACES as u64 - 1,
-        )?;
-        for (k, (&w, &f)) in wall_index.iter().zip(&wall_face).enumerate() {
-            if f as usize >= self.walls[w as usize].faces().len() {
-                return Err(damaged("wall_face", format!("entry {k}: face {f} of wall {w}")));
-            }
-        }
-        let wall_history = state.vectors("wall_history", Some(entries))?;
-        let position_at_build = vec3("position_at_build")?;
+        let lost = read_lost(state, n, n_scene)?;
+        let lists = NeighborList::read_state(state, n, &self.walls)?;
         let at_build = state.real("wall_pose_at_build", None)?;
         if at_build.len() % 13 != 0 || at_build.len() / 13 > walls {
             return Err(damaged("wall_pose_at_build", format!("{} values", at_build.len())));
@@ -323,76 +137,34 @@ impl Simulation {
         if !(gas_force.is_empty() || gas_force.len() == n) || (self.gas.is_none() && !gas_force.is_empty()) {
             return Err(damaged("gas_force", format!("{} forces", gas_force.len())));
         }
-        if let Some(g) = &mut self.gas {
-            let counters = state.integer("gas_counters", Some(4))?;
-            let clock = state.real("gas_clock", Some(3))?;
-            let solver = &mut g.solver;
-            let cells = solver.config.grid.cell_count();
-            let mut velocity = [Vec::new(), Vec::new(), Vec::new()];
-            for (a, name) in ["gas_velocity_x", "gas_velocity_y", "gas_velocity_z"]
-                .iter()
-                .enumerate()
-            {
-                velocity[a] = state.real(name, Some(solver.config.grid.face_count(a)))?.to_vec();
+        let gas = match &self.gas {
+            Some(g) => {
+                let counters = state.integer("gas_counters", Some(4))?;
+                let saved = g.solver.read_state(state, counters[0], counters[3] as usize)?;
+                Some((saved, counters[1], counters[2]))
             }
-            solver.velocity = velocity;
-            solver.pressure = state.real("gas_pressure", Some(cells))?.to_vec();
-            solver.void_fraction = state.real("gas_void_fraction", Some(cells))?.to_vec();
-            solver.open_void_fraction = state.real("gas_open_void_fraction", Some(cells))?.to_vec();
-            solver.correction = state.real("gas_pressure_correction", Some(cells))?.to_vec();
-            solver.time = clock[0];
-            solver.steps = counters[0];
-            solver.last_solve = SolveReport {
-                iterations: counters[3] as usize,
-                relative_residual: clock[1],
-                seconds: clock[2],
-            };
-            if let Some(ibm) = &mut solver.immersed {
-                ibm.update(clock[0]);
+            None if state.integer("gas_counters", None).is_ok() => {
+                return Err(DemError::invalid(
+                    "checkpoint",
+                    "holds a gas, this scene has none",
+                    "a checkpoint of this scene",
+                ));
             }
-            g.interval = counters[1];
-            g.since = counters[2];
-        } else if state.integer("gas_counters", None).is_ok() {
-            return Err(DemError::invalid(
-                "checkpoint",
-                "holds a gas, this scene has none",
-                "a checkpoint of this scene",
-            ));
-        }
+            None => None,
+        };
+        let time = state.scalar("time")?;
+        let steps = state.count("steps")?;
 
-        self.lost = lost_ids
-            .iter()
-            .zip(&lost_steps)
-            .zip(lost_state.chunks_exact(8))
-            .map(|((&id, &step), c)| LostParticle {
-                id,
-                step,
-                time: c[0],
-                position: Vec3::new(c[1], c[2], c[3]),
-                velocity: Vec3::new(c[4], c[5], c[6]),
-                mass: c[7],
-            })
-            .collect();
-        let p = &mut self.particles;
-        p.id = ids;
-        p.material = materials.iter().map(|&m| m as u16).collect();
-        (p.position, p.velocity, p.angular_velocity, p.force, p.torque) =
-            (position, velocity, angular_velocity, force, torque);
-        (p.radius, p.mass, p.inverse_mass, p.inverse_inertia) = (radius, mass, inverse_mass, inverse_inertia);
-        self.neighbors.skin = state.scalar("neighbor_skin")?;
-        self.neighbors.restore(
-            pair_start,
-            pair_partner,
-            pair_history,
-            wall_start,
-            wall_index.iter().map(|&w| w as u16).collect(),
-            wall_face.iter().map(|&f| f as u16).collect(),
-            wall_history,
-            position_at_build,
-            state.count("neighbor_builds")?,
-        );
-        self.time = state.scalar("time")?;
-        self.steps = state.count("steps")?;
+        // Everything read and checked: put it in place.
+        self.particles = particles;
+        self.lost = lost;
+        self.neighbors.restore(lists);
+        if let (Some(g), Some((saved, interval, since))) = (&mut self.gas, gas) {
+            g.solver.restore(saved);
+            (g.interval, g.since, g.held_force) = (interval, since, gas_force);
+        }
+        self.time = time;
+        self.steps = steps;
         let pl = &mut self.placement;
         pl.now = self.walls.iter().map(|w| w.motion.pose(self.time)).collect();
         pl.at_build = at_build.chunks_exact(13).map(pose_from).collect();
@@ -404,13 +176,48 @@ impl Simulation {
                 torque: Vec3::new(c[3], c[4], c[5]),
             })
             .collect();
-        if let Some(gas) = &mut self.gas {
-            gas.held_force = gas_force;
-        }
         self.workspace.pairs.inputs.fill(&self.particles);
         pair_damping(&self.particles, &self.neighbors, &self.laws, &mut self.workspace.pairs);
         Ok(())
     }
+}
+
+/// The particles that left the domain, as a state holds them: with the `n` remaining, one
+/// record for each of the scene's `n_scene` particles.
+fn read_lost(state: &State, n: usize, n_scene: usize) -> Result<Vec<LostParticle>> {
+    let lost_ids = state.small("lost_id", None, n_scene as u64 - 1).unwrap_or_default();
+    let lost_steps = match state.integer("lost_step", Some(lost_ids.len())) {
+        Ok(v) => v.to_vec(),
+        Err(_) if lost_ids.is_empty() => Vec::new(),
+        Err(e) => return Err(e),
+    };
+    let lost_state = match state.real("lost_state", Some(8 * lost_ids.len())) {
+        Ok(v) => v.to_vec(),
+        Err(_) if lost_ids.is_empty() => Vec::new(),
+        Err(e) => return Err(e),
+    };
+    if lost_ids.len() + n != n_scene {
+        return Err(damaged(
+            "lost_id",
+            format!(
+                "{} lost and {n} remaining particles where the scene has {n_scene}",
+                lost_ids.len()
+            ),
+        ));
+    }
+    Ok(lost_ids
+        .iter()
+        .zip(&lost_steps)
+        .zip(lost_state.chunks_exact(8))
+        .map(|((&id, &step), c)| LostParticle {
+            id,
+            step,
+            time: c[0],
+            position: Vec3::new(c[1], c[2], c[3]),
+            velocity: Vec3::new(c[4], c[5], c[6]),
+            mass: c[7],
+        })
+        .collect())
 }
 
 #[cfg(test)]
