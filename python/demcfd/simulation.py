@@ -39,6 +39,16 @@ class Diagnostics:
     mass_lost: float = 0.0
 
 
+def _positional(spec: dict[str, Any]) -> tuple[Any, ...]:
+    """The gas's named settings as the positional tuple the engine read before it read them by
+    name (same order): the checkpoint fingerprint of the gas, so that checkpoints written then
+    still match the same scene."""
+    return tuple(
+        [tuple(b.values()) for b in value] if key == "boundaries" else value
+        for key, value in spec.items()
+    )
+
+
 def _material_tuple(
     m: Material | ContactLaw, density: float = 1.0
 ) -> tuple[float, float, float, float, float, float]:
@@ -279,7 +289,7 @@ class Simulation:
             "materials": [_material_tuple(m) for m in all_mats],
             "pair_laws": laws,
             "walls": wall_specs,
-            "gas": None if gas is None else (gas._spec(), gas.max_step),
+            "gas": None if gas is None else (_positional(gas._spec()), gas.max_step),
             "domain": box,
             "periodic": periodic_axes,
             "skin": sk,
