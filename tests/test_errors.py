@@ -13,6 +13,15 @@ from conftest import R
 from demcfd import _core
 
 GOOD = np.array([[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0]])
+# The seed material as the engine reads it, by name.
+SEED = {
+    "density": 1500.0,
+    "stiffness": 50.0,
+    "restitution": 0.9,
+    "friction": 0.3,
+    "tangential_stiffness_ratio": 1.0,
+    "tangential_damping_ratio": 1.0,
+}
 
 
 @pytest.mark.parametrize(
@@ -113,7 +122,7 @@ def test_time_step_above_the_limit_names_the_critical_value() -> None:
 
 def test_core_checks_again_without_the_python_layer() -> None:
     """The compiled module validates on its own too (a second line of defence)."""
-    mat = [(1500.0, 50.0, 0.9, 0.3, 1.0, 1.0)]
+    mat = [SEED]
     with pytest.raises(demcfd.InputError, match="radii"):
         _core.DemSystem(GOOD, np.array([R, -R]), mat)
     with pytest.raises(demcfd.InputError, match=r"positions.*shape"):
@@ -121,7 +130,7 @@ def test_core_checks_again_without_the_python_layer() -> None:
     with pytest.raises(demcfd.InputError, match="positions"):
         _core.DemSystem(GOOD.astype(np.int64), np.array([R, R]), mat)
     with pytest.raises(demcfd.InputError, match=r"materials\[0\].restitution"):
-        _core.DemSystem(GOOD, np.array([R, R]), [(1500.0, 50.0, 2.0, 0.3, 1.0, 1.0)])
+        _core.DemSystem(GOOD, np.array([R, R]), [dict(SEED, restitution=2.0)])
     with pytest.raises(demcfd.InputError, match=r"walls\[0\].normal"):
         _core.DemSystem(
             GOOD,
@@ -152,18 +161,18 @@ def test_the_exceptions_are_defined_once_in_the_engine_and_raised_from_it() -> N
         errors.StabilityError, RuntimeError
     )
     assert issubclass(errors.TimeStepError, errors.InputError)
-    mat = [(1500.0, 50.0, 0.9, 0.3, 1.0, 1.0)]
+    mat = [SEED]
     with pytest.raises(ValueError) as info:  # raised by the engine itself (no Python check)
         _core.DemSystem(GOOD, np.array([R, R]), mat, time_step=1e-4)
     assert type(info.value) is errors.TimeStepError and "stability limit" in str(info.value)
 
 
-def test_the_gas_settings_cross_the_binding_by_name() -> None:
-    """The engine reads the gas's settings by name: a missing or mistyped one is refused
-    naming it (the Python layer always sends them all, as Gas._spec() does)."""
+def test_the_settings_cross_the_binding_by_name() -> None:
+    """The engine reads the gas's and the materials' settings by name: a missing or mistyped
+    one is refused naming it (the Python layer always sends them all)."""
     from demcfd import gas
 
-    mat = [(1500.0, 50.0, 0.9, 0.3, 1.0, 1.0)]
+    mat = [SEED]
     spec = gas.Gas(cells=(4, 4, 4), cell_size=1e-3, origin=(-2e-3, -2e-3, -2e-3))._spec()
     _core.DemSystem(GOOD * 0.5, np.array([R, R]), mat, gas=spec)
     for key, value, message in (
@@ -178,6 +187,11 @@ def test_the_gas_settings_cross_the_binding_by_name() -> None:
             bad[key] = value
         with pytest.raises(demcfd.InputError, match=message):
             _core.DemSystem(GOOD * 0.5, np.array([R, R]), mat, gas=bad)
+    no_friction = {k: v for k, v in SEED.items() if k != "friction"}
+    with pytest.raises(demcfd.InputError, match=r"materials\[0\]\.friction: missing"):
+        _core.DemSystem(GOOD, np.array([R, R]), [no_friction])
+    with pytest.raises(demcfd.InputError, match=r"pair_laws\[0\]\.stiffness"):
+        _core.DemSystem(GOOD, np.array([R, R]), mat, pair_laws=[(0, 0, dict(SEED, stiffness="k"))])
     bad = dict(spec, boundaries=[{"kind": "inlet"}, *spec["boundaries"][1:]])
     with pytest.raises(demcfd.InputError, match=r"gas\.boundaries\['x-'\]\.velocity: missing"):
         _core.DemSystem(GOOD * 0.5, np.array([R, R]), mat, gas=bad)

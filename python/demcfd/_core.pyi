@@ -38,7 +38,7 @@ __all__ = [
     "sample_mesh",
 ]
 
-_MaterialTuple = tuple[float, float, float, float, float, float]
+_MaterialSettings = dict[str, float]
 
 @final
 class DemSystem:
@@ -48,12 +48,12 @@ class DemSystem:
         cls,
         positions: npt.NDArray[np.float64],
         radii: npt.NDArray[np.float64],
-        materials: list[_MaterialTuple],
+        materials: list[_MaterialSettings],
         *,
         velocities: npt.NDArray[np.float64] | None = None,
         angular_velocities: npt.NDArray[np.float64] | None = None,
         material_index: list[int] | None = None,
-        pair_laws: list[tuple[int, int, _MaterialTuple]] = ...,
+        pair_laws: list[tuple[int, int, _MaterialSettings]] = ...,
         walls: list[tuple[tuple[Any, ...], int, tuple[Any, ...]]] = ...,
         gravity: tuple[float, float, float] = ...,
         time_step: float | None = None,

@@ -49,6 +49,22 @@ def _positional(spec: dict[str, Any]) -> tuple[Any, ...]:
     )
 
 
+#: The names under which the engine reads a material's settings (rust/python/src/lib.rs).
+_MATERIAL_KEYS = (
+    "density",
+    "stiffness",
+    "restitution",
+    "friction",
+    "tangential_stiffness_ratio",
+    "tangential_damping_ratio",
+)
+
+
+def _material_settings(m: Material | ContactLaw, density: float = 1.0) -> dict[str, float]:
+    """A material (or a pair's contact law) as the engine reads it, by name."""
+    return dict(zip(_MATERIAL_KEYS, _material_tuple(m, density), strict=True))
+
+
 def _material_tuple(
     m: Material | ContactLaw, density: float = 1.0
 ) -> tuple[float, float, float, float, float, float]:
@@ -265,11 +281,11 @@ class Simulation:
         self._core = _core.DemSystem(
             pos,
             rad,
-            [_material_tuple(m) for m in all_mats],
+            [_material_settings(m) for m in all_mats],
             velocities=vel,
             angular_velocities=omega,
             material_index=index,
-            pair_laws=laws,
+            pair_laws=[(a, b, dict(zip(_MATERIAL_KEYS, t, strict=True))) for a, b, t in laws],
             walls=wall_specs,
             gravity=g,
             time_step=dt,

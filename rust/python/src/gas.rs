@@ -6,55 +6,9 @@
 //! `free_slip`, `inlet` (`velocity`), `outlet` (`pressure`) or `periodic`.
 
 use crate::errors::{invalid, Result};
+use crate::settings::{setting, settings, vector};
 use demcfd_core::gas::{Boundary, DragLaw, Forcing, GasConfig, Grid, PressureSolver};
-use demcfd_core::Vec3;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
-
-/// The settings dict `spec` of `owner` (a field name for errors).
-fn settings<'a, 'py>(spec: &'a Bound<'py, PyAny>, owner: &str, what: &str) -> Result<&'a Bound<'py, PyDict>> {
-    spec.cast::<PyDict>().map_err(|_| {
-        invalid(
-            owner,
-            format!("not {what}"),
-            &format!("{what} (a dict of named settings)"),
-        )
-    })
-}
-
-/// Setting `key` of `owner`'s settings, of type `T`; missing or of another type is an
-/// InputError naming `owner.key`.
-fn setting<'py, T>(spec: &Bound<'py, PyDict>, owner: &str, key: &str) -> Result<T>
-where
-    T: for<'a> FromPyObject<'a, 'py>,
-{
-    let field = format!("{owner}.{key}");
-    let value = spec
-        .get_item(key)?
-        .ok_or_else(|| invalid(&field, "missing".into(), "the setting given"))?;
-    value
-        .extract::<T>()
-        .map_err(|_| invalid(&field, format!("{value}"), python_type::<T>()))
-}
-
-/// What a setting of Rust type `T` must be, in Python's words.
-fn python_type<T>() -> &'static str {
-    let name = std::any::type_name::<T>();
-    match name {
-        "bool" => "True or False",
-        "f64" => "a float",
-        "u32" | "u64" | "usize" => "a non-negative integer",
-        "[f64; 3]" => "3 floats",
-        "[usize; 3]" => "3 non-negative integers",
-        _ if name.ends_with("String") => "a string",
-        _ if name.starts_with("alloc::vec::Vec") => "a list",
-        _ => "a value of the setting's type",
-    }
-}
-
-fn vector(spec: &Bound<'_, PyDict>, owner: &str, key: &str) -> Result<Vec3> {
-    Ok(Vec3::from(setting::<[f64; 3]>(spec, owner, key)?))
-}
 
 fn boundary(spec: &Bound<'_, PyAny>, face: &str) -> Result<Boundary> {
     let field = format!("gas.boundaries['{face}']");

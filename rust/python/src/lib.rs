@@ -18,6 +18,7 @@ use std::time::Duration;
 
 mod errors;
 mod gas;
+mod settings;
 mod shapes;
 
 use errors::{invalid, Result};
@@ -72,21 +73,22 @@ struct PyDemSystem {
     sim: Simulation,
 }
 
-/// Contact parameters as passed from Python:
-/// (density, stiffness, restitution, friction, tangential_stiffness_ratio, tangential_damping_ratio).
-type MaterialTuple = (f64, f64, f64, f64, f64, f64);
-
-fn material(t: &MaterialTuple) -> Material {
-    Material {
-        density: t.0,
+/// A material from its Python settings, `demcfd.simulation._material_settings`: `density`,
+/// `stiffness`, `restitution`, `friction`, `tangential_stiffness_ratio`,
+/// `tangential_damping_ratio`, each by name.
+fn material(spec: &Bound<'_, PyAny>, owner: &str) -> Result<Material> {
+    let m = settings::settings(spec, owner, "a material description")?;
+    let value = |key: &str| settings::setting::<f64>(m, owner, key);
+    Ok(Material {
+        density: value("density")?,
         contact: ContactParameters {
-            stiffness: t.1,
-            restitution: t.2,
-            friction: t.3,
-            tangential_stiffness_ratio: t.4,
-            tangential_damping_ratio: t.5,
+            stiffness: value("stiffness")?,
+            restitution: value("restitution")?,
+            friction: value("friction")?,
+            tangential_stiffness_ratio: value("tangential_stiffness_ratio")?,
+            tangential_damping_ratio: value("tangential_damping_ratio")?,
         },
-    }
+    })
 }
 
 #[pymethods]
@@ -102,11 +104,11 @@ impl PyDemSystem {
     fn new(
         positions: &Bound<'_, PyAny>,
         radii: &Bound<'_, PyAny>,
-        materials: Vec<MaterialTuple>,
+        materials: Vec<Bound<'_, PyAny>>,
         velocities: Option<&Bound<'_, PyAny>>,
         angular_velocities: Option<&Bound<'_, PyAny>>,
         material_index: Option<Vec<u16>>,
-        pair_laws: Vec<(usize, usize, MaterialTuple)>,
+        pair_laws: Vec<(usize, usize, Bound<'_, PyAny>)>,
         walls: Vec<(Bound<'_, PyAny>, u16, Bound<'_, PyAny>)>,
         gravity: [f64; 3],
         time_step: Option<f64>,
@@ -147,11 +149,12 @@ impl PyDemSystem {
             })
             .collect::<Result<Vec<_>>>()?;
         let config = SimulationConfig {
-            materials: materials.iter().map(material).collect(),
-            pair_laws: pair_laws
-                .iter()
-                .map(|(a, b, t)| (*a, *b, material(t).contact))
-                .collect(),
+            materials: (materials.iter().enumerate())
+                .map(|(k, m)| material(m, &format!("materials[{k}]")))
+                .collect::<Result<Vec<_>>>()?,
+            pair_laws: (pair_laws.iter().enumerate())
+                .map(|(k, (a, b, m))| Ok((*a, *b, material(m, &format!("pair_laws[{k}]"))?.contact)))
+                .collect::<Result<Vec<_>>>()?,
             walls,
             gravity,
             time_step: match time_step {
