@@ -696,24 +696,14 @@ impl GasSolver {
             .any(|b| matches!(b, Boundary::PressureOutlet { .. }));
         let face_coefficients = |k_faces: &mut [Vec<f64>; 3]| {
             for a in 0..3 {
-                let dims = g.face_dims(a);
-                k_faces[a]
-                    .par_chunks_mut(dims[0] * dims[1])
-                    .enumerate()
-                    .for_each(|(k, plane)| {
-                        for j in 0..dims[1] {
-                            for i in 0..dims[0] {
-                                let f = g.face(a, i, j, k);
-                                let (lo, hi) = face_cells(g, a, [i, j, k]);
-                                let c = face_eps_of(eps, lo, hi) * a_coef[a][f] / (h * h);
-                                plane[i + dims[0] * j] = match g.box_face(a, [i, j, k]) {
-                                    None | Some(Boundary::Periodic) => c,
-                                    Some(Boundary::PressureOutlet { .. }) => 2.0 * c,
-                                    Some(_) => 0.0,
-                                };
-                            }
-                        }
-                    });
+                for_each_face(g, a, &mut k_faces[a], |k_f, f, idx, (lo, hi)| {
+                    let c = face_eps_of(eps, lo, hi) * a_coef[a][f] / (h * h);
+                    *k_f = match g.box_face(a, idx) {
+                        None | Some(Boundary::Periodic) => c,
+                        Some(Boundary::PressureOutlet { .. }) => 2.0 * c,
+                        Some(_) => 0.0,
+                    };
+                });
             }
         };
         rhs.resize(n, 0.0);
@@ -780,31 +770,19 @@ impl GasSolver {
         check_cells(g, phi, step, "gas pressure", "pressure correction")?;
         // 3. Correction.
         for a in 0..3 {
-            let dims = g.face_dims(a);
             let coef = &a_coef[a];
-            u_star[a]
-                .par_chunks_mut(dims[0] * dims[1])
-                .enumerate()
-                .for_each(|(k, plane)| {
-                    for j in 0..dims[1] {
-                        for i in 0..dims[0] {
-                            let f = g.face(a, i, j, k);
-                            let (lo, hi) = face_cells(g, a, [i, j, k]);
-                            let grad = match g.box_face(a, [i, j, k]) {
-                                None | Some(Boundary::Periodic) => {
-                                    (phi[hi.expect("cell")] - phi[lo.expect("cell")]) / h
-                                }
-                                Some(Boundary::PressureOutlet { .. }) => match (lo, hi) {
-                                    (Some(c), None) => (0.0 - phi[c]) / (0.5 * h),
-                                    (None, Some(c)) => (phi[c] - 0.0) / (0.5 * h),
-                                    _ => 0.0,
-                                },
-                                Some(_) => continue,
-                            };
-                            plane[i + dims[0] * j] -= coef[f] * grad;
-                        }
-                    }
-                });
+            for_each_face(g, a, &mut u_star[a], |u, f, idx, (lo, hi)| {
+                let grad = match g.box_face(a, idx) {
+                    None | Some(Boundary::Periodic) => (phi[hi.expect("cell")] - phi[lo.expect("cell")]) / h,
+                    Some(Boundary::PressureOutlet { .. }) => match (lo, hi) {
+                        (Some(c), None) => (0.0 - phi[c]) / (0.5 * h),
+                        (None, Some(c)) => (phi[c] - 0.0) / (0.5 * h),
+                        _ => 0.0,
+                    },
+                    Some(_) => return,
+                };
+                *u -= coef[f] * grad;
+            });
         }
         for (p, d) in self.pressure.iter_mut().zip(phi.iter()) {
             *p += d;
@@ -1221,6 +1199,30 @@ fn packed_faces_into(g: &Grid, eps: &[f64], u: &[Vec<f64>; 3], out: &mut (Vec<Ve
                         }
                     }
                     (eu_plane[i + nx * j], e2_plane[i + nx * j]) = (eu, e2);
+                }
+            }
+        });
+}
+
+/// Calls `visit(value, f, [i, j, k], (lo, hi))` for every face normal to `a` with its entry of
+/// `values` (a face array of the grid), its index, its position and the cells on either
+/// side ([`face_cells`]), over planes of faces in parallel (every face on its own: the split
+/// changes no bit).
+fn for_each_face(
+    g: &Grid,
+    a: usize,
+    values: &mut [f64],
+    visit: impl Fn(&mut f64, usize, [usize; 3], (Option<usize>, Option<usize>)) + Sync,
+) {
+    let dims = g.face_dims(a);
+    values
+        .par_chunks_mut(dims[0] * dims[1])
+        .enumerate()
+        .for_each(|(k, plane)| {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    let f = g.face(a, i, j, k);
+                    visit(&mut plane[i + dims[0] * j], f, [i, j, k], face_cells(g, a, [i, j, k]));
                 }
             }
         });
