@@ -25,26 +25,12 @@ impl State {
 
     /// The real array `name`, which must hold `len` values (None: any length).
     pub fn real(&self, name: &str, len: Option<usize>) -> Result<&[f64]> {
-        let v = self
-            .reals
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| v.as_slice())
-            .ok_or_else(|| missing(name))?;
-        check_len(name, v.len(), len)?;
-        Ok(v)
+        named(&self.reals, name, len)
     }
 
     /// The integer array `name`, which must hold `len` values (None: any length).
     pub fn integer(&self, name: &str, len: Option<usize>) -> Result<&[u64]> {
-        let v = self
-            .integers
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| v.as_slice())
-            .ok_or_else(|| missing(name))?;
-        check_len(name, v.len(), len)?;
-        Ok(v)
+        named(&self.integers, name, len)
     }
 
     pub(crate) fn scalar(&self, name: &str) -> Result<f64> {
@@ -70,6 +56,17 @@ impl State {
         }
         Ok(v.iter().map(|&x| x as u32).collect())
     }
+}
+
+/// The array `name` of `arrays`, which must hold `len` values (None: any length).
+fn named<'a, T>(arrays: &'a [(String, Vec<T>)], name: &str, len: Option<usize>) -> Result<&'a [T]> {
+    let v = arrays
+        .iter()
+        .find(|(n, _)| n == name)
+        .map(|(_, v)| v.as_slice())
+        .ok_or_else(|| missing(name))?;
+    check_len(name, v.len(), len)?;
+    Ok(v)
 }
 
 fn missing(name: &str) -> DemError {
