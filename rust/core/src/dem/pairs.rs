@@ -7,8 +7,8 @@
 
 use crate::dem::contact::{
     dashpot_window_weight, dashpot_window_weight_at_start, effective_mass, normal_damping, pair_slip_increment,
+    SpringDashpot,
 };
-use crate::dem::contact::{spring_dashpot, LawLanes};
 use crate::dem::contact_rows::{transpose, ContactInputs, KICK_ROW_SIGNS};
 use crate::dem::material::PairTable;
 use crate::dem::neighbor::NeighborList;
@@ -157,7 +157,7 @@ pub fn pair_forces(
         images: &neighbors.pair_image,
         shift_rows: neighbors.periodicity.shift_rows().map(f64x4::new),
         laws,
-        single_law: buffers.single_law.as_ref().map(LawLanes::from),
+        single_law: buffers.single_law.as_ref().map(SpringDashpot::of),
         single_damping: buffers.single_damping,
         time_step,
         window: time_step * max_speed,
@@ -207,7 +207,7 @@ struct PairChunkInputs<'a> {
     /// The partner's shift (x, y, z, 0) \[m\] by image code.
     shift_rows: [f64x4; 27],
     laws: &'a PairTable,
-    single_law: Option<LawLanes<f64>>,
+    single_law: Option<SpringDashpot<f64>>,
     /// η of every pair when they share one (`damping` is then empty).
     single_damping: Option<f64>,
     time_step: f64,
@@ -225,7 +225,7 @@ const BATCH: usize = 64;
 ///
 /// A first pass tests distances (scalar, cheap) and erases pairs that are out of reach; pairs
 /// within reach are collected and evaluated four at a time by the lane kernel
-/// ([`spring_dashpot`]), which gives each pair the same bits as a one-at-a-time evaluation.
+/// ([`SpringDashpot`]'s [`ContactLaw::evaluate`](crate::dem::contact::ContactLaw::evaluate)), which gives each pair the same bits as a one-at-a-time evaluation.
 /// `PERIODIC`: the partners act from their images (x_j + s L, see [`Periodicity`]).
 #[inline(never)]
 fn pair_block<const PERIODIC: bool, const RECORD: bool>(
@@ -368,7 +368,7 @@ fn contact_batch<const PERIODIC: bool, const RECORD: bool>(
     let pair_offset = a.start[block.first] as usize;
     // Lane 3 of a separation row: the sum of the radii, the other lanes the difference.
     let radius_lane = f64x4::new([0.0, 0.0, 0.0, 1.0]).simd_gt(zero);
-    let single_law = a.single_law.as_ref().map(LawLanes::splat);
+    let single_law = a.single_law.as_ref().map(SpringDashpot::splat);
     for group in batch.chunks(4) {
         let idx: [(usize, usize, usize); 4] = std::array::from_fn(|l| {
             let (i, j, k) = group[l.min(group.len() - 1)];
@@ -409,7 +409,7 @@ fn contact_batch<const PERIODIC: bool, const RECORD: bool>(
                 None => f64x4::new(idx.map(|(_, _, k)| *damping.get_unchecked(k))),
             };
             let law = single_law.unwrap_or_else(|| {
-                LawLanes::pack(idx.map(|(i, j, _)| {
+                SpringDashpot::pack(idx.map(|(i, j, _)| {
                     a.laws
                         .get(*mat.get_unchecked(i) as usize, *mat.get_unchecked(j) as usize)
                 }))
@@ -447,17 +447,7 @@ fn contact_batch<const PERIODIC: bool, const RECORD: bool>(
         );
         // Out of contact, the kernel erases the history after its window share has acted.
         let mut h = h0;
-        let (force, lever, _) = spring_dashpot(
-            &law,
-            normal,
-            overlap,
-            v_rel,
-            slip,
-            eta0,
-            weight,
-            friction_window,
-            &mut h,
-        );
+        let (force, lever, _) = law.evaluate(normal, overlap, v_rel, slip, eta0, weight, friction_window, &mut h);
         for (l, &(i, j, k)) in group.iter().enumerate() {
             block.hist[k as usize] = lane(&h, l);
             let result = PairResult {

@@ -1,5 +1,12 @@
-//! Contact-force kernels: pure functions of plain numbers, shared by particle–particle and
-//! particle–wall contacts (docs/method.md §1, §4.1).
+//! The contact law: pure functions of plain numbers, shared by particle–particle and
+//! particle–wall contacts (docs/method.md §1, §4.1; docs/contact.md).
+//!
+//! A law is composed of four parts, each in its own file and each generic over `f64` and the
+//! four lanes `f64x4`: the elastic normal force ([`normal_elastic`]), the normal damping
+//! ([`normal_damping`]), the tangential spring ([`tangential`]) and the friction limit
+//! ([`friction`]). [`ContactLaw::evaluate`] runs them in order; [`SpringDashpot`] is the law
+//! demcfd uses. The kinematics every law reads (relative velocity, the slip over a step) are
+//! here.
 //!
 //! # Conventions
 //! - `normal` n is the unit vector from the other body towards particle i: the direction in
@@ -16,6 +23,18 @@
 //!   e, 0.9 → 0.902, 0.3 → 0.397). The contact ends when the overlap returns to zero; its
 //!   tangential history is then erased. The Coulomb limit uses the compressive part only,
 //!   μ max(F_n, 0), so a tensile instant transmits no friction.
+
+pub mod friction;
+pub mod normal_damping;
+pub mod normal_elastic;
+pub mod tangential;
+
+pub use friction::{window_friction, Coulomb, FrictionLimit};
+pub use normal_damping::{
+    dashpot_window_weight, dashpot_window_weight_at_start, normal_damping, NormalDamping, ViscousDashpot,
+};
+pub use normal_elastic::{LinearSpring, NormalElastic};
+pub use tangential::{CundallStrack, TangentialSpring};
 
 use crate::dem::material::PairLaw;
 use crate::lanes::Vec3;
@@ -97,8 +116,7 @@ pub fn spring_dashpot_contact(
     history: &mut Vec3,
 ) -> ContactForce {
     let mut h = V3::from(*history);
-    let (force, lever, normal_force) = spring_dashpot(
-        &LawLanes::from(law),
+    let (force, lever, normal_force) = SpringDashpot::of(law).evaluate(
         V3::from(normal),
         spring_displacement,
         V3::from(relative_velocity),
@@ -176,268 +194,169 @@ pub fn wall_slip_increment(relative_velocity: Vec3, kick: Vec3, kick_spin: Vec3,
     (relative_velocity - kick + kick_spin.cross(&normal)) * time_step
 }
 
-/// The average over the kick window of the friction force magnitude max(0, min(T, L)), with
-/// the trial force T and the Coulomb limit L both taken linear in time across the window
-/// τ ∈ [−½, ½] (in steps): T(τ) = `trial` + `trial_change` τ, L(τ) = `limit` + `limit_change` τ.
-///
-/// Exact for the piecewise-linear integrand: the window splits where T and L cross, and each
-/// part averages the positive part of its line. Where neither crosses the other nor zero
-/// within the window it is min(T, L) at the centre, to the bit. This is what makes the
-/// friction second order at the events of a contact: a spring that sticks until the normal
-/// force turns tensile loses its force within one step (L crosses 0), and at the end of an
-/// impact the limit sweeps through the trial force in a step or two (L crosses T fast); the
-/// slow stick–slip transitions, where L and T meet at nearly equal rates, come out the same.
-/// (Units: N, all four.)
-#[inline(always)]
-pub fn window_friction<T: Real>(trial: T, trial_change: T, limit: T, limit_change: T) -> T {
-    let (zero, half) = (T::splat(0.0), T::splat(0.5));
-    // Neither crossing within the window (the common case): the smaller at the centre.
-    let gap = trial - limit;
-    let gap_change = trial_change - limit_change;
-    let (gap_low, gap_high) = (gap - half * gap_change, gap + half * gap_change);
-    let same_side = (gap_low * gap_high).ge(zero);
-    // (The trial force's own line may dip below zero where the spring passes through zero in
-    // stick: its magnitude is V-shaped there, but its vector is linear and averages to the
-    // trial itself, so that is regular too. No trial force, as for a pair within reach but
-    // not touching, is regular whatever its limit.)
-    let regular = T::or(
-        T::and(same_side, (limit - half * limit_change.abs()).ge(zero)),
-        zero.ge(trial),
-    );
-    let at_centre = T::select(trial.gt(limit), limit, trial);
-    if T::all(regular) {
-        return at_centre;
-    }
-    let general = window_friction_across(trial, trial_change, limit, limit_change);
-    T::select(regular, at_centre, general)
+/// A contact law composed of its four parts: the elastic normal force, the normal damping,
+/// the tangential spring and the friction limit. Each part is a small type in its own file
+/// ([`normal_elastic`], [`normal_damping`], [`tangential`], [`friction`]); a new law adds a
+/// file with the part it changes and composes it here. Every part is generic over the lane
+/// type `T` (`f64`, or `f64x4` for four contacts at once) and inlined into
+/// [`ContactLaw::evaluate`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactLaw<Normal, Damping, Tangential, Friction> {
+    /// Elastic normal force F_e(s).
+    pub normal: Normal,
+    /// Normal damping.
+    pub damping: Damping,
+    /// Tangential spring and dashpot.
+    pub tangential: Tangential,
+    /// Friction limit.
+    pub friction: Friction,
 }
 
-/// The general case of [`window_friction`], where a crossing lies within the window: kept out
-/// of line, so that the common case carries none of its registers.
-#[cold]
-#[inline(never)]
-fn window_friction_across<T: Real>(trial: T, trial_change: T, limit: T, limit_change: T) -> T {
-    let (zero, half, one) = (T::splat(0.0), T::splat(0.5), T::splat(1.0));
-    let gap = trial - limit;
-    let gap_change = trial_change - limit_change;
-    let gap_low = gap - half * gap_change;
-    let same_side = (gap_low * (gap + half * gap_change)).ge(zero);
-    // Integral over [p, q] of the positive part of y(τ) = c + k τ.
-    let positive_integral = |c: T, k: T, p: T, q: T| {
-        let (yp, yq) = (c + k * p, c + k * q);
-        let len = q - p;
-        let both_above = T::and(yp.ge(zero), yq.ge(zero));
-        let both_below = T::and(zero.ge(yp), zero.ge(yq));
-        let top = yp.max(yq);
-        let triangle = top * top * len / (T::splat(2.0) * (yq - yp).abs());
-        T::select(
-            both_above,
-            half * (yp + yq) * len,
-            T::select(both_below, zero, triangle),
-        )
-    };
-    // D = T − L at the window's ends and centre; the limit is the smaller where D > 0.
-    let crossing = -gap / gap_change;
-    let crossing = T::select(
-        crossing.ge(half),
-        half,
-        T::select((-half).ge(crossing), -half, crossing),
-    );
-    let split = T::select(same_side, half, crossing);
-    let limit_first = T::select(
-        same_side,
-        T::select(gap.gt(zero), one, zero),
-        T::select(gap_low.gt(zero), one, zero),
-    )
-    .gt(half);
-    let first_limit = positive_integral(limit, limit_change, -half, split);
-    let first_trial = positive_integral(trial, trial_change, -half, split);
-    let then_limit = positive_integral(limit, limit_change, split, half);
-    let then_trial = positive_integral(trial, trial_change, split, half);
-    T::select(limit_first, first_limit + then_trial, first_trial + then_limit)
-}
+/// demcfd's contact law: a linear spring–dashpot normal force with a Cundall–Strack
+/// tangential spring and Coulomb's limit (see [`spring_dashpot_contact`]).
+pub type SpringDashpot<T> = ContactLaw<LinearSpring<T>, ViscousDashpot, CundallStrack<T>, Coulomb<T>>;
 
-/// The parameters of [`PairLaw`] that the kernel reads, per lane.
-#[derive(Debug, Clone, Copy)]
-pub struct LawLanes<T> {
-    /// k \[N/m\].
-    pub stiffness: T,
-    /// k_t \[N/m\].
-    pub tangential_stiffness: T,
-    /// 1/k_t \[m/N\].
-    pub tangential_compliance: T,
-    /// η_t/η \[-\].
-    pub tangential_damping_ratio: T,
-    /// μ \[-\].
-    pub friction: T,
-}
-
-impl From<&PairLaw> for LawLanes<f64> {
+impl SpringDashpot<f64> {
+    /// The law of `law`'s parameters.
     #[inline(always)]
-    fn from(l: &PairLaw) -> Self {
-        LawLanes {
-            stiffness: l.stiffness,
-            tangential_stiffness: l.tangential_stiffness,
-            tangential_compliance: 1.0 / l.tangential_stiffness,
-            tangential_damping_ratio: l.tangential_damping_ratio,
-            friction: l.friction,
+    pub fn of(law: &PairLaw) -> Self {
+        ContactLaw {
+            normal: LinearSpring::of(law),
+            damping: ViscousDashpot,
+            tangential: CundallStrack::of(law),
+            friction: Coulomb::of(law),
         }
     }
-}
 
-impl LawLanes<f64x4> {
-    /// One law in every lane.
+    /// The same law in all four lanes.
     #[inline(always)]
-    pub fn splat(l: &LawLanes<f64>) -> Self {
-        LawLanes {
-            stiffness: f64x4::splat(l.stiffness),
-            tangential_stiffness: f64x4::splat(l.tangential_stiffness),
-            tangential_compliance: f64x4::splat(l.tangential_compliance),
-            tangential_damping_ratio: f64x4::splat(l.tangential_damping_ratio),
-            friction: f64x4::splat(l.friction),
+    pub fn splat(&self) -> SpringDashpot<f64x4> {
+        ContactLaw {
+            normal: self.normal.splat(),
+            damping: ViscousDashpot,
+            tangential: self.tangential.splat(),
+            friction: self.friction.splat(),
         }
     }
-}
 
-impl LawLanes<f64x4> {
     /// The laws of four contacts as lanes.
     #[inline(always)]
-    pub fn pack(l: [&PairLaw; 4]) -> Self {
-        let get = |f: fn(&PairLaw) -> f64| f64x4::new([f(l[0]), f(l[1]), f(l[2]), f(l[3])]);
-        LawLanes {
-            stiffness: get(|l| l.stiffness),
-            tangential_stiffness: get(|l| l.tangential_stiffness),
-            tangential_compliance: get(|l| 1.0 / l.tangential_stiffness),
-            tangential_damping_ratio: get(|l| l.tangential_damping_ratio),
-            friction: get(|l| l.friction),
+    pub fn pack(laws: [&PairLaw; 4]) -> SpringDashpot<f64x4> {
+        let parts = laws.map(SpringDashpot::of);
+        ContactLaw {
+            normal: LinearSpring::pack(parts.each_ref().map(|p| &p.normal)),
+            damping: ViscousDashpot,
+            tangential: CundallStrack::pack(parts.each_ref().map(|p| &p.tangential)),
+            friction: Coulomb::pack(parts.each_ref().map(|p| &p.friction)),
         }
     }
 }
 
-/// [`spring_dashpot_contact`] for one contact (`f64`) or four at once (`f64x4`), written with
-/// selects instead of branches; returns (F, n × F_t, F_n). Arguments as there.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-pub fn spring_dashpot<T: Real>(
-    law: &LawLanes<T>,
-    normal: V3<T>,
-    spring_displacement: T,
-    relative_velocity: V3<T>,
-    slip: V3<T>,
-    damping: T,
-    weight: T,
-    friction_window: T,
-    history: &mut V3<T>,
-) -> (V3<T>, V3<T>, T) {
-    let (zero, one) = (T::splat(0.0), T::splat(1.0));
-    let eta = weight * damping;
-    let vn = relative_velocity.dot(normal);
-    let normal_force = law.stiffness * spring_displacement.max(zero) - eta * vn;
-    let vt = relative_velocity - normal.scale(vn);
-    let in_contact = spring_displacement.gt(zero);
+impl<Normal, Damping, Tangential, Friction> ContactLaw<Normal, Damping, Tangential, Friction> {
+    /// The force of one contact (`T = f64`) or four at once (`T = f64x4`), written with
+    /// selects instead of branches; returns (F, n × F_t, F_n). The stages of the law, in
+    /// order: the normal force F_n = F_e(s) + F_d; the tangential history advanced to t and
+    /// its trial force; the history kept on the friction limit where the trial force exceeds
+    /// it (its state at t); the force applied over the kick window. Arguments and units as
+    /// [`spring_dashpot_contact`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn evaluate<T: Real>(
+        &self,
+        normal: V3<T>,
+        spring_displacement: T,
+        relative_velocity: V3<T>,
+        slip: V3<T>,
+        damping: T,
+        weight: T,
+        friction_window: T,
+        history: &mut V3<T>,
+    ) -> (V3<T>, V3<T>, T)
+    where
+        Normal: NormalElastic<T>,
+        Damping: NormalDamping<T>,
+        Tangential: TangentialSpring<T>,
+        Friction: FrictionLimit<T>,
+    {
+        let (zero, one) = (T::splat(0.0), T::splat(1.0));
+        let vn = relative_velocity.dot(normal);
+        let vt = relative_velocity - normal.scale(vn);
+        let in_contact = spring_displacement.gt(zero);
 
-    // Rotate the history into the current tangent plane, keeping its magnitude. When the
-    // normal has turned so little that the length lost by projecting is below round-off
-    // ((δ_t·n)² <= 1e-16 |δ_t|²), the projection alone is that rotation.
-    let h = *history;
-    let along = h.dot(normal);
-    let old_len2 = h.norm_squared();
-    let projected = h - normal.scale(along);
-    let new_len2 = projected.norm_squared();
-    let rescale = T::and((along * along).gt(T::splat(1e-16) * old_len2), new_len2.gt(zero));
-    let factor = T::select(rescale, (old_len2 / new_len2).sqrt(), one);
-    // A contact that began within this step (no history yet, approaching) slips only over its
-    // part of the step: the overlap s was gained at −v_n, so over about s/(−v_n Δt) of it.
-    let fresh = T::and(old_len2.le(zero), zero.gt(vn));
-    let share = if T::any(fresh) {
-        let share = spring_displacement / (-vn * friction_window);
-        T::select(T::and(fresh, one.gt(share)), share, one)
-    } else {
-        one
+        // Normal force.
+        let dashpot = self.damping.coefficient(damping, weight);
+        let normal_force = self.normal.force(spring_displacement) + self.damping.force(dashpot, vn);
+
+        // Tangential history at t and its trial force.
+        let h = *history;
+        let advanced = self
+            .tangential
+            .advance(h, normal, slip, vn, spring_displacement, friction_window);
+        let h = V3::select(in_contact, advanced, h);
+        let dashpot_t = self.tangential.dashpot(dashpot);
+        let trial = self.tangential.trial(h, vt, dashpot_t);
+
+        // The friction limit at t: the history stays on it while slipping.
+        let limit = self.friction.limit(normal_force);
+        let trial2 = trial.norm_squared();
+        let trial_len = trial2.sqrt();
+        let inverse_len = one / trial_len;
+        let slip_now = trial2.gt(limit * limit);
+        let ft_now = trial.scale(T::select(slip_now, limit * inverse_len, one));
+        let on_limit = self.tangential.history_for(ft_now, vt, dashpot_t);
+        let kept = V3::select(slip_now, on_limit, h);
+        *history = V3::select(in_contact, kept, V3::zero());
+
+        // The force over the kick window (see [`window_friction`]): the limit follows F_n
+        // continued linearly past the end of the contact (with the whole dashpot, so that in
+        // the step after a contact ends the history it had acts for the part of the window
+        // before its limit reached zero), the trial force's length changes at
+        // F̂·(dF_t/dt).
+        let continued = T::select(
+            in_contact,
+            normal_force,
+            self.normal.continued(spring_displacement) + self.damping.force(damping, vn),
+        );
+        let limit_change = self
+            .friction
+            .limit_change(self.normal.stiffness(spring_displacement), vn, friction_window);
+        let trial_rate = self.tangential.trial_rate(trial, vt) * inverse_len;
+        let trial_change = T::select(trial2.gt(zero), trial_rate * friction_window, zero);
+        let applied = self.friction.applied(trial_len, trial_change, continued, limit_change);
+        // A sticking spring (applied = |trial|; also no trial force at all) acts in full.
+        let reduced = T::and(trial2.gt(zero), trial_len.gt(applied));
+        let ft = trial.scale(T::select(reduced, applied * inverse_len, one));
+        (normal.scale(normal_force) + ft, normal.cross(ft), normal_force)
+    }
+}
+
+/// Builds the lane constructors of a contact-law part `Part<T> { fields }`: `splat` (one
+/// part in all four lanes) and `pack` (four contacts' parts as lanes).
+macro_rules! lane_part {
+    ($part:ident { $($field:ident),* $(,)? }) => {
+        impl $part<f64> {
+            /// The same part in all four lanes.
+            #[inline(always)]
+            pub fn splat(&self) -> $part<wide::f64x4> {
+                $part { $($field: wide::f64x4::splat(self.$field)),* }
+            }
+
+            /// The parts of four contacts as lanes.
+            #[inline(always)]
+            pub fn pack(parts: [&Self; 4]) -> $part<wide::f64x4> {
+                $part {
+                    $($field: wide::f64x4::new([
+                        parts[0].$field,
+                        parts[1].$field,
+                        parts[2].$field,
+                        parts[3].$field,
+                    ])),*
+                }
+            }
+        }
     };
-    let slip_t = (slip - normal.scale(slip.dot(normal))).scale(share);
-    let rotated = projected.scale(factor) + slip_t;
-    let h = V3::select(in_contact, rotated, h);
-
-    let kt = law.tangential_stiffness;
-    let eta_t = eta * law.tangential_damping_ratio;
-    let trial = -h.scale(kt) - vt.scale(eta_t);
-    let limit = law.friction * normal_force.max(zero);
-    let trial2 = trial.norm_squared();
-    let trial_len = trial2.sqrt();
-    let inverse_len = one / trial_len;
-    let slip_now = trial2.gt(limit * limit);
-    // The state at t: on the limit while slipping.
-    let ft_now = trial.scale(T::select(slip_now, limit * inverse_len, one));
-    let on_limit = -(ft_now + vt.scale(eta_t)).scale(law.tangential_compliance);
-    let kept = V3::select(slip_now, on_limit, h);
-    *history = V3::select(in_contact, kept, V3::zero());
-    // The force over the kick window (see [`window_friction`]): the limit μ F_n changes at
-    // dF_n/dt ≈ −k v_n (F_n continued linearly past the end of the contact, k s − η v_n for
-    // s ≤ 0 with the whole dashpot, so that in the step after a contact ends the history it
-    // had acts for the part of the window before its limit reached zero), the trial force's
-    // length at d|F|/dt = F̂·(−k_t v_t).
-    let continued = T::select(
-        in_contact,
-        normal_force,
-        law.stiffness * spring_displacement - damping * vn,
-    );
-    let limit_change = -(law.friction * law.stiffness * vn * friction_window);
-    let trial_rate = -(trial.dot(vt) * kt) * inverse_len;
-    let trial_change = T::select(trial2.gt(zero), trial_rate * friction_window, zero);
-    let applied = window_friction(trial_len, trial_change, law.friction * continued, limit_change);
-    // A sticking spring (applied = |trial|; also no trial force at all) acts in full.
-    let reduced = T::and(trial2.gt(zero), trial_len.gt(applied));
-    let ft = trial.scale(T::select(reduced, applied * inverse_len, one));
-    (normal.scale(normal_force) + ft, normal.cross(ft), normal_force)
 }
-
-/// The dashpot's share w of the kick window [t − Δt/2, t + Δt/2] of a step at time t.
-///
-/// Velocity Verlet applies the force evaluated at t over that window. The spring force is
-/// continuous at the start and end of a contact, but the dashpot force jumps there (to
-/// −η v_n); applied over the whole window it gives an impulse error of first order in Δt that
-/// depends on where in the step the contact begins (up to 2e-3 in e at Δt = t_c/50). With the
-/// overlap linear in time across the window, δ(t') ≈ δ + (−v_n)(t' − t), the fraction of the
-/// window spent in contact is
-///
-///   w = clamp(½ + δ / (|v_n| Δt), 0, 1),
-///
-/// and weighting the dashpots by w restores second order whatever the phase.
-///
-/// `overlap` δ \[m\] (negative: gap), `normal_velocity` v_n = v_rel·n \[m/s\], `time_step` Δt \[s\].
-#[inline(always)]
-pub fn dashpot_window_weight<T: Real>(overlap: T, normal_velocity: T, time_step: T) -> T {
-    let half_sweep = T::splat(0.5) * normal_velocity.abs() * time_step;
-    let ramp = T::splat(0.5) + T::splat(0.5) * overlap / half_sweep;
-    T::select(
-        overlap.ge(half_sweep),
-        T::splat(1.0),
-        T::select(overlap.le(-half_sweep), T::splat(0.0), ramp),
-    )
-}
-
-/// The dashpot's share w of the first force evaluation of a run, at t = 0: it kicks only the
-/// first half step [0, Δt/2] (velocity Verlet's first half kick), so with the overlap linear
-/// in time, δ(t') ≈ δ − v_n t', the share of that half window spent in contact is
-///
-///   approaching (v_n < 0): w = clamp(1 + 2δ / (|v_n| Δt), 0, 1),
-///   separating (v_n ≥ 0): w = clamp(2δ / (|v_n| Δt), 0, 1),
-///
-/// (a contact met within the first step then gets the dashpot impulse it would get later).
-/// Arguments as [`dashpot_window_weight`].
-#[inline(always)]
-pub fn dashpot_window_weight_at_start<T: Real>(overlap: T, normal_velocity: T, time_step: T) -> T {
-    let (zero, one) = (T::splat(0.0), T::splat(1.0));
-    let half_sweep = T::splat(0.5) * normal_velocity.abs() * time_step;
-    let approaching = zero.gt(normal_velocity);
-    let start = T::select(approaching, one, zero);
-    // δ / (½ |v_n| Δt), infinite-safe: a contact at rest is in (δ > 0) or out.
-    let ratio = T::select(half_sweep.gt(zero), overlap / half_sweep.max(T::splat(1e-300)), zero);
-    let ramp = (start + ratio).max(zero);
-    let w = T::select(ramp.ge(one), one, ramp);
-    T::select(half_sweep.gt(zero), w, T::select(overlap.gt(zero), one, zero))
-}
+use lane_part;
 
 /// Effective mass m* = m_i m_j / (m_i + m_j) \[kg\] from the inverse masses \[1/kg\]; the
 /// other particle's mass against a fixed one (inverse mass 0), and 0 between two fixed ones
@@ -450,13 +369,6 @@ pub fn effective_mass(inverse_mass_i: f64, inverse_mass_j: f64) -> f64 {
     } else {
         0.0
     }
-}
-
-/// Normal dashpot η = 2ζ sqrt(m* k) \[N s/m\] of `law` at effective mass `effective_mass`
-/// \[kg\] (docs/method.md §1: η = −2 ln e sqrt(m* k / (π² + ln² e))).
-#[inline(always)]
-pub fn normal_damping(law: &PairLaw, effective_mass: f64) -> f64 {
-    law.damping_per_sqrt_mass * effective_mass.sqrt()
 }
 
 /// Relative velocity of i's contact point with respect to j's \[m/s\]:
@@ -482,23 +394,6 @@ mod tests {
 
     fn law() -> PairLaw {
         PairLaw::new(&ContactParameters::seed())
-    }
-
-    #[test]
-    fn window_weight_is_the_in_contact_fraction() {
-        assert_eq!(dashpot_window_weight(1e-6, 0.0, 1e-6), 1.0);
-        assert_eq!(dashpot_window_weight(0.0, 0.2, 1e-6), 0.5);
-        assert!((dashpot_window_weight(0.05e-6, -0.2, 1e-6) - 0.75).abs() < 1e-12);
-        assert!((dashpot_window_weight(-0.05e-6, 0.2, 1e-6) - 0.25).abs() < 1e-12);
-        assert_eq!(dashpot_window_weight(-0.2e-6, 0.2, 1e-6), 0.0);
-        // At the start the window is [0, Δt/2]: a gap closed at Δt/4 leaves half of it.
-        let (v, dt) = (0.2, 1e-6);
-        assert!((dashpot_window_weight_at_start(-0.25 * v * dt, -v, dt) - 0.5).abs() < 1e-12);
-        assert_eq!(dashpot_window_weight_at_start(-0.6 * v * dt, -v, dt), 0.0);
-        assert_eq!(dashpot_window_weight_at_start(1e-9, -v, dt), 1.0);
-        assert!((dashpot_window_weight_at_start(0.25 * v * dt, v, dt) - 0.5).abs() < 1e-12);
-        assert_eq!(dashpot_window_weight_at_start(1e-9, 0.0, dt), 1.0);
-        assert_eq!(dashpot_window_weight_at_start(-1e-9, 0.0, dt), 0.0);
     }
 
     #[test]
