@@ -396,6 +396,92 @@ mod tests {
         PairLaw::new(&ContactParameters::seed())
     }
 
+    /// A Hertzian spring F_e = K s^(3/2): a part demcfd's law does not use, composed here
+    /// with the other three to show that a law is its parts.
+    #[derive(Debug, Clone, Copy)]
+    struct Hertz<T> {
+        constant: T,
+    }
+
+    impl<T: Real> NormalElastic<T> for Hertz<T> {
+        fn force(&self, s: T) -> T {
+            let s = s.max(T::splat(0.0));
+            self.constant * s * s.sqrt()
+        }
+        fn continued(&self, s: T) -> T {
+            self.force(s)
+        }
+        fn stiffness(&self, s: T) -> T {
+            T::splat(1.5) * self.constant * s.max(T::splat(0.0)).sqrt()
+        }
+    }
+
+    /// A head-on elastic impact under the composed Hertz law lasts Hertz's contact time
+    /// t_c = 2.9432 δ_max / v, δ_max = (5 m v² / (4 K))^(2/5) (Johnson, Contact Mechanics
+    /// (1985) §11.1: 2 ∫₀¹ dx / sqrt(1 − x^(5/2)) = 2.9432), rebounds at the speed it came
+    /// in, and four lanes give the bits of one.
+    #[test]
+    fn a_law_composed_of_other_parts_runs_through_the_same_kernel() {
+        let (mass, speed, constant) = (1e-6, 0.5, 1e6);
+        let law = ContactLaw {
+            normal: Hertz { constant },
+            damping: ViscousDashpot,
+            tangential: CundallStrack::of(&law()),
+            friction: Coulomb::of(&law()),
+        };
+        let lanes = ContactLaw {
+            normal: Hertz {
+                constant: f64x4::splat(constant),
+            },
+            damping: ViscousDashpot,
+            tangential: law.tangential.splat(),
+            friction: law.friction.splat(),
+        };
+        let peak = (5.0 * mass * speed * speed / (4.0 * constant)).powf(0.4);
+        let expected = 2.9432 * peak / speed;
+        let dt = expected / 2000.0;
+        // Velocity Verlet on the overlap s (approach speed −ṡ = v), from s = 0.
+        let (mut s, mut v, mut t) = (0.0f64, speed, 0.0);
+        let (mut h, mut h4) = (V3::<f64>::zero(), V3::<f64x4>::zero());
+        let force = |s: f64, h: &mut V3<f64>, h4: &mut V3<f64x4>| {
+            let n = V3::from(Vec3::z());
+            let (f, _, _) = law.evaluate(n, s, V3::zero(), V3::zero(), 0.0, 1.0, dt, h);
+            let up = V3 {
+                x: f64x4::splat(0.0),
+                y: f64x4::splat(0.0),
+                z: f64x4::splat(1.0),
+            };
+            let (f4, _, _) = lanes.evaluate(
+                up,
+                f64x4::splat(s),
+                V3::zero(),
+                V3::zero(),
+                f64x4::splat(0.0),
+                f64x4::splat(1.0),
+                f64x4::splat(dt),
+                h4,
+            );
+            assert_eq!(f4.z.to_array(), [f.z; 4]);
+            f.z
+        };
+        let mut a = -force(s, &mut h, &mut h4) / mass;
+        loop {
+            let v_half = v + 0.5 * dt * a;
+            let s_new = s + dt * v_half;
+            if s_new <= 0.0 {
+                t += dt * s / (s - s_new);
+                v = v_half;
+                break;
+            }
+            s = s_new;
+            a = -force(s, &mut h, &mut h4) / mass;
+            v = v_half + 0.5 * dt * a;
+            t += dt;
+        }
+        assert!((t / expected - 1.0).abs() < 1e-3, "contact time {t} against {expected}");
+        assert!((-v / speed - 1.0).abs() < 1e-4, "rebound {v} against {speed}");
+    }
+
     #[test]
     fn pure_normal_compression_gives_spring_force() {
         let mut h = Vec3::zeros();
