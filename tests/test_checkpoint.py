@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import demcfd
-from demcfd import motion
+from demcfd import gas, motion, shapes
 
 SCENE = """
 import numpy as np
@@ -300,3 +300,48 @@ def test_fixed_particles_survive_a_checkpoint_and_are_part_of_the_scene(tmp_path
         sim.velocities = np.ones((3, 3))
     with pytest.raises(demcfd.InputError, match="invalid fixed"):
         scene(np.array([1, 1, 0]))
+
+
+def test_the_fingerprint_of_walls_and_gas_is_that_of_the_positional_settings() -> None:
+    """Walls, shapes, motions and the gas cross to the engine as dicts of named settings; a
+    checkpoint fingerprints them in the positional form the engine read before, so that
+    checkpoints written then still resume. The digests below were taken with that earlier
+    build (e40abe0) of this scene: every shape, profile and motion kind, and a gas with
+    inlet and outlet faces."""
+    from demcfd.checkpoint import _scene
+
+    h = shapes.HalfSpace((0, 0, 0), (0, 0, 2))
+    prism = shapes.Prism([(0, 0), (1e-3, 0), (0, 1e-3)], length=2e-3, center=(1e-3, 0, 0.02))
+    box = shapes.Box((1e-3, 2e-3, 3e-3), center=(0, 1e-3, 0.03))
+    rod = shapes.Cylinder(1e-3, center=(0, 0, 0.04), axis=(1, 0, 0))
+    shell = shapes.Sphere(2e-3) - shapes.Sphere(5e-4, center=(1e-3, 0, 0))
+    field = np.arange(27.0).reshape(3, 3, 3) * 1e-5 - 5e-3
+    walls = [
+        demcfd.Wall(~shapes.HalfCylinder(0.02, length=0.05, center=(0, 0, 0.01)) | h),
+        demcfd.Wall(prism, motion=motion.Linear((0, 0, -0.1), start=0.01, stop=0.2)),
+        demcfd.Wall(
+            box.rotated((1, 1, 0), 0.3, about=(0, 0, 1e-3)),
+            motion=motion.Spin((0, 0, 1), 3.0, center=(0, 1e-3, 0), start=0.0, stop=1.0),
+        ),
+        demcfd.Wall(
+            rod & shell,
+            motion=motion.Keyframes(
+                [0.0, 1.0], [[0, 0, 0], [0, 0, 1e-3]], [[0, 0, 0], [0, 0, 0.1]]
+            ),
+        ),
+        demcfd.Wall(shapes.SampledSdf(field, (0.01, 0.01, 0.01), 2e-4)),
+    ]
+    air = gas.Gas(
+        cells=(4, 4, 8),
+        cell_size=1e-3,
+        origin=(-2e-3, 2e-3, 1e-3),
+        boundaries={"z-": gas.Inlet((0, 0, 0.01)), "z+": gas.Outlet(0.0)},
+    )
+    sim = demcfd.Simulation(positions=[[0.0, 5e-3, 5e-3]], radii=[2.5e-4], walls=walls, gas=air)
+    described = _scene(sim)
+    assert described["scene.walls"] == (
+        "4f8757b4c1693ea4f3717573821034afb000939b2c283d17860f2b4e5b783921"
+    )
+    assert described["scene.gas"] == (
+        "8ff41ede526c25184f3c8175b29c5d09e81e2084847c4f6ccbbf30c5d0bb321c"
+    )

@@ -4,13 +4,14 @@ crashes the interpreter."""
 from __future__ import annotations
 
 import os
+from typing import Any
 
 import numpy as np
 import pytest
 
 import demcfd
 from conftest import R
-from demcfd import _core
+from demcfd import _core, motion, shapes
 
 GOOD = np.array([[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0]])
 # The seed material as the engine reads it, by name.
@@ -81,8 +82,8 @@ def test_bad_simulation_input_names_field(kwargs: dict, field: str, allowed: str
         ({"density": -1.0}, "density", "> 0"),
         ({"stiffness": 0.0}, "stiffness", "> 0"),
         ({"stiffness": float("nan")}, "stiffness", "finite"),
-        ({"restitution": 0.0}, "restitution", "(0.0, 1.0]"),
-        ({"restitution": 1.1}, "restitution", "(0.0, 1.0]"),
+        ({"restitution": 0.0}, "restitution", "0 < e <= 1"),
+        ({"restitution": 1.1}, "restitution", "0 < e <= 1"),
         ({"friction": -0.1}, "friction", ">= 0"),
         ({"tangential_stiffness_ratio": 0.0}, "tangential_stiffness_ratio", "> 0"),
         ({"tangential_damping_ratio": -1.0}, "tangential_damping_ratio", ">= 0"),
@@ -120,6 +121,17 @@ def test_time_step_above_the_limit_names_the_critical_value() -> None:
     assert "stability limit 1.145" in message and "t_c = 3.48" in message, message
 
 
+STATIC = {"kind": "static"}
+
+
+def sphere(radius: object) -> dict[str, object]:
+    return {"kind": "sphere", "radius": radius}
+
+
+def wall(shape: dict[str, object], motion: dict[str, object] = STATIC) -> dict[str, object]:
+    return {"shape": shape, "material": 0, "motion": motion}
+
+
 def test_core_checks_again_without_the_python_layer() -> None:
     """The compiled module validates on its own too (a second line of defence)."""
     mat = [SEED]
@@ -131,22 +143,37 @@ def test_core_checks_again_without_the_python_layer() -> None:
         _core.DemSystem(GOOD.astype(np.int64), np.array([R, R]), mat)
     with pytest.raises(demcfd.InputError, match=r"materials\[0\].restitution"):
         _core.DemSystem(GOOD, np.array([R, R]), [dict(SEED, restitution=2.0)])
-    with pytest.raises(demcfd.InputError, match=r"walls\[0\].normal"):
+    with pytest.raises(demcfd.InputError, match=r"walls\[0\].shape.normal: length 0"):
         _core.DemSystem(
             GOOD,
             np.array([R, R]),
             mat,
-            walls=[(("half_space", (0, 0, 0), (0, 0, 0)), 0, ("static",))],
+            walls=[wall({"kind": "half_space", "point": (0, 0, 0), "normal": (0, 0, 0)})],
         )
-    with pytest.raises(demcfd.InputError, match=r"walls\[0\].radius"):
-        _core.DemSystem(GOOD, np.array([R, R]), mat, walls=[(("sphere", -1.0), 0, ("static",))])
+    with pytest.raises(demcfd.InputError, match=r"walls\[0\].shape.radius"):
+        _core.DemSystem(GOOD, np.array([R, R]), mat, walls=[wall(sphere(-1.0))])
     with pytest.raises(demcfd.InputError, match=r"walls\[0\].motion.stop"):
+        rising = {"kind": "linear", "velocity": (0, 0, 1), "start": 1.0, "stop": 0.5}
+        _core.DemSystem(GOOD, np.array([R, R]), mat, walls=[wall(sphere(1e-3), rising)])
+    # Walls, shapes and motions cross by name: a missing or mistyped setting is named.
+    with pytest.raises(demcfd.InputError, match=r"walls\[0\].shape.radius: missing"):
+        _core.DemSystem(GOOD, np.array([R, R]), mat, walls=[wall({"kind": "sphere"})])
+    with pytest.raises(demcfd.InputError, match=r"walls\[0\].shape.radius: 'big'.*a float"):
+        _core.DemSystem(GOOD, np.array([R, R]), mat, walls=[wall(sphere("big"))])
+    with pytest.raises(
+        demcfd.InputError, match=r"walls\[0\].shape.shapes\[1\]: unknown shape 'cone'"
+    ):
+        union = {"kind": "union", "shapes": [sphere(1e-3), {"kind": "cone"}]}
+        _core.DemSystem(GOOD, np.array([R, R]), mat, walls=[wall(union)])
+    with pytest.raises(demcfd.InputError, match=r"walls\[0\].shape.profile: unknown profile"):
+        bar = {"kind": "extrusion", "profile": {"kind": "oval"}, "half_length": 1.0}
+        _core.DemSystem(GOOD, np.array([R, R]), mat, walls=[wall(bar)])
+    with pytest.raises(demcfd.InputError, match=r"walls\[0\].material: missing"):
         _core.DemSystem(
-            GOOD,
-            np.array([R, R]),
-            mat,
-            walls=[(("sphere", 1e-3), 0, ("linear", (0, 0, 1), 1.0, 0.5))],
+            GOOD, np.array([R, R]), mat, walls=[{"shape": sphere(1e-3), "motion": STATIC}]
         )
+    with pytest.raises(demcfd.InputError, match=r"walls\[0\]: not a wall"):
+        _core.DemSystem(GOOD, np.array([R, R]), mat, walls=[(sphere(1e-3), 0, STATIC)])
 
 
 def test_the_exceptions_are_defined_once_in_the_engine_and_raised_from_it() -> None:
@@ -177,7 +204,7 @@ def test_the_settings_cross_the_binding_by_name() -> None:
     _core.DemSystem(GOOD * 0.5, np.array([R, R]), mat, gas=spec)
     for key, value, message in (
         ("cells", None, r"gas\.cells: missing"),
-        ("two_way", "yes", r"gas\.two_way: yes"),
+        ("two_way", "yes", r"gas\.two_way: 'yes'"),
         ("drag", "stokes", r"gas\.drag: 'stokes'"),
     ):
         bad = dict(spec)
@@ -287,3 +314,72 @@ def test_a_scene_beyond_an_address_space_limit_is_refused_not_aborted() -> None:
     )
     assert done.returncode == 0, done.stderr
     assert "refused: invalid scene size" in done.stdout and "GB" in done.stdout, done.stdout
+
+
+@pytest.mark.parametrize(
+    ("build", "spec", "check"),
+    [
+        (lambda: shapes.Sphere(-1e-3), {"kind": "sphere", "radius": -1e-3}, "shape"),
+        (
+            lambda: shapes.Cylinder(1e-3, length=0.0),
+            {
+                "kind": "extrusion",
+                "profile": {"kind": "disc", "radius": 1e-3},
+                "half_length": 0.0,
+            },
+            "shape",
+        ),
+        (
+            lambda: shapes.Prism([(0, 0), (1e-3, 0), (2e-3, 0)]),
+            {
+                "kind": "extrusion",
+                "profile": {"kind": "polygon", "vertices": [(0, 0), (1e-3, 0), (2e-3, 0)]},
+                "half_length": float("inf"),
+            },
+            "shape",
+        ),
+        (
+            lambda: motion.Linear((0, 0, 1), start=1.0, stop=0.5),
+            {"kind": "linear", "velocity": (0, 0, 1), "start": 1.0, "stop": 0.5},
+            "motion",
+        ),
+        (
+            lambda: motion.Keyframes([1.0, 0.0], [[0, 0, 0], [0, 0, 1]]),
+            {
+                "kind": "keyframes",
+                "times": [1.0, 0.0],
+                "positions": [(0, 0, 0), (0, 0, 1)],
+                "rotations": [(0, 0, 0), (0, 0, 0)],
+            },
+            "motion",
+        ),
+    ],
+)
+def test_one_place_owns_each_range_check(build: Any, spec: dict, check: str) -> None:
+    """A shape or motion refused when it is constructed is refused by the engine's own check,
+    with the engine's words: the message after the field's name is the one a scene given the
+    same settings directly gets (demcfd.shapes and demcfd.motion convert, the engine checks)."""
+    with pytest.raises(demcfd.InputError) as at_construction:
+        build()
+    if check == "shape":
+        direct = wall(spec)
+        with pytest.raises(demcfd.InputError) as in_a_scene:
+            _core.DemSystem(GOOD, np.array([R, R]), [SEED], walls=[direct])
+    else:
+        with pytest.raises(demcfd.InputError) as in_a_scene:
+            _core.DemSystem(GOOD, np.array([R, R]), [SEED], walls=[wall(sphere(1e-3), spec)])
+    said, engine = str(at_construction.value), str(in_a_scene.value)
+    assert said.split(": ", 1)[1] == engine.split(": ", 1)[1], (said, engine)
+
+
+def test_materials_are_checked_by_the_engine_at_construction() -> None:
+    with pytest.raises(demcfd.InputError) as at_construction:
+        demcfd.Material(density=1500.0, stiffness=50.0, restitution=1.5, friction=0.3)
+    with pytest.raises(demcfd.InputError) as in_a_scene:
+        _core.DemSystem(GOOD, np.array([R, R]), [dict(SEED, restitution=1.5)])
+    assert (
+        str(at_construction.value) == "invalid Material.restitution: got 1.5 (allowed: 0 < e <= 1)"
+    )
+    assert (
+        str(in_a_scene.value) == "invalid materials[0].restitution: got 1.5 (allowed: 0 < e <= 1)"
+    )

@@ -127,7 +127,7 @@ def test_a_scene_without_gas_does_no_grid_work() -> None:
                 cell_size=1e-3,
                 boundaries={"x-": "periodic", "x+": gas.Inlet((1, 0, 0))},
             ),
-            r"gas.boundaries\['x\+'\]",
+            r"gas.boundaries\['x-'\]: x- is periodic but x\+ is not",
         ),
         (
             lambda: gas.Gas(cells=(4, 4, 4), cell_size=1e-3, boundaries={"top": "wall"}),

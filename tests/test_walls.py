@@ -204,7 +204,7 @@ def test_sampled_wall_coarser_than_the_particles_is_refused() -> None:
     coarse = shapes.SampledSdf.from_function(
         shapes.HalfSpace((0, 0, 0), (0, 0, 1)), (-1e-3,) * 3, (1e-3,) * 3, 5e-4
     )
-    with pytest.raises(demcfd.InputError, match=r"walls\[0\].spacing.*diameter"):
+    with pytest.raises(demcfd.InputError, match=r"walls\[0\].shape.spacing.*diameter"):
         demcfd.Simulation([[0, 0, 2 * R]], [R], walls=[demcfd.Wall(coarse)])
     with pytest.raises(demcfd.InputError, match=r"walls\[0\]: str is not a demcfd.Wall"):
         demcfd.Simulation([[0, 0, 2 * R]], [R], walls=["floor"])  # type: ignore[list-item]

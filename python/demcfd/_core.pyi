@@ -32,6 +32,10 @@ __all__ = [
     "StabilityError",
     "TimeStepError",
     "__version__",
+    "check_gas",
+    "check_material",
+    "check_motion",
+    "check_shape",
     "evaluate_shape",
     "motion_pose",
     "read_stl",
@@ -54,7 +58,7 @@ class DemSystem:
         angular_velocities: npt.NDArray[np.float64] | None = None,
         material_index: list[int] | None = None,
         pair_laws: list[tuple[int, int, _MaterialSettings]] = ...,
-        walls: list[tuple[tuple[Any, ...], int, tuple[Any, ...]]] = ...,
+        walls: list[dict[str, Any]] = ...,
         gravity: tuple[float, float, float] = ...,
         time_step: float | None = None,
         time_step_fraction: float = 0.05,
@@ -148,8 +152,20 @@ class DemSystem:
     def neighbor_stats(self) -> dict[str, float]:
         """Neighbour-list builds, pairs, wall entries, skin [m]."""
 
+def check_shape(spec: dict[str, Any], name: str) -> None:
+    """Refuses a shape description the engine would refuse, naming ``name.key``."""
+
+def check_motion(spec: dict[str, Any], name: str) -> None:
+    """Refuses a motion description the engine would refuse, naming ``name.key``."""
+
+def check_gas(spec: dict[str, Any]) -> None:
+    """Refuses a gas description the engine would refuse, naming ``gas.key``."""
+
+def check_material(spec: _MaterialSettings, name: str) -> None:
+    """Refuses material settings the engine would refuse, naming ``name.key``."""
+
 def evaluate_shape(
-    spec: tuple[Any, ...], points: npt.NDArray[np.float64]
+    spec: dict[str, Any], points: npt.NDArray[np.float64]
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """φ [m] and ∇φ of a shape description at points (N, 3)."""
 
@@ -165,7 +181,7 @@ def sample_mesh(
     """Signed distance of a closed mesh on a grid: (values x fastest, origin, dims)."""
 
 def motion_pose(
-    spec: tuple[Any, ...], t: float
+    spec: dict[str, Any], t: float
 ) -> tuple[
     tuple[float, float, float],
     npt.NDArray[np.float64],

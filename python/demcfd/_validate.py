@@ -1,7 +1,14 @@
-"""Checks at the Python boundary: every error names the field and the allowed range.
+"""Conversions at the Python boundary: every error names the field and what is allowed.
 
-The Rust core checks again; these checks give the same messages earlier and turn
-any array-like into the contiguous float64 arrays the core reads.
+These turn what a user passes (numbers, lists, any array-like) into the finite floats and
+contiguous float64 arrays the engine reads, and refuse what cannot be converted (a string for a
+number, a ragged list, NaN). The ranges of the settings the engine reads — a positive radius, a
+restitution in (0, 1], a motion's stop after its start, a valid polygon — are checked in one
+place, the engine: the classes of demcfd.shapes, demcfd.motion and demcfd.materials call its
+checks when they are constructed (``_core.check_shape``, ``check_motion``, ``check_material``),
+so a bad value is refused when it is given, in the engine's words. The ranges checked here
+(``positive``, ``in_range``) are those of settings only the Python layer reads (scenes, beds,
+the run driver, output).
 """
 
 from __future__ import annotations

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _core
 from ._validate import as_vector, positive, real
 from .errors import InputError
 
@@ -190,7 +191,7 @@ class Gas:
                 f"invalid gas.cells: {self.cells!r} (allowed: three integers from 1 to 2**31)"
             )
         object.__setattr__(self, "cells", cells)
-        positive("gas.cell_size", self.cell_size)
+        real("gas.cell_size", self.cell_size)
         as_vector("gas.origin", self.origin)
         unknown = set(self.boundaries) - set(FACES)
         if unknown:
@@ -198,46 +199,22 @@ class Gas:
                 f"invalid gas.boundaries: unknown face(s) {sorted(unknown)} (allowed: {', '.join(FACES)})"
             )
         faces = {f: _boundary(f, self.boundaries.get(f, "wall")) for f in FACES}
-        for a in range(3):
-            lo, hi = FACES[2 * a], FACES[2 * a + 1]
-            if isinstance(faces[lo], Periodic) != isinstance(faces[hi], Periodic):
-                odd = lo if not isinstance(faces[lo], Periodic) else hi
-                raise InputError(
-                    f"invalid gas.boundaries['{odd}']: the opposite face is periodic "
-                    "(allowed: periodic on both opposite faces or on neither)"
-                )
         object.__setattr__(self, "boundaries", faces)
-        positive("gas.density", self.density)
-        positive("gas.viscosity", self.viscosity)
+        for name in ("density", "viscosity", "min_void_fraction", "pressure_tolerance"):
+            real(f"gas.{name}", getattr(self, name))
         as_vector("gas.gravity", self.gravity)
-        if self.drag not in ("gidaspow", "blended"):
-            raise InputError(f"invalid gas.drag: {self.drag!r} (allowed: 'gidaspow' or 'blended')")
-        e = real("gas.min_void_fraction", self.min_void_fraction)
-        if not 0.0 < e < 1.0:
-            raise InputError(f"invalid gas.min_void_fraction: got {e} (allowed: 0 < ε_min < 1)")
-        t = real("gas.pressure_tolerance", self.pressure_tolerance)
-        if not 0.0 < t < 1.0:
-            raise InputError(
-                f"invalid gas.pressure_tolerance: got {t} (allowed: 0 < tolerance < 1)"
-            )
         positive("gas.max_step", self.max_step)
-        if self.pressure_solver not in ("multigrid", "cholesky"):
-            raise InputError(
-                f"invalid gas.pressure_solver: {self.pressure_solver!r} (allowed: 'multigrid' or 'cholesky')"
-            )
-        if self.wall_forcing not in ("interpolated", "volume_fraction"):
-            raise InputError(
-                f"invalid gas.wall_forcing: {self.wall_forcing!r} "
-                "(allowed: 'interpolated' or 'volume_fraction')"
-            )
         s = self.wall_subdivisions
-        if not (isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= 4):
+        if not (isinstance(s, int) and not isinstance(s, bool) and s >= 0):
             raise InputError(f"invalid gas.wall_subdivisions: {s!r} (allowed: an integer 0 to 4)")
         for name in ("two_way", "immersed_walls", "packed_surfaces"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(
                     f"invalid gas.{name}: {getattr(self, name)!r} (allowed: True or False)"
                 )
+        # The ranges, the choices (drag, pressure solver, wall forcing) and the periodic faces
+        # in pairs are the engine's checks, made now.
+        _core.check_gas(self._spec())
 
     @classmethod
     def box(

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ._validate import in_range, non_negative, positive
+from . import _core
+from ._validate import real
 from .errors import InputError
 
 
@@ -33,11 +34,7 @@ class ContactLaw:
     tangential_damping_ratio: float = 1.0
 
     def __post_init__(self) -> None:
-        positive("stiffness", self.stiffness)
-        in_range("restitution", self.restitution, 0.0, 1.0, low_open=True)
-        non_negative("friction", self.friction)
-        positive("tangential_stiffness_ratio", self.tangential_stiffness_ratio)
-        non_negative("tangential_damping_ratio", self.tangential_damping_ratio)
+        _check(self, "ContactLaw", density=1.0)
 
 
 @dataclass(frozen=True)
@@ -66,10 +63,9 @@ class Material:
     name: str = ""
 
     def __post_init__(self) -> None:
-        positive("density", self.density)
         if not isinstance(self.name, str):
             raise InputError(f"invalid material name: {self.name!r} (allowed: a string)")
-        self.contact_law  # validates the contact fields  # noqa: B018
+        _check(self, "Material", density=self.density)
 
     @property
     def contact_law(self) -> ContactLaw:
@@ -86,3 +82,22 @@ class Material:
     def seed(cls) -> Material:
         """The seed powder: ρ_s = 1500 kg/m³, k = 50 N/m, e = 0.9, μ = 0.3."""
         return cls(density=1500.0, stiffness=50.0, restitution=0.9, friction=0.3, name="seed")
+
+
+#: A material's contact settings, as the engine names them (rust/python/src/lib.rs).
+CONTACT_KEYS = (
+    "stiffness",
+    "restitution",
+    "friction",
+    "tangential_stiffness_ratio",
+    "tangential_damping_ratio",
+)
+
+
+def _check(law: ContactLaw | Material, name: str, density: float) -> None:
+    """Numbers where numbers belong (here), then the engine's range checks, named
+    ``name.key``: the one place that owns them (it refuses the same values in a scene)."""
+    settings = {"density": real(f"{name}.density", density)}
+    for key in CONTACT_KEYS:
+        settings[key] = real(f"{name}.{key}", getattr(law, key))
+    _core.check_material(settings, name)

@@ -46,7 +46,9 @@ class Pose:
 class Motion:
     """Base of the motions."""
 
-    def _spec(self) -> tuple[Any, ...]:
+    def _spec(self) -> dict[str, Any]:
+        """The motion as the engine reads it: a dict of named settings, ``kind`` first
+        (rust/python/src/shapes.rs)."""
         raise NotImplementedError
 
     def pose(self, t: float) -> Pose:
@@ -68,20 +70,18 @@ class Motion:
 
 
 def _times(name: str, start: float, stop: float) -> tuple[float, float]:
-    a = real(f"{name}.start", start)
-    b = float(stop)
-    if math.isnan(b) or b < a:
-        raise InputError(
-            f"invalid {name}.stop: stop {stop} s before start {start} s (allowed: >= start, infinite allowed)"
-        )
-    return a, b
+    """Start and stop as numbers (stop may be infinite); their order is the engine's check."""
+    is_number = isinstance(stop, (int, float, np.integer, np.floating)) and not isinstance(
+        stop, bool
+    )
+    return real(f"{name}.start", start), float(stop) if is_number else real(f"{name}.stop", stop)
 
 
 class Static(Motion):
     """The wall never moves."""
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("static",)
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": "static"}
 
     def __repr__(self) -> str:
         return "Static()"
@@ -97,9 +97,10 @@ class Linear(Motion):
     ) -> None:
         self.velocity = as_vector("Linear.velocity", velocity)
         self.start, self.stop = _times("Linear", start, stop)
+        _core.check_motion(self._spec(), "Linear")
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("linear", self.velocity, self.start, self.stop)
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": "linear", "velocity": self.velocity, "start": self.start, "stop": self.stop}
 
     def __repr__(self) -> str:
         return f"Linear(velocity={self.velocity}, start={self.start}, stop={self.stop})"
@@ -124,9 +125,17 @@ class Spin(Motion):
         self.rate = real("Spin.rate", rate)
         self.center = as_vector("Spin.center", center)
         self.start, self.stop = _times("Spin", start, stop)
+        _core.check_motion(self._spec(), "Spin")
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("spin", self.axis, self.center, self.rate, self.start, self.stop)
+    def _spec(self) -> dict[str, Any]:
+        return {
+            "kind": "spin",
+            "axis": self.axis,
+            "center": self.center,
+            "rate": self.rate,
+            "start": self.start,
+            "stop": self.stop,
+        }
 
     def __repr__(self) -> str:
         return f"Spin(axis={self.axis}, rate={self.rate}, center={self.center}, start={self.start}, stop={self.stop})"
@@ -140,14 +149,6 @@ class Keyframes(Motion):
 
     def __init__(self, times: Sequence[float], positions: Any, rotations: Any = None) -> None:
         t = as_float_array("Keyframes.times", times, (None,))
-        if len(t) == 0:
-            raise InputError("invalid Keyframes.times: empty (allowed: at least one keyframe)")
-        if np.any(np.diff(t) <= 0):
-            k = int(np.argmax(np.diff(t) <= 0))
-            raise InputError(
-                f"invalid Keyframes.times: times[{k + 1}] = {t[k + 1]} is not after times[{k}] = {t[k]} "
-                "(allowed: strictly increasing times)"
-            )
         self.times = t
         self.positions = as_float_array("Keyframes.positions", positions, (len(t), 3))
         self.rotations = (
@@ -155,14 +156,15 @@ class Keyframes(Motion):
             if rotations is None
             else as_float_array("Keyframes.rotations", rotations, (len(t), 3))
         )
+        _core.check_motion(self._spec(), "Keyframes")
 
-    def _spec(self) -> tuple[Any, ...]:
-        return (
-            "keyframes",
-            [float(v) for v in self.times],
-            [tuple(map(float, p)) for p in self.positions],
-            [tuple(map(float, r)) for r in self.rotations],
-        )
+    def _spec(self) -> dict[str, Any]:
+        return {
+            "kind": "keyframes",
+            "times": [float(v) for v in self.times],
+            "positions": [tuple(map(float, p)) for p in self.positions],
+            "rotations": [tuple(map(float, r)) for r in self.rotations],
+        }
 
     def __repr__(self) -> str:
         return f"Keyframes({len(self.times)} frames, {self.times[0]}..{self.times[-1]} s)"

@@ -38,7 +38,9 @@ Vector = Sequence[float] | FloatArray
 class Shape:
     """Base of all shapes: evaluation, placement and CSG operators."""
 
-    def _spec(self) -> tuple[Any, ...]:
+    def _spec(self) -> dict[str, Any]:
+        """The shape as the engine reads it: a dict of named settings, ``kind`` first
+        (rust/python/src/shapes.rs)."""
         raise NotImplementedError
 
     def evaluate(self, points: Any) -> tuple[FloatArray, FloatArray]:
@@ -116,12 +118,12 @@ def _axis_rotation(name: str, axis: Vector) -> tuple[float, float, float]:
 
 
 def _placed(
-    core: tuple[Any, ...], rotation: tuple[float, float, float], center: Vector
-) -> tuple[Any, ...]:
+    core: dict[str, Any], rotation: tuple[float, float, float], center: Vector
+) -> dict[str, Any]:
     c = as_vector("center", center)
     if rotation == (0.0, 0.0, 0.0) and c == (0.0, 0.0, 0.0):
         return core
-    return ("transform", core, rotation, c)
+    return {"kind": "transform", "shape": core, "rotation": rotation, "translation": c}
 
 
 class HalfSpace(Shape):
@@ -136,8 +138,8 @@ class HalfSpace(Shape):
             raise InputError(f"invalid HalfSpace.normal: {normal} (allowed: a non-zero vector)")
         self.normal = tuple(float(c) for c in n / length)
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("half_space", self.point, self.normal)
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": "half_space", "point": self.point, "normal": self.normal}
 
     def __repr__(self) -> str:
         return f"HalfSpace(point={self.point}, normal={self.normal})"
@@ -148,14 +150,13 @@ class Box(Shape):
     (turn it with :meth:`Shape.rotated`)."""
 
     def __init__(self, size: Vector, center: Vector = (0.0, 0.0, 0.0)) -> None:
-        s = as_vector("Box.size", size)
-        for k, v in enumerate(s):
-            positive(f"Box.size[{k}]", v)
-        self.size, self.center = s, as_vector("Box.center", center)
+        self.size = as_vector("Box.size", size)
+        self.center = as_vector("Box.center", center)
+        _core.check_shape(self._spec(), "Box")
 
-    def _spec(self) -> tuple[Any, ...]:
+    def _spec(self) -> dict[str, Any]:
         half = tuple(0.5 * v for v in self.size)
-        return _placed(("box", half), (0.0, 0.0, 0.0), self.center)
+        return _placed({"kind": "box", "half_extents": half}, (0.0, 0.0, 0.0), self.center)
 
     def __repr__(self) -> str:
         return f"Box(size={self.size}, center={self.center})"
@@ -165,11 +166,12 @@ class Sphere(Shape):
     """A solid ball of ``radius`` [m] centred at ``center`` [m]."""
 
     def __init__(self, radius: float, center: Vector = (0.0, 0.0, 0.0)) -> None:
-        self.radius = positive("Sphere.radius", radius)
+        self.radius = real("Sphere.radius", radius)
         self.center = as_vector("Sphere.center", center)
+        _core.check_shape(self._spec(), "Sphere")
 
-    def _spec(self) -> tuple[Any, ...]:
-        return _placed(("sphere", self.radius), (0.0, 0.0, 0.0), self.center)
+    def _spec(self) -> dict[str, Any]:
+        return _placed({"kind": "sphere", "radius": self.radius}, (0.0, 0.0, 0.0), self.center)
 
     def __repr__(self) -> str:
         return f"Sphere(radius={self.radius}, center={self.center})"
@@ -182,25 +184,24 @@ class _Extrusion(Shape):
     kind = "extrusion"
 
     def __init__(self, length: float, center: Vector, axis: Vector, name: str) -> None:
-        length_value = (
-            float(length) if isinstance(length, (int, float)) else real(f"{name}.length", length)
-        )
-        if math.isnan(length_value) or not length_value > 0.0:
-            raise InputError(
-                f"invalid {name}.length: got {length} (allowed: > 0, infinite allowed)"
-            )
-        self.length = length_value
+        # Infinite allowed (an unbounded prism); the range is the engine's check.
+        is_number = isinstance(length, (int, float)) and not isinstance(length, bool)
+        self.length = float(length) if is_number else real(f"{name}.length", length)
         self.center = as_vector(f"{name}.center", center)
         self.axis = as_vector(f"{name}.axis", axis)
         self._rotation = _axis_rotation(f"{name}.axis", axis)
+        _core.check_shape(self._spec(), name)
 
-    def _profile(self) -> tuple[Any, ...]:
+    def _profile(self) -> dict[str, Any]:
         raise NotImplementedError
 
-    def _spec(self) -> tuple[Any, ...]:
-        return _placed(
-            ("extrusion", self._profile(), 0.5 * self.length), self._rotation, self.center
-        )
+    def _spec(self) -> dict[str, Any]:
+        extrusion = {
+            "kind": "extrusion",
+            "profile": self._profile(),
+            "half_length": 0.5 * self.length,
+        }
+        return _placed(extrusion, self._rotation, self.center)
 
 
 class Cylinder(_Extrusion):
@@ -214,11 +215,11 @@ class Cylinder(_Extrusion):
         center: Vector = (0.0, 0.0, 0.0),
         axis: Vector = (0.0, 0.0, 1.0),
     ) -> None:
-        self.radius = positive("Cylinder.radius", radius)
+        self.radius = real("Cylinder.radius", radius)
         super().__init__(length, center, axis, "Cylinder")
 
-    def _profile(self) -> tuple[Any, ...]:
-        return ("disc", self.radius)
+    def _profile(self) -> dict[str, Any]:
+        return {"kind": "disc", "radius": self.radius}
 
     def __repr__(self) -> str:
         return f"Cylinder(radius={self.radius}, length={self.length}, center={self.center}, axis={self.axis})"
@@ -233,11 +234,11 @@ class HalfCylinder(_Extrusion):
     def __init__(
         self, radius: float, length: float = math.inf, center: Vector = (0.0, 0.0, 0.0)
     ) -> None:
-        self.radius = positive("HalfCylinder.radius", radius)
+        self.radius = real("HalfCylinder.radius", radius)
         super().__init__(length, center, (0.0, 0.0, 1.0), "HalfCylinder")
 
-    def _profile(self) -> tuple[Any, ...]:
-        return ("half_disc", self.radius)
+    def _profile(self) -> dict[str, Any]:
+        return {"kind": "half_disc", "radius": self.radius}
 
     def __repr__(self) -> str:
         return f"HalfCylinder(radius={self.radius}, length={self.length}, center={self.center})"
@@ -250,23 +251,11 @@ class Prism(_Extrusion):
     def __init__(
         self, polygon: Any, length: float = math.inf, center: Vector = (0.0, 0.0, 0.0)
     ) -> None:
-        poly = as_float_array("Prism.polygon", polygon, (None, 2))
-        if len(poly) < 3:
-            raise InputError(
-                f"invalid Prism.polygon: {len(poly)} vertices (allowed: at least 3 vertices)"
-            )
-        area = 0.5 * float(
-            np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
-        )
-        if abs(area) <= 1e-12 * float(np.max(np.abs(poly))) ** 2:
-            raise InputError(
-                "invalid Prism.polygon: zero area (allowed: a polygon with non-zero area)"
-            )
-        self.polygon = poly
+        self.polygon = as_float_array("Prism.polygon", polygon, (None, 2))
         super().__init__(length, center, (0.0, 0.0, 1.0), "Prism")
 
-    def _profile(self) -> tuple[Any, ...]:
-        return ("polygon", [tuple(map(float, v)) for v in self.polygon])
+    def _profile(self) -> dict[str, Any]:
+        return {"kind": "polygon", "vertices": [tuple(map(float, v)) for v in self.polygon]}
 
     def __repr__(self) -> str:
         return f"Prism({len(self.polygon)} vertices, length={self.length}, center={self.center})"
@@ -286,8 +275,13 @@ class Transformed(Shape):
         self.rotation = as_vector("rotation", rotation)
         self.translation = as_vector("translation", translation)
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("transform", self.shape._spec(), self.rotation, self.translation)
+    def _spec(self) -> dict[str, Any]:
+        return {
+            "kind": "transform",
+            "shape": self.shape._spec(),
+            "rotation": self.rotation,
+            "translation": self.translation,
+        }
 
     def __repr__(self) -> str:
         return (
@@ -303,8 +297,8 @@ class Union(Shape):
             raise InputError("invalid Union: no shapes (allowed: at least one shape)")
         self.shapes = [_shape(f"Union[{k}]", s) for k, s in enumerate(shapes)]
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("union", [s._spec() for s in self.shapes])
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": "union", "shapes": [s._spec() for s in self.shapes]}
 
     def __repr__(self) -> str:
         return "Union(" + ", ".join(map(repr, self.shapes)) + ")"
@@ -318,8 +312,8 @@ class Intersection(Shape):
             raise InputError("invalid Intersection: no shapes (allowed: at least one shape)")
         self.shapes = [_shape(f"Intersection[{k}]", s) for k, s in enumerate(shapes)]
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("intersection", [s._spec() for s in self.shapes])
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": "intersection", "shapes": [s._spec() for s in self.shapes]}
 
     def __repr__(self) -> str:
         return "Intersection(" + ", ".join(map(repr, self.shapes)) + ")"
@@ -331,8 +325,8 @@ class Complement(Shape):
     def __init__(self, shape: Shape) -> None:
         self.shape = _shape("shape", shape)
 
-    def _spec(self) -> tuple[Any, ...]:
-        return ("complement", self.shape._spec())
+    def _spec(self) -> dict[str, Any]:
+        return {"kind": "complement", "shape": self.shape._spec()}
 
     def __repr__(self) -> str:
         return f"~{self.shape!r}"
@@ -354,7 +348,8 @@ class SampledSdf(Shape):
             )
         self.values = as_float_array("SampledSdf.values", v, (None, None, None))
         self.origin = as_vector("SampledSdf.origin", origin)
-        self.spacing = positive("SampledSdf.spacing", spacing)
+        self.spacing = real("SampledSdf.spacing", spacing)
+        _core.check_shape(self._spec(), "SampledSdf")
 
     @classmethod
     def from_function(
@@ -404,17 +399,17 @@ class SampledSdf(Shape):
         vertices, triangles = _core.read_stl(Path(path), positive("scale", scale))
         return cls.from_mesh(vertices, triangles.astype(np.int64), spacing, margin)
 
-    def _spec(self) -> tuple[Any, ...]:
+    def _spec(self) -> dict[str, Any]:
         flat: npt.NDArray[np.float64] = np.ascontiguousarray(
             self.values.transpose(2, 1, 0).reshape(-1)
         )
-        return (
-            "sampled",
-            self.origin,
-            self.spacing,
-            tuple(int(d) for d in self.values.shape),
-            flat,
-        )
+        return {
+            "kind": "sampled",
+            "origin": self.origin,
+            "spacing": self.spacing,
+            "dims": tuple(int(d) for d in self.values.shape),
+            "values": flat,
+        }
 
     def __repr__(self) -> str:
         return (

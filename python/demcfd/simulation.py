@@ -16,7 +16,7 @@ from . import _core
 from ._validate import FloatArray, as_float_array, as_vector, in_range, positive
 from .errors import InputError
 from .gas import Gas
-from .materials import ContactLaw, Material
+from .materials import CONTACT_KEYS, ContactLaw, Material
 from .walls import Wall
 
 
@@ -39,25 +39,20 @@ class Diagnostics:
     mass_lost: float = 0.0
 
 
-def _positional(spec: dict[str, Any]) -> tuple[Any, ...]:
-    """The gas's named settings as the positional tuple the engine read before it read them by
-    name (same order): the checkpoint fingerprint of the gas, so that checkpoints written then
-    still match the same scene."""
-    return tuple(
-        [tuple(b.values()) for b in value] if key == "boundaries" else value
-        for key, value in spec.items()
-    )
+def _positional(spec: Any) -> Any:
+    """Named settings (the gas, walls, shapes, motions) as the positional tuples the engine
+    read before it read them by name: every dict as the tuple of its values in order, within
+    lists too. The checkpoint fingerprint of a scene is taken of this form, so that checkpoints
+    written then still match the same scene."""
+    if isinstance(spec, dict):
+        return tuple(_positional(value) for value in spec.values())
+    if isinstance(spec, list):
+        return [_positional(value) for value in spec]
+    return spec
 
 
 #: The names under which the engine reads a material's settings (rust/python/src/lib.rs).
-_MATERIAL_KEYS = (
-    "density",
-    "stiffness",
-    "restitution",
-    "friction",
-    "tangential_stiffness_ratio",
-    "tangential_damping_ratio",
-)
+_MATERIAL_KEYS = ("density", *CONTACT_KEYS)
 
 
 def _material_settings(m: Material | ContactLaw, density: float = 1.0) -> dict[str, float]:
@@ -209,13 +204,19 @@ class Simulation:
             )
         wall_list = list(walls)
         all_mats = list(mats)
-        wall_specs: list[tuple[Any, int, Any]] = []
+        wall_specs: list[dict[str, Any]] = []
         for k, w in enumerate(wall_list):
             if not isinstance(w, Wall):
                 raise InputError(f"invalid walls[{k}]: {type(w).__name__} is not a demcfd.Wall")
             if w.material not in all_mats:
                 all_mats.append(w.material)
-            wall_specs.append((w.shape._spec(), all_mats.index(w.material), w.motion._spec()))
+            wall_specs.append(
+                {
+                    "shape": w.shape._spec(),
+                    "material": all_mats.index(w.material),
+                    "motion": w.motion._spec(),
+                }
+            )
         laws = []
         if pair_laws is not None and not isinstance(pair_laws, Mapping):
             raise InputError(
@@ -304,7 +305,7 @@ class Simulation:
             "gravity": g,
             "materials": [_material_tuple(m) for m in all_mats],
             "pair_laws": laws,
-            "walls": wall_specs,
+            "walls": _positional(wall_specs),
             "gas": None if gas is None else (_positional(gas._spec()), gas.max_step),
             "domain": box,
             "periodic": periodic_axes,

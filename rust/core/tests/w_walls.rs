@@ -483,9 +483,9 @@ fn bad_walls_are_refused() {
             .to_string()
     };
     let e = build(Wall::new(Shape::Sphere { radius: 0.0 }, 0));
-    assert!(e.contains("walls[1].radius"), "{e}");
+    assert!(e.contains("walls[1].shape.radius"), "{e}");
     let e = build(Wall::new(Shape::cylinder(1e-3, f64::NAN), 0));
-    assert!(e.contains("walls[1].length"), "{e}");
+    assert!(e.contains("walls[1].shape.length"), "{e}");
     let e = build(Wall::new(Shape::Sphere { radius: 1e-3 }, 0).moving(Motion::Linear {
         velocity: Vec3::z(),
         start: 0.2,
@@ -494,7 +494,7 @@ fn bad_walls_are_refused() {
     assert!(e.contains("walls[1].motion.stop"), "{e}");
     let coarse = SampledField::from_function(Vec3::repeat(-5e-3), 1e-3, [11; 3], |x| 1e-3 - x.norm());
     let e = build(Wall::new(Shape::Sampled(coarse), 0));
-    assert!(e.contains("walls[1].spacing") && e.contains("diameter"), "{e}");
+    assert!(e.contains("walls[1].shape.spacing") && e.contains("diameter"), "{e}");
     let rot = Rotation3::from_axis_angle(&Vec3::z_axis(), 0.1);
     let e = build(Wall::new(
         Shape::Transform {
@@ -506,5 +506,5 @@ fn bad_walls_are_refused() {
         },
         0,
     ));
-    assert!(e.contains("walls[1].size[1]"), "{e}");
+    assert!(e.contains("walls[1].shape.size[1]"), "{e}");
 }

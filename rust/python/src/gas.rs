@@ -98,3 +98,11 @@ pub fn gas_from_py(spec: &Bound<'_, PyAny>) -> Result<GasConfig> {
     config.validate()?;
     Ok(config)
 }
+
+/// Checks a gas description as the engine will when a scene is built with it
+/// ([`GasConfig::validate`] and the grid's checks): the range checks of `demcfd.Gas`, made
+/// when one is constructed, are the engine's.
+#[pyfunction]
+pub fn check_gas(spec: &Bound<'_, PyAny>) -> Result<()> {
+    gas_from_py(spec).map(|_| ())
+}

@@ -8,7 +8,7 @@
 use demcfd_core::simulation::diagnostics::Diagnostics;
 use demcfd_core::{
     ContactParameters, Domain, LostParticle, Material, ParticleInput, Simulation, SimulationConfig, Stage, TimeStep,
-    Vec3, Wall,
+    Vec3,
 };
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
@@ -91,6 +91,14 @@ fn material(spec: &Bound<'_, PyAny>, owner: &str) -> Result<Material> {
     })
 }
 
+/// Checks a material's settings (a dict by name) as the engine will ([`Material::validate`]):
+/// the range checks of `demcfd.Material` and `demcfd.ContactLaw`, made when one is
+/// constructed, are the engine's, named `name.key`.
+#[pyfunction]
+fn check_material(spec: &Bound<'_, PyAny>, name: &str) -> Result<()> {
+    Ok(material(spec, name)?.validate(&format!("{name}."))?)
+}
+
 #[pymethods]
 impl PyDemSystem {
     #[new]
@@ -109,7 +117,7 @@ impl PyDemSystem {
         angular_velocities: Option<&Bound<'_, PyAny>>,
         material_index: Option<Vec<u16>>,
         pair_laws: Vec<(usize, usize, Bound<'_, PyAny>)>,
-        walls: Vec<(Bound<'_, PyAny>, u16, Bound<'_, PyAny>)>,
+        walls: Vec<Bound<'_, PyAny>>,
         gravity: [f64; 3],
         time_step: Option<f64>,
         time_step_fraction: f64,
@@ -138,15 +146,8 @@ impl PyDemSystem {
             fixed: fixed.unwrap_or_default(),
             positions,
         };
-        let walls = walls
-            .iter()
-            .enumerate()
-            .map(|(k, (shape, material, motion))| {
-                let field = format!("walls[{k}]");
-                let shape = shapes::shape_from_py(shape, &field)?;
-                let motion = shapes::motion_from_py(motion, &format!("{field}.motion"))?;
-                Ok(Wall::new(shape, *material).moving(motion))
-            })
+        let walls = (walls.iter().enumerate())
+            .map(|(k, wall)| shapes::wall_from_py(wall, &format!("walls[{k}]")))
             .collect::<Result<Vec<_>>>()?;
         let config = SimulationConfig {
             materials: (materials.iter().enumerate())
@@ -586,6 +587,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::add_classes(m)?;
     m.add_class::<PyDemSystem>()?;
     m.add_function(wrap_pyfunction!(shapes::evaluate_shape, m)?)?;
+    m.add_function(wrap_pyfunction!(shapes::check_shape, m)?)?;
+    m.add_function(wrap_pyfunction!(shapes::check_motion, m)?)?;
+    m.add_function(wrap_pyfunction!(check_material, m)?)?;
+    m.add_function(wrap_pyfunction!(gas::check_gas, m)?)?;
     m.add_function(wrap_pyfunction!(shapes::read_stl, m)?)?;
     m.add_function(wrap_pyfunction!(shapes::sample_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(shapes::motion_pose, m)?)?;

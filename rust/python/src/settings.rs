@@ -27,9 +27,10 @@ where
     let value = spec
         .get_item(key)?
         .ok_or_else(|| invalid(&field, "missing".into(), "the setting given"))?;
-    value
-        .extract::<T>()
-        .map_err(|_| invalid(&field, format!("{value}"), python_type::<T>()))
+    value.extract::<T>().map_err(|_| {
+        let shown = value.repr().map(|r| r.to_string()).unwrap_or_else(|_| "?".into());
+        invalid(&field, shown, python_type::<T>())
+    })
 }
 
 /// What a setting of Rust type `T` must be, in Python's words.
@@ -38,7 +39,7 @@ fn python_type<T>() -> &'static str {
     match name {
         "bool" => "True or False",
         "f64" => "a float",
-        "u32" | "u64" | "usize" => "a non-negative integer",
+        "u16" | "u32" | "u64" | "usize" => "a non-negative integer",
         "[f64; 3]" => "3 floats",
         "[usize; 3]" => "3 non-negative integers",
         _ if name.ends_with("String") => "a string",

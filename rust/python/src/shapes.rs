@@ -1,149 +1,187 @@
-//! Wall shapes and motions from their Python description: nested tuples that the classes of
-//! `demcfd.shapes` and `demcfd.motion` build (`("sphere", radius)`, `("union", [..])`, …),
-//! plus the module functions that evaluate shapes, sample meshes and query motions.
+//! Walls, their shapes and motions from their Python description: dicts of named settings that
+//! the classes of `demcfd.shapes` and `demcfd.motion` build (`{"kind": "sphere", "radius": r}`,
+//! `{"kind": "union", "shapes": [..]}`, …), each setting read by its name; plus the module
+//! functions that evaluate shapes, sample meshes and query motions.
 
 use crate::errors::{invalid, Result};
+use crate::settings::{setting, settings, vector};
 use crate::vectors;
+use demcfd_core::error::require_positive;
 use demcfd_core::walls::mesh::TriangleMesh;
 use demcfd_core::walls::sdf::{Profile, Vec2};
-use demcfd_core::{Motion, SampledField, Shape, Vec3};
+use demcfd_core::{Motion, SampledField, Shape, Vec3, Wall};
 use nalgebra::{Unit, UnitQuaternion};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
+use pyo3::types::PyDict;
 
 /// (values (N,), gradients (N, 3)) or (vertices (V, 3), triangles (T, 3)) as numpy arrays.
 type ArrayPair<'py, A, B> = (Bound<'py, A>, Bound<'py, B>);
 
-fn bad(field: &str, what: String) -> crate::errors::Error {
-    invalid(field, what, "a shape built by the classes of demcfd.shapes")
+/// The kind of a shape, profile or motion dict (`kind`, a string).
+fn kind(spec: &Bound<'_, PyDict>, owner: &str) -> Result<String> {
+    setting::<String>(spec, owner, "kind")
 }
 
-fn v3(t: &Bound<'_, PyTuple>, k: usize) -> Result<Vec3> {
-    let a: [f64; 3] = t.get_item(k)?.extract()?;
-    Ok(Vec3::from(a))
+fn unknown(field: &str, what: &str, kind: &str, allowed: &str) -> crate::errors::Error {
+    invalid(field, format!("unknown {what} '{kind}'"), allowed)
 }
 
-/// Builds a core [`Shape`] from its tuple description.
+/// Builds a core [`Shape`] from its description: a dict of named settings with its `kind`
+/// (`{"kind": "sphere", "radius": r}`, `{"kind": "union", "shapes": [..]}`, …), as the
+/// classes of `demcfd.shapes` build it; a missing or mistyped setting is refused naming
+/// `field.key`.
 pub fn shape_from_py(spec: &Bound<'_, PyAny>, field: &str) -> Result<Shape> {
-    let t = spec
-        .cast::<PyTuple>()
-        .map_err(|_| bad(field, "not a shape description".into()))?;
-    let kind: String = t.get_item(0)?.extract()?;
-    let f = |k: usize| -> Result<f64> { Ok(t.get_item(k)?.extract()?) };
-    Ok(match kind.as_str() {
+    let d = settings(spec, field, "a shape built by the classes of demcfd.shapes")?;
+    let nested = |key: &str| -> Result<Shape> {
+        let inner = d
+            .get_item(key)?
+            .ok_or_else(|| invalid(&format!("{field}.{key}"), "missing".into(), "a shape"))?;
+        shape_from_py(&inner, &format!("{field}.{key}"))
+    };
+    let shape_kind = kind(d, field)?;
+    Ok(match shape_kind.as_str() {
         "half_space" => {
-            let normal = v3(t, 2)?;
+            // Normalised here; a zero normal stays zero for the engine's check to name.
+            let normal = vector(d, field, "normal")?;
+            let length = normal.norm();
             Shape::HalfSpace {
-                point: v3(t, 1)?,
-                normal: normal / normal.norm(),
+                point: vector(d, field, "point")?,
+                normal: if length > 0.0 { normal / length } else { normal },
             }
         }
         "box" => Shape::Box {
-            half_extents: v3(t, 1)?,
+            half_extents: vector(d, field, "half_extents")?,
         },
-        "sphere" => Shape::Sphere { radius: f(1)? },
+        "sphere" => Shape::Sphere {
+            radius: setting(d, field, "radius")?,
+        },
         "extrusion" => {
-            let p = t.get_item(1)?;
-            let p = p.cast::<PyTuple>().map_err(|_| bad(field, "bad profile".into()))?;
-            let pk: String = p.get_item(0)?.extract()?;
-            let profile = match pk.as_str() {
+            let owner = format!("{field}.profile");
+            let p = d
+                .get_item("profile")?
+                .ok_or_else(|| invalid(&owner, "missing".into(), "a profile"))?;
+            let p = settings(&p, &owner, "a profile")?;
+            let profile = match kind(p, &owner)?.as_str() {
                 "disc" => Profile::Disc {
-                    radius: p.get_item(1)?.extract()?,
+                    radius: setting(p, &owner, "radius")?,
                 },
                 "half_disc" => Profile::HalfDisc {
-                    radius: p.get_item(1)?.extract()?,
+                    radius: setting(p, &owner, "radius")?,
                 },
-                "polygon" => {
-                    let v: Vec<[f64; 2]> = p.get_item(1)?.extract()?;
-                    Profile::Polygon {
-                        vertices: v.into_iter().map(|[x, y]| Vec2::new(x, y)).collect(),
-                    }
-                }
-                other => return Err(bad(field, format!("unknown profile '{other}'"))),
+                "polygon" => Profile::Polygon {
+                    vertices: setting::<Vec<[f64; 2]>>(p, &owner, "vertices")?
+                        .into_iter()
+                        .map(|[x, y]| Vec2::new(x, y))
+                        .collect(),
+                },
+                other => return Err(unknown(&owner, "profile", other, "disc, half_disc or polygon")),
             };
             Shape::Extrusion {
                 profile,
-                half_length: f(2)?,
+                half_length: setting(d, field, "half_length")?,
             }
         }
         "transform" => Shape::Transform {
-            shape: Box::new(shape_from_py(&t.get_item(1)?, field)?),
-            rotation: UnitQuaternion::from_scaled_axis(v3(t, 2)?),
-            translation: v3(t, 3)?,
+            shape: Box::new(nested("shape")?),
+            rotation: UnitQuaternion::from_scaled_axis(vector(d, field, "rotation")?),
+            translation: vector(d, field, "translation")?,
         },
         "union" | "intersection" => {
-            let parts: Vec<Bound<'_, PyAny>> = t.get_item(1)?.extract()?;
+            let parts: Vec<Bound<'_, PyAny>> = setting(d, field, "shapes")?;
             let shapes = parts
                 .iter()
                 .enumerate()
-                .map(|(k, s)| shape_from_py(s, &format!("{field}[{k}]")))
+                .map(|(k, s)| shape_from_py(s, &format!("{field}.shapes[{k}]")))
                 .collect::<Result<Vec<_>>>()?;
-            if kind == "union" {
+            if shape_kind == "union" {
                 Shape::Union(shapes)
             } else {
                 Shape::Intersection(shapes)
             }
         }
-        "complement" => Shape::Complement(Box::new(shape_from_py(&t.get_item(1)?, field)?)),
+        "complement" => Shape::Complement(Box::new(nested("shape")?)),
         "sampled" => {
-            let origin: [f64; 3] = t.get_item(1)?.extract()?;
-            let dims: [usize; 3] = t.get_item(3)?.extract()?;
-            let values: PyReadonlyArray1<'_, f64> = t.get_item(4)?.extract()?;
+            let values: PyReadonlyArray1<'_, f64> = setting(d, field, "values")?;
+            let spacing = setting(d, field, "spacing")?;
+            require_positive(&format!("{field}.spacing"), spacing)?;
             Shape::Sampled(SampledField::new(
-                origin,
-                f(2)?,
-                dims,
+                setting(d, field, "origin")?,
+                spacing,
+                setting(d, field, "dims")?,
                 values.as_slice().map_err(PyErr::from)?.to_vec(),
             )?)
         }
-        other => return Err(bad(field, format!("unknown shape '{other}'"))),
-    })
-}
-
-/// Builds a core [`Motion`] from its tuple description.
-pub fn motion_from_py(spec: &Bound<'_, PyAny>, field: &str) -> Result<Motion> {
-    let t = spec
-        .cast::<PyTuple>()
-        .map_err(|_| invalid(field, "not a motion description".into(), "a demcfd.motion object"))?;
-    let kind: String = t.get_item(0)?.extract()?;
-    let f = |k: usize| -> Result<f64> { Ok(t.get_item(k)?.extract()?) };
-    Ok(match kind.as_str() {
-        "static" => Motion::Static,
-        "linear" => Motion::Linear {
-            velocity: v3(t, 1)?,
-            start: f(2)?,
-            stop: f(3)?,
-        },
-        "spin" => Motion::Spin {
-            axis: Unit::new_normalize(v3(t, 1)?),
-            center: v3(t, 2)?,
-            rate: f(3)?,
-            start: f(4)?,
-            stop: f(5)?,
-        },
-        "keyframes" => {
-            let times: Vec<f64> = t.get_item(1)?.extract()?;
-            let positions: Vec<[f64; 3]> = t.get_item(2)?.extract()?;
-            let rotations: Vec<[f64; 3]> = t.get_item(3)?.extract()?;
-            Motion::Keyframes {
-                times,
-                translations: positions.into_iter().map(Vec3::from).collect(),
-                rotations: rotations
-                    .into_iter()
-                    .map(|r| UnitQuaternion::from_scaled_axis(Vec3::from(r)))
-                    .collect(),
-            }
-        }
         other => {
-            return Err(invalid(
+            return Err(unknown(
                 field,
-                format!("unknown motion '{other}'"),
-                "a demcfd.motion object",
+                "shape",
+                other,
+                "half_space, box, sphere, extrusion, transform, union, intersection, complement or sampled",
             ))
         }
     })
+}
+
+/// Builds a core [`Motion`] from its description, a dict of named settings with its `kind`
+/// as the classes of `demcfd.motion` build it.
+pub fn motion_from_py(spec: &Bound<'_, PyAny>, field: &str) -> Result<Motion> {
+    let d = settings(spec, field, "a demcfd.motion object")?;
+    Ok(match kind(d, field)?.as_str() {
+        "static" => Motion::Static,
+        "linear" => Motion::Linear {
+            velocity: vector(d, field, "velocity")?,
+            start: setting(d, field, "start")?,
+            stop: setting(d, field, "stop")?,
+        },
+        "spin" => Motion::Spin {
+            axis: Unit::new_normalize(vector(d, field, "axis")?),
+            center: vector(d, field, "center")?,
+            rate: setting(d, field, "rate")?,
+            start: setting(d, field, "start")?,
+            stop: setting(d, field, "stop")?,
+        },
+        "keyframes" => Motion::Keyframes {
+            times: setting(d, field, "times")?,
+            translations: setting::<Vec<[f64; 3]>>(d, field, "positions")?
+                .into_iter()
+                .map(Vec3::from)
+                .collect(),
+            rotations: setting::<Vec<[f64; 3]>>(d, field, "rotations")?
+                .into_iter()
+                .map(|r| UnitQuaternion::from_scaled_axis(Vec3::from(r)))
+                .collect(),
+        },
+        other => return Err(unknown(field, "motion", other, "static, linear, spin or keyframes")),
+    })
+}
+
+/// Builds a core [`Wall`] from its description `{"shape": .., "material": k, "motion": ..}`
+/// (`material` the index of the wall's material in the scene's list).
+pub fn wall_from_py(spec: &Bound<'_, PyAny>, field: &str) -> Result<Wall> {
+    let d = settings(spec, field, "a wall built by demcfd.Wall")?;
+    let part = |key: &str| -> Result<Bound<'_, PyAny>> {
+        d.get_item(key)?
+            .ok_or_else(|| invalid(&format!("{field}.{key}"), "missing".into(), "the setting given"))
+    };
+    let shape = shape_from_py(&part("shape")?, &format!("{field}.shape"))?;
+    let motion = motion_from_py(&part("motion")?, &format!("{field}.motion"))?;
+    Ok(Wall::new(shape, setting(d, field, "material")?).moving(motion))
+}
+
+/// Checks a shape description as the engine will when a wall is built of it: the range
+/// checks of `demcfd.shapes`' classes, made when a shape is constructed, are the engine's
+/// ([`Shape::validate`]), named after `name` (`"Sphere"` → `Sphere.radius`).
+#[pyfunction]
+pub fn check_shape(spec: &Bound<'_, PyAny>, name: &str) -> Result<()> {
+    Ok(shape_from_py(spec, name)?.validate(name)?)
+}
+
+/// Checks a motion description as the engine will ([`Motion::validate`]), named after `name`.
+#[pyfunction]
+pub fn check_motion(spec: &Bound<'_, PyAny>, name: &str) -> Result<()> {
+    Ok(motion_from_py(spec, name)?.validate(name)?)
 }
 
 /// φ \[m\] and ∇φ at each row of `points` (N, 3) \[m\]: positive inside the solid.

@@ -197,7 +197,7 @@ fn check_wall_sampling(walls: &[Wall], particles: &Particles) -> Result<()> {
         if let Some(h) = w.shape.coarsest_sample_spacing() {
             if h > 2.0 * smallest_radius {
                 return Err(DemError::invalid(
-                    format!("walls[{k}].spacing"),
+                    format!("walls[{k}].shape.spacing"),
                     format!(
                         "sampled SDF spacing {h:.3e} m is coarser than the smallest particle diameter {:.3e} m",
                         2.0 * smallest_radius

@@ -525,7 +525,7 @@ impl Shape {
                 if half_length.is_nan() || *half_length <= 0.0 {
                     return Err(DemError::invalid(
                         format!("{field}.length"),
-                        format!("half length {half_length}"),
+                        format!("got {}", 2.0 * half_length),
                         "> 0 (infinite allowed)",
                     ));
                 }
@@ -551,7 +551,7 @@ impl Shape {
                     return Err(DemError::invalid(field, "no shapes", "at least one shape"));
                 }
                 for (k, s) in parts.iter().enumerate() {
-                    s.validate(&format!("{field}[{k}]"))?;
+                    s.validate(&format!("{field}.shapes[{k}]"))?;
                 }
                 Ok(())
             }

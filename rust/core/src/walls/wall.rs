@@ -76,9 +76,10 @@ impl Wall {
         Wall { motion, ..self }
     }
 
-    /// Validates shape and motion; `field` names the wall (`"walls[2]"`).
+    /// Validates shape and motion; `field` names the wall (`"walls[2]"`), the messages its
+    /// settings (`"walls[2].shape.radius"`, `"walls[2].motion.stop"`).
     pub fn validate(&self, field: &str) -> Result<()> {
-        self.shape.validate(field)?;
+        self.shape.validate(&format!("{field}.shape"))?;
         self.motion.validate(&format!("{field}.motion"))
     }
 }
