@@ -7,7 +7,7 @@ restitution in (0, 1], a motion's stop after its start, a valid polygon — are 
 place, the engine: the classes of demcfd.shapes, demcfd.motion and demcfd.materials call its
 checks when they are constructed (``_core.check_shape``, ``check_motion``, ``check_material``),
 so a bad value is refused when it is given, in the engine's words. The ranges checked here
-(``positive``, ``in_range``) are those of settings only the Python layer reads (scenes, beds,
+(``positive``, ``non_negative``) are those of settings only the Python layer reads (scenes, beds,
 the run driver, output).
 """
 
@@ -69,16 +69,6 @@ def non_negative(name: str, value: float) -> float:
     number = real(name, value)
     if not number >= 0.0:
         raise InputError(f"invalid {name}: got {value} (allowed: finite and >= 0)")
-    return number
-
-
-def in_range(name: str, value: float, low: float, high: float, low_open: bool) -> float:
-    """A finite number in (low, high] (low_open) or [low, high]."""
-    number = real(name, value)
-    ok = (number > low if low_open else number >= low) and number <= high
-    if not ok:
-        bracket = "(" if low_open else "["
-        raise InputError(f"invalid {name}: got {value} (allowed: {bracket}{low}, {high}])")
     return number
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validate import FloatArray, as_float_array, as_vector, in_range, positive
+from ._validate import FloatArray, as_float_array, as_vector, real
 from .errors import InputError
 from .gas import Gas
 from .materials import CONTACT_KEYS, ContactLaw, Material
@@ -239,10 +239,11 @@ class Simulation:
             laws.append((all_mats.index(a), all_mats.index(b), _material_tuple(law)))
 
         g = as_vector("gravity", gravity)
-        dt = None if time_step is None else positive("time_step", time_step)
-        fraction = in_range("time_step_fraction", time_step_fraction, 0.0, 0.2, low_open=True)
-        sk = None if skin is None else positive("skin", skin)
-        overlap = in_range("max_initial_overlap", max_initial_overlap, 0.0, 1.0, low_open=False)
+        # Numbers here; their ranges are the engine's checks (SimulationConfig::validate).
+        dt = None if time_step is None else real("time_step", time_step)
+        fraction = real("time_step_fraction", time_step_fraction)
+        sk = None if skin is None else real("skin", skin)
+        overlap = real("max_initial_overlap", max_initial_overlap)
         threads = _threads(threads)
 
         box = None
