@@ -1,0 +1,126 @@
+//! Stages 2 and 3 of a gas step: the pressure equation, assembled and solved, and the
+//! correction of the velocities and the pressure (docs/method.md §3).
+use super::*;
+
+impl GasSolver {
+    /// Stages 2 and 3: the pressure equation −∇·(ε a ∇φ) = −(∇·(ε u*) + (ε¹ − ε⁰)/Δt), assembled and
+    /// solved (warm-started from the last correction), then the correction u = u* − a ∇φ,
+    /// p += φ, after which u* (in the scratch) is the new velocity.
+    pub(super) fn project(&mut self, dt: f64, step: u64) -> Result<()> {
+        let g = &self.config.grid;
+        let h = g.spacing;
+        let n = g.cell_count();
+        let eps = &self.void_fraction;
+        let GasScratch {
+            previous_void: eps_old,
+            predicted: u_star,
+            coefficient: a_coef,
+            rhs,
+            pressure_level,
+            multigrid,
+            ..
+        } = &mut self.scratch;
+        let dirichlet = g
+            .boundaries
+            .iter()
+            .any(|b| matches!(b, Boundary::PressureOutlet { .. }));
+        let face_coefficients = |k_faces: &mut [Vec<f64>; 3]| {
+            for a in 0..3 {
+                for_each_face(g, a, &mut k_faces[a], |k_f, f, idx, (lo, hi)| {
+                    let c = face_eps_of(eps, lo, hi) * a_coef[a][f] / (h * h);
+                    *k_f = match g.box_face(a, idx) {
+                        None | Some(Boundary::Periodic) => c,
+                        Some(Boundary::PressureOutlet { .. }) => 2.0 * c,
+                        Some(_) => 0.0,
+                    };
+                });
+            }
+        };
+        rhs.resize(n, 0.0);
+        let [nx, ny, _] = g.cells;
+        let ibm = self.immersed.as_ref();
+        rhs.par_chunks_mut(nx * ny).enumerate().for_each(|(k, plane)| {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let c = g.cell(i, j, k);
+                    let mut div = 0.0;
+                    for a in 0..3 {
+                        let lo = [i, j, k];
+                        let mut hi = [i, j, k];
+                        hi[a] += 1;
+                        let (flo, fhi) = (g.face(a, lo[0], lo[1], lo[2]), g.face(a, hi[0], hi[1], hi[2]));
+                        let (clo, chi) = (face_cells(g, a, lo), face_cells(g, a, hi));
+                        div += (face_volume_flux(eps, ibm, a, fhi, chi, u_star[a][fhi])
+                            - face_volume_flux(eps, ibm, a, flo, clo, u_star[a][flo]))
+                            / h;
+                    }
+                    plane[i + nx * j] = -(div + (eps[c] - eps_old[c]) / dt);
+                }
+            }
+        });
+        if let Some(ibm) = &self.immersed {
+            for (r, &out) in rhs.iter_mut().zip(&ibm.excluded) {
+                if out {
+                    *r = 0.0;
+                }
+            }
+        }
+        let periodic = [g.periodic(0), g.periodic(1), g.periodic(2)];
+        let phi = &mut self.correction;
+        let solved = match self.config.pressure_solver {
+            PressureSolver::MultigridCg => {
+                let mg = multigrid.get_or_insert_with(|| Multigrid::new(Level::zeros(g.cells, periodic), !dirichlet));
+                mg.update_coefficients(face_coefficients);
+                mg.solve(
+                    rhs,
+                    phi,
+                    self.config.pressure_tolerance,
+                    self.config.max_pressure_iterations,
+                )
+            }
+            PressureSolver::Cholesky => {
+                let level = pressure_level.get_or_insert_with(|| Level::zeros(g.cells, periodic));
+                face_coefficients(&mut level.k);
+                level.refresh_diagonal();
+                if self.cholesky.is_none() {
+                    self.cholesky = Some(std::sync::Arc::new(CholeskySolver::new(level)?));
+                }
+                let chol = self.cholesky.as_ref().expect("made above");
+                chol.solve(level, !dirichlet, rhs, phi)
+            }
+        };
+        self.last_solve = solved.map_err(|e| match e {
+            DemError::Unstable { stage, detail, .. } => DemError::Unstable {
+                step,
+                stage,
+                detail: format!("gas step {step}: {detail}"),
+            },
+            other => other,
+        })?;
+        check_cells(g, phi, step, "gas pressure", "pressure correction")?;
+        // 3. Correction.
+        for a in 0..3 {
+            let coef = &a_coef[a];
+            for_each_face(g, a, &mut u_star[a], |u, f, idx, (lo, hi)| {
+                let grad = match g.box_face(a, idx) {
+                    None | Some(Boundary::Periodic) => (phi[hi.expect("cell")] - phi[lo.expect("cell")]) / h,
+                    Some(Boundary::PressureOutlet { .. }) => match (lo, hi) {
+                        (Some(c), None) => (0.0 - phi[c]) / (0.5 * h),
+                        (None, Some(c)) => (phi[c] - 0.0) / (0.5 * h),
+                        _ => 0.0,
+                    },
+                    Some(_) => return,
+                };
+                *u -= coef[f] * grad;
+            });
+        }
+        for (p, d) in self.pressure.iter_mut().zip(phi.iter()) {
+            *p += d;
+        }
+        if let Some(ibm) = &self.immersed {
+            extend_pressure_into_walls(g, &ibm.excluded, &mut self.pressure);
+        }
+        std::mem::swap(&mut self.velocity, u_star);
+        Ok(())
+    }
+}
