@@ -23,6 +23,7 @@ use crate::dem::particles::Particles;
 use crate::determinism::{block_size, CHUNK, WALL_CHUNK};
 use crate::lanes::Vec3;
 use crate::state::{damaged, flat, State};
+use crate::walls::sdf::Aabb;
 use crate::walls::{PlacedWall, Wall};
 use rayon::prelude::*;
 
@@ -140,6 +141,72 @@ impl CellGrid {
     pub fn cell_count(&self) -> usize {
         self.dims.iter().product()
     }
+
+    /// Calls `visit(cell, NO_IMAGE)` for the forward half of the 27 cells around cell `c`:
+    /// the cells whose linear index is at least its own, so that each pair of particles is
+    /// met once.
+    #[inline(always)]
+    fn forward_cells(&self, c: [usize; 3], visit: &mut impl FnMut(usize, u8)) {
+        for d0 in 0..=1usize {
+            let i0 = c[0] + d0;
+            if i0 >= self.dims[0] {
+                continue;
+            }
+            let d1_range: &[isize] = if d0 == 0 { &[0, 1] } else { &[-1, 0, 1] };
+            for &d1 in d1_range {
+                let i1 = c[1] as isize + d1;
+                if i1 < 0 || i1 >= self.dims[1] as isize {
+                    continue;
+                }
+                let d2_range: &[isize] = if d0 == 0 && d1 == 0 { &[0, 1] } else { &[-1, 0, 1] };
+                for &d2 in d2_range {
+                    let i2 = c[2] as isize + d2;
+                    if i2 < 0 || i2 >= self.dims[2] as isize {
+                        continue;
+                    }
+                    visit(self.linear([i0, i1 as usize, i2 as usize]), NO_IMAGE);
+                }
+            }
+        }
+    }
+
+    /// [`CellGrid::forward_cells`] for a cell next to a periodic face: of the 27 cells
+    /// around, wrapping, those whose linear index is above its own (and its own cell), each
+    /// with the image code of the partners there; with at least 3 cells along a periodic axis
+    /// each pair is met once.
+    fn wrapped_forward_cells(&self, c: [usize; 3], periodic_axes: [bool; 3], visit: &mut impl FnMut(usize, u8)) {
+        // Along each axis: the neighbour indices and the image shift s of the partners there.
+        let along: [([(usize, i32); 3], usize); 3] = std::array::from_fn(|k| {
+            let mut out = [(0usize, 0i32); 3];
+            let mut len = 0;
+            let n_k = self.dims[k] as isize;
+            for d in -1..=1isize {
+                let i = c[k] as isize + d;
+                if (0..n_k).contains(&i) {
+                    out[len] = (i as usize, 0);
+                } else if periodic_axes[self.axes[k]] {
+                    // The partner's image lies one box length beyond the face.
+                    out[len] = (i.rem_euclid(n_k) as usize, if i < 0 { -1 } else { 1 });
+                } else {
+                    continue;
+                }
+                len += 1;
+            }
+            (out, len)
+        });
+        let power = self.axes.map(|axis| [1, 3, 9][axis]);
+        for &(t0, s0) in &along[0].0[..along[0].1] {
+            for &(t1, s1) in &along[1].0[..along[1].1] {
+                for &(t2, s2) in &along[2].0[..along[2].1] {
+                    if [t0, t1, t2] < c {
+                        continue;
+                    }
+                    let code = NO_IMAGE as i32 + s0 * power[0] + s1 * power[1] + s2 * power[2];
+                    visit(self.linear([t0, t1, t2]), code as u8);
+                }
+            }
+        }
+    }
 }
 
 /// Verlet lists of pairs and of particle–wall entries, with their contact histories.
@@ -194,15 +261,147 @@ pub struct NeighborList {
 /// Lists of one chunk of particles, built in parallel and then concatenated in order:
 /// (pair counts, partners, pair histories, wall counts, (wall, face) of each wall entry,
 /// wall histories).
-type ChunkLists = (
-    Vec<u32>,
-    Vec<u32>,
-    Vec<u8>,
-    Vec<Vec3>,
-    Vec<u32>,
-    Vec<(u16, u16)>,
-    Vec<Vec3>,
-);
+#[derive(Default)]
+struct ChunkLists {
+    /// Pairs of each particle of the chunk.
+    counts: Vec<u32>,
+    /// Partner, image code (periodic domains only) and history of each pair.
+    partners: Vec<u32>,
+    images: Vec<u8>,
+    histories: Vec<Vec3>,
+    /// Wall entries of each particle.
+    wall_counts: Vec<u32>,
+    /// (wall, face) and history of each wall entry.
+    wall_ids: Vec<(u16, u16)>,
+    wall_histories: Vec<Vec3>,
+}
+
+impl ChunkLists {
+    /// Sorts the pairs of the row that begins at `before` by partner (the memory order of
+    /// the gathers), carrying their histories and image codes.
+    fn sort_row(&mut self, before: usize) {
+        let row = before..self.partners.len();
+        if !self.partners[row.clone()].windows(2).any(|w| w[0] > w[1]) {
+            return;
+        }
+        let mut row_pairs: Vec<(u32, Vec3, u8)> = (row.clone())
+            .map(|q| {
+                (
+                    self.partners[q],
+                    self.histories[q],
+                    self.images.get(q).copied().unwrap_or(NO_IMAGE),
+                )
+            })
+            .collect();
+        row_pairs.sort_by_key(|p| p.0);
+        let periodic = !self.images.is_empty();
+        for (k, (p, h, code)) in row_pairs.into_iter().enumerate() {
+            self.partners[before + k] = p;
+            self.histories[before + k] = h;
+            if periodic {
+                self.images[before + k] = code;
+            }
+        }
+    }
+}
+
+/// What a list build reads to make the rows of its particles: the particles in their new
+/// order, the walls and their faces' reach, the old lists (whose histories carry over).
+struct RowBuilder<'a> {
+    particles: &'a Particles,
+    walls: &'a [PlacedWall<'a>],
+    /// Per wall and face: the bounds of its surface and whether its exterior is solid.
+    wall_reach: &'a [Vec<(Aabb, bool)>],
+    /// The old slot of each new slot.
+    order: &'a [u32],
+    old: &'a NeighborList,
+    old_has_lists: bool,
+    /// The shift of each image code \[m\].
+    shifts: [Vec3; 27],
+}
+
+impl RowBuilder<'_> {
+    /// The pairs (a, b > a) of particle `a` closer than r_a + r_b + skin, partners ascending,
+    /// with their histories from the old lists.
+    fn pair_row(&self, a: usize, lists: &mut ChunkLists) {
+        let (particles, old) = (self.particles, self.old);
+        let grid = &old.grid;
+        let periodic_axes = old.periodicity.axes;
+        let periodic_any = old.periodicity.any();
+        let xa = particles.position[a];
+        let ra = particles.radius[a];
+        let c = grid.coords(&xa);
+        let before = lists.partners.len();
+        let oa = self.order[a] as usize;
+        let mut visit = |cell: usize, code: u8| {
+            let xa_image = if periodic_any {
+                xa - self.shifts[code as usize]
+            } else {
+                xa
+            };
+            let (s, e) = (grid.cell_start[cell] as usize, grid.cell_start[cell + 1] as usize);
+            for b in s.max(a + 1)..e {
+                let reach = ra + particles.radius[b] + old.skin;
+                if (xa_image - particles.position[b]).norm_squared() < reach * reach {
+                    lists.partners.push(b as u32);
+                    if periodic_any {
+                        lists.images.push(code);
+                    }
+                    let h = if self.old_has_lists {
+                        old.old_pair_history(oa, self.order[b] as usize)
+                    } else {
+                        Vec3::zeros()
+                    };
+                    lists.histories.push(h);
+                }
+            }
+        };
+        let on_periodic_face = (0..3).any(|k| periodic_axes[grid.axes[k]] && (c[k] == 0 || c[k] + 1 == grid.dims[k]));
+        if on_periodic_face {
+            grid.wrapped_forward_cells(c, periodic_axes, &mut visit);
+        } else {
+            grid.forward_cells(c, &mut visit);
+        }
+        lists.sort_row(before);
+        lists.counts.push((lists.partners.len() - before) as u32);
+    }
+
+    /// The wall faces within reach of particle `a`, φ(x) + r + skin > 0, with their histories
+    /// from the old lists.
+    fn wall_row(&self, a: usize, lists: &mut ChunkLists) {
+        let xa = self.particles.position[a];
+        let reach = self.particles.radius[a] + self.old.skin;
+        let oa = self.order[a] as usize;
+        let wall_before = lists.wall_ids.len();
+        for (w, (wall, faces)) in self.walls.iter().zip(self.wall_reach).enumerate() {
+            // A wall of several faces is first tested whole: its solid is the union of theirs
+            // and, in the space around it, φ = max over the faces of theirs (the faces are its
+            // CSG tree distributed), so a particle more than 2 reach from it by the tree is
+            // beyond reach of every face (one tree test instead of one per face; the lists do
+            // not change).
+            if faces.len() > 1 && !wall.exceeds(None, &xa, -2.0 * reach) {
+                continue;
+            }
+            for (f, (bounds, exterior_solid)) in faces.iter().enumerate() {
+                let near = if bounds.distance_squared(&xa) >= reach * reach {
+                    *exterior_solid
+                } else {
+                    // φ + reach > 0, as φ > −reach (exact: Sterbenz).
+                    wall.exceeds(Some(f as u16), &xa, -reach)
+                };
+                if near {
+                    lists.wall_ids.push((w as u16, f as u16));
+                    lists.wall_histories.push(if self.old_has_lists {
+                        self.old.old_wall_history(oa, w as u16, f as u16)
+                    } else {
+                        Vec3::zeros()
+                    });
+                }
+            }
+        }
+        lists.wall_counts.push((lists.wall_ids.len() - wall_before) as u32);
+    }
+}
 
 /// The lists as a checkpoint holds them ([`NeighborList::read_state`]).
 #[derive(Debug, Clone)]
@@ -383,8 +582,7 @@ impl NeighborList {
     /// bounding box; farther ones are inside the wall only if the wall's exterior is solid.
     pub fn build(&mut self, particles: &Particles, walls: &[PlacedWall<'_>], order: &[u32]) {
         let n = particles.len();
-        let skin = self.skin;
-        let wall_reach: Vec<Vec<(crate::walls::sdf::Aabb, bool)>> = walls
+        let wall_reach: Vec<Vec<(Aabb, bool)>> = walls
             .iter()
             .map(|w| {
                 (0..w.wall.faces().len())
@@ -392,191 +590,66 @@ impl NeighborList {
                     .collect()
             })
             .collect();
-        let grid = &self.grid;
-        let periodic_axes = self.periodicity.axes;
-        let periodic_any = self.periodicity.any();
-        let shifts: [Vec3; 27] = std::array::from_fn(|c| self.periodicity.shift(c as u8));
-        let old = &*self;
-        let old_has_lists = old.builds > 0;
+        let build = RowBuilder {
+            particles,
+            walls,
+            wall_reach: &wall_reach,
+            order,
+            old: self,
+            old_has_lists: self.builds > 0,
+            shifts: std::array::from_fn(|c| self.periodicity.shift(c as u8)),
+        };
         // Inverse of `order` is not needed: the old lists are indexed by old slots.
         let chunks: Vec<ChunkLists> = (0..n)
             .into_par_iter()
             .step_by(CHUNK)
             .map(|first| {
-                let last = (first + CHUNK).min(n);
-                let mut counts = Vec::with_capacity(last - first);
-                let mut partners = Vec::new();
-                let mut images = Vec::new();
-                let mut histories = Vec::new();
-                let mut wall_counts = Vec::with_capacity(last - first);
-                let mut wall_ids = Vec::new();
-                let mut wall_hist = Vec::new();
-                for a in first..last {
-                    let xa = particles.position[a];
-                    let ra = particles.radius[a];
-                    let c = grid.coords(&xa);
-                    let before = partners.len();
-                    let oa = order[a] as usize;
-                    let mut visit = |cell: usize, code: u8| {
-                        let xa_image = if periodic_any { xa - shifts[code as usize] } else { xa };
-                        let (s, e) = (grid.cell_start[cell] as usize, grid.cell_start[cell + 1] as usize);
-                        for b in s.max(a + 1)..e {
-                            let reach = ra + particles.radius[b] + skin;
-                            if (xa_image - particles.position[b]).norm_squared() < reach * reach {
-                                partners.push(b as u32);
-                                if periodic_any {
-                                    images.push(code);
-                                }
-                                let h = if old_has_lists {
-                                    old.old_pair_history(oa, order[b] as usize)
-                                } else {
-                                    Vec3::zeros()
-                                };
-                                histories.push(h);
-                            }
-                        }
-                    };
-                    let on_periodic_face =
-                        (0..3).any(|k| periodic_axes[grid.axes[k]] && (c[k] == 0 || c[k] + 1 == grid.dims[k]));
-                    if !on_periodic_face {
-                        // Forward half stencil: cells whose linear index is >= our own.
-                        for d0 in 0..=1usize {
-                            let i0 = c[0] + d0;
-                            if i0 >= grid.dims[0] {
-                                continue;
-                            }
-                            let d1_range: &[isize] = if d0 == 0 { &[0, 1] } else { &[-1, 0, 1] };
-                            for &d1 in d1_range {
-                                let i1 = c[1] as isize + d1;
-                                if i1 < 0 || i1 >= grid.dims[1] as isize {
-                                    continue;
-                                }
-                                let d2_range: &[isize] = if d0 == 0 && d1 == 0 { &[0, 1] } else { &[-1, 0, 1] };
-                                for &d2 in d2_range {
-                                    let i2 = c[2] as isize + d2;
-                                    if i2 < 0 || i2 >= grid.dims[2] as isize {
-                                        continue;
-                                    }
-                                    visit(grid.linear([i0, i1 as usize, i2 as usize]), NO_IMAGE);
-                                }
-                            }
-                        }
-                    } else {
-                        // Next to a periodic face: of the 27 cells around, wrapping, those whose
-                        // linear index is above our own (and our own cell); with at least 3 cells
-                        // along a periodic axis each pair is met once. Along each axis: the
-                        // neighbour indices and the image shift s of the partners there.
-                        let along: [([(usize, i32); 3], usize); 3] = std::array::from_fn(|k| {
-                            let mut out = [(0usize, 0i32); 3];
-                            let mut len = 0;
-                            let n_k = grid.dims[k] as isize;
-                            for d in -1..=1isize {
-                                let i = c[k] as isize + d;
-                                if (0..n_k).contains(&i) {
-                                    out[len] = (i as usize, 0);
-                                } else if periodic_axes[grid.axes[k]] {
-                                    // The partner's image lies one box length beyond the face.
-                                    out[len] = (i.rem_euclid(n_k) as usize, if i < 0 { -1 } else { 1 });
-                                } else {
-                                    continue;
-                                }
-                                len += 1;
-                            }
-                            (out, len)
-                        });
-                        let power = grid.axes.map(|axis| [1, 3, 9][axis]);
-                        for &(t0, s0) in &along[0].0[..along[0].1] {
-                            for &(t1, s1) in &along[1].0[..along[1].1] {
-                                for &(t2, s2) in &along[2].0[..along[2].1] {
-                                    if [t0, t1, t2] < c {
-                                        continue;
-                                    }
-                                    let code = NO_IMAGE as i32 + s0 * power[0] + s1 * power[1] + s2 * power[2];
-                                    visit(grid.linear([t0, t1, t2]), code as u8);
-                                }
-                            }
-                        }
-                    }
-                    // Keep partners ascending within a row (memory order of the gathers).
-                    let row = before..partners.len();
-                    if partners[row.clone()].windows(2).any(|w| w[0] > w[1]) {
-                        let mut row_pairs: Vec<(u32, Vec3, u8)> = (row.clone())
-                            .map(|q| (partners[q], histories[q], images.get(q).copied().unwrap_or(NO_IMAGE)))
-                            .collect();
-                        row_pairs.sort_by_key(|p| p.0);
-                        for (k, (p, h, code)) in row_pairs.into_iter().enumerate() {
-                            partners[before + k] = p;
-                            histories[before + k] = h;
-                            if periodic_any {
-                                images[before + k] = code;
-                            }
-                        }
-                    }
-                    counts.push((partners.len() - before) as u32);
-
-                    let wall_before = wall_ids.len();
-                    for (w, (wall, faces)) in walls.iter().zip(&wall_reach).enumerate() {
-                        let reach = ra + skin;
-                        // A wall of several faces is first tested whole: its solid is the union
-                        // of theirs and, in the space around it, φ = max over the faces of
-                        // theirs (the faces are its CSG tree distributed), so a particle more
-                        // than 2 reach from it by the tree is beyond reach of every face (one
-                        // tree test instead of one per face; the lists do not change).
-                        if faces.len() > 1 && !wall.exceeds(None, &xa, -2.0 * reach) {
-                            continue;
-                        }
-                        for (f, (bounds, exterior_solid)) in faces.iter().enumerate() {
-                            let near = if bounds.distance_squared(&xa) >= reach * reach {
-                                *exterior_solid
-                            } else {
-                                // φ + reach > 0, as φ > −reach (exact: Sterbenz).
-                                wall.exceeds(Some(f as u16), &xa, -reach)
-                            };
-                            if near {
-                                wall_ids.push((w as u16, f as u16));
-                                wall_hist.push(if old_has_lists {
-                                    old.old_wall_history(oa, w as u16, f as u16)
-                                } else {
-                                    Vec3::zeros()
-                                });
-                            }
-                        }
-                    }
-                    wall_counts.push((wall_ids.len() - wall_before) as u32);
+                let mut lists = ChunkLists::default();
+                for a in first..(first + CHUNK).min(n) {
+                    build.pair_row(a, &mut lists);
+                    build.wall_row(a, &mut lists);
                 }
-                (counts, partners, images, histories, wall_counts, wall_ids, wall_hist)
+                lists
             })
             .collect();
+        self.join(chunks);
+        self.position_at_build = particles.position.clone();
+        self.derive();
+        self.builds += 1;
+    }
 
+    /// The lists of the chunks, in chunk order, as the CSR arrays.
+    fn join(&mut self, chunks: Vec<ChunkLists>) {
+        let n: usize = chunks.iter().map(|c| c.counts.len()).sum();
+        let periodic_any = self.periodicity.any();
         let mut pair_start = Vec::with_capacity(n + 1);
         let mut wall_start = Vec::with_capacity(n + 1);
         pair_start.push(0u32);
         wall_start.push(0u32);
-        let total_pairs: usize = chunks.iter().map(|c| c.1.len()).sum();
-        let total_walls: usize = chunks.iter().map(|c| c.4.len()).sum();
+        let total_pairs: usize = chunks.iter().map(|c| c.partners.len()).sum();
+        let total_walls: usize = chunks.iter().map(|c| c.wall_ids.len()).sum();
         let mut pair_partner = Vec::with_capacity(total_pairs);
         let mut pair_image = Vec::with_capacity(if periodic_any { total_pairs } else { 0 });
         let mut pair_history = Vec::with_capacity(total_pairs);
         let mut wall_index = Vec::with_capacity(total_walls);
         let mut wall_face = Vec::with_capacity(total_walls);
         let mut wall_history = Vec::with_capacity(total_walls);
-        for (counts, partners, images, histories, wall_counts, wall_ids, wall_hist) in chunks {
-            for c in counts {
+        for chunk in chunks {
+            for c in chunk.counts {
                 let last = *pair_start.last().unwrap();
                 pair_start.push(last + c);
             }
-            for c in wall_counts {
+            for c in chunk.wall_counts {
                 let last = *wall_start.last().unwrap();
                 wall_start.push(last + c);
             }
-            pair_partner.extend_from_slice(&partners);
-            pair_image.extend_from_slice(&images);
-            pair_history.extend_from_slice(&histories);
-            wall_index.extend(wall_ids.iter().map(|e| e.0));
-            wall_face.extend(wall_ids.iter().map(|e| e.1));
-            wall_history.extend_from_slice(&wall_hist);
+            pair_partner.extend_from_slice(&chunk.partners);
+            pair_image.extend_from_slice(&chunk.images);
+            pair_history.extend_from_slice(&chunk.histories);
+            wall_index.extend(chunk.wall_ids.iter().map(|e| e.0));
+            wall_face.extend(chunk.wall_ids.iter().map(|e| e.1));
+            wall_history.extend_from_slice(&chunk.wall_histories);
         }
-
         self.pair_start = pair_start;
         self.pair_partner = pair_partner;
         self.pair_image = pair_image;
@@ -585,9 +658,6 @@ impl NeighborList {
         self.wall_index = wall_index;
         self.wall_face = wall_face;
         self.wall_history = wall_history;
-        self.position_at_build = particles.position.clone();
-        self.derive();
-        self.builds += 1;
     }
 
     /// Writes the lists with every contact history, the positions at the last build and the
