@@ -8,8 +8,6 @@ impl GasSolver {
     /// faces.
     pub(super) fn predict_momentum(&mut self, dt: f64) {
         let g = &self.config.grid;
-        let (rho, mu, h) = (self.config.density, self.config.viscosity, g.spacing);
-        let (k_cell, kv_cell, r_cell, rv_cell) = (&self.k_cell, &self.kv_cell, &self.r_cell, &self.rv_cell);
         let GasScratch {
             previous_void,
             predicted,
@@ -24,13 +22,22 @@ impl GasSolver {
             let aa = &mut coefficient[a];
             aa.clear();
             aa.resize(us.len(), 0.0);
-            let field = Fields {
-                grid: g,
-                u: &self.velocity,
-                eps_old: previous_void,
-                eps: &self.void_fraction,
+            let predictor = Predictor {
+                field: Fields {
+                    grid: g,
+                    u: &self.velocity,
+                    eps_old: previous_void,
+                    eps: &self.void_fraction,
+                },
+                drag: (&self.k_cell, &self.kv_cell, &self.r_cell, &self.rv_cell),
+                pressure: &self.pressure,
+                immersed: self.immersed.as_ref(),
+                density: self.config.density,
+                viscosity: self.config.viscosity,
+                gravity: self.config.gravity[a],
+                dt,
+                axis: a,
             };
-            let ibm = self.immersed.as_ref();
             // Slabs of planes in parallel; within a slab each control-volume flux is evaluated
             // once and carried to the next face along x, y and z (the slab size changes no bit).
             let plane = dims[0] * dims[1];
@@ -43,77 +50,115 @@ impl GasSolver {
                 .zip(aa.par_chunks_mut(PREDICTOR_SLAB * plane))
                 .zip(carries[..slabs].par_iter_mut())
                 .enumerate()
-                .for_each(|(slab, ((us, aa), (carry_z, carry_y)))| {
-                    let k0 = slab * PREDICTOR_SLAB;
-                    carry_z.clear();
-                    carry_z.resize(plane, None);
-                    carry_y.clear();
-                    carry_y.resize(dims[0], None);
-                    for k in k0..(k0 + PREDICTOR_SLAB).min(dims[2]) {
-                        let base = (k - k0) * plane;
-                        carry_y.fill(None);
-                        for j in 0..dims[1] {
-                            let mut carry_x = None;
-                            for i in 0..dims[0] {
-                                let idx = [i, j, k];
-                                let (lo, hi) = field.face_cells(a, idx);
-                                let ef1 = field.face_eps(field.eps, lo, hi);
-                                let kf = face_drag(k_cell, r_cell, ef1, lo, hi);
-                                let diag = ef1 * rho / dt + kf;
-                                let at = i + dims[0] * j;
-                                aa[base + at] = ef1 / diag;
-                                let solved = field.solved(a, idx);
-                                // Faces inside walls take the wall's velocity afterwards.
-                                if !solved || ibm.is_some_and(|b| b.is_solid_face(a, g.face(a, i, j, k))) {
-                                    if solved {
-                                        us[base + at] = 0.0;
-                                    }
-                                    (carry_x, carry_y[i], carry_z[at]) = (None, None, None);
-                                    continue;
-                                }
-                                let (advection, highs) =
-                                    field.advection_carrying(a, idx, [carry_x, carry_y[i], carry_z[at]]);
-                                (carry_x, carry_y[i], carry_z[at]) = (Some(highs[0]), Some(highs[1]), Some(highs[2]));
-                                let ef0 = field.face_eps(field.eps_old, lo, hi);
-                                let kv = face_drag_velocity(kv_cell, rv_cell, a, ef1, lo, hi);
-                                let dpdx = (self.pressure[hi.expect("solved face")]
-                                    - self.pressure[lo.expect("solved face")])
-                                    / h;
-                                let u0 = field.u[a][g.face(a, i, j, k)];
-                                let rhs = ef0 * rho * u0 / dt - rho * advection
-                                    + mu * field.diffusion(a, idx)
-                                    + ef1 * rho * self.config.gravity[a]
-                                    - ef1 * dpdx
-                                    + kv;
-                                us[base + at] = rhs / diag;
-                            }
-                        }
-                    }
-                });
+                .for_each(|(slab, ((us, aa), carry))| predictor.slab(slab * PREDICTOR_SLAB, us, aa, carry));
             if let Some(ibm) = &mut self.immersed {
-                let (dims, n_a) = (g.face_dims(a), g.cells[a]);
-                let stride = [1, dims[0], dims[0] * dims[1]][a];
-                let periodic = g.periodic(a);
-                let along = |f: usize| (f / stride) % dims[a];
-                let pressure = &self.pressure;
-                ibm.force(
-                    a,
-                    us,
-                    aa,
-                    |f| (along(f) > 0 && along(f) < n_a) || (periodic && along(f) == 0),
-                    |f| {
-                        let mut idx = [f % dims[0], (f / dims[0]) % dims[1], f / (dims[0] * dims[1])];
-                        idx[a] = along(f);
-                        match face_cells(g, a, idx) {
-                            (Some(lo), Some(hi)) => (pressure[hi] - pressure[lo]) / h,
-                            _ => 0.0,
-                        }
-                    },
-                );
+                force_walls(ibm, g, a, &self.pressure, us, aa);
             }
             outlet_and_periodic_faces(g, a, us, aa);
         }
     }
+}
+
+/// What the predictor of one axis reads: the fields, the drag the particles spread to the
+/// cells (K, K v̄, R, R v̄ per cell), the pressure, the walls, the gas's properties.
+struct Predictor<'a> {
+    field: Fields<'a>,
+    drag: (&'a [f64], &'a [Vec3], &'a [f64], &'a [Vec3]),
+    pressure: &'a [f64],
+    immersed: Option<&'a ImmersedBoundary>,
+    /// ρ \[kg/m³\], μ \[Pa s\], g along the axis \[m/s²\], the gas step \[s\].
+    density: f64,
+    viscosity: f64,
+    gravity: f64,
+    dt: f64,
+    /// The axis of the faces.
+    axis: usize,
+}
+
+impl Predictor<'_> {
+    /// The predicted velocity u* \[m/s\] and a = ε¹/(ε¹ρ/Δt + K) \[m³ s kg⁻¹\] of the faces of
+    /// the planes `k0..k0 + PREDICTOR_SLAB` (into `us`, `aa`, that slab's part), with the drag
+    /// implicit:
+    ///
+    ///   (ε¹ρ/Δt + K) u* = ε⁰ρ u⁰/Δt − ρ A(u⁰) + D(u⁰) + ε¹ρ g − ε¹ ∇p⁰ + K v̄,
+    ///
+    /// each control-volume flux of A evaluated once and carried to the next face along x, y
+    /// and z (`carry`: along z one per face of a plane, along y one per row). Faces inside a
+    /// wall are left for the immersed boundary (u* = 0 there).
+    fn slab(&self, k0: usize, us: &mut [f64], aa: &mut [f64], carry: &mut SlabCarries) {
+        let (field, a) = (&self.field, self.axis);
+        let g = field.grid;
+        let dims = g.face_dims(a);
+        let plane = dims[0] * dims[1];
+        let (k_cell, kv_cell, r_cell, rv_cell) = self.drag;
+        let (rho, mu, h, dt) = (self.density, self.viscosity, g.spacing, self.dt);
+        let (carry_z, carry_y) = carry;
+        carry_z.clear();
+        carry_z.resize(plane, None);
+        carry_y.clear();
+        carry_y.resize(dims[0], None);
+        for k in k0..(k0 + PREDICTOR_SLAB).min(dims[2]) {
+            let base = (k - k0) * plane;
+            carry_y.fill(None);
+            for j in 0..dims[1] {
+                let mut carry_x = None;
+                for i in 0..dims[0] {
+                    let idx = [i, j, k];
+                    let (lo, hi) = field.face_cells(a, idx);
+                    let ef1 = field.face_eps(field.eps, lo, hi);
+                    let kf = face_drag(k_cell, r_cell, ef1, lo, hi);
+                    let diag = ef1 * rho / dt + kf;
+                    let at = i + dims[0] * j;
+                    aa[base + at] = ef1 / diag;
+                    let solved = field.solved(a, idx);
+                    // Faces inside walls take the wall's velocity afterwards.
+                    if !solved || self.immersed.is_some_and(|b| b.is_solid_face(a, g.face(a, i, j, k))) {
+                        if solved {
+                            us[base + at] = 0.0;
+                        }
+                        (carry_x, carry_y[i], carry_z[at]) = (None, None, None);
+                        continue;
+                    }
+                    let (advection, highs) = field.advection_carrying(a, idx, [carry_x, carry_y[i], carry_z[at]]);
+                    (carry_x, carry_y[i], carry_z[at]) = (Some(highs[0]), Some(highs[1]), Some(highs[2]));
+                    let ef0 = field.face_eps(field.eps_old, lo, hi);
+                    let kv = face_drag_velocity(kv_cell, rv_cell, a, ef1, lo, hi);
+                    let dpdx = (self.pressure[hi.expect("solved face")] - self.pressure[lo.expect("solved face")]) / h;
+                    let u0 = field.u[a][g.face(a, i, j, k)];
+                    let rhs =
+                        ef0 * rho * u0 / dt - rho * advection + mu * field.diffusion(a, idx) + ef1 * rho * self.gravity
+                            - ef1 * dpdx
+                            + kv;
+                    us[base + at] = rhs / diag;
+                }
+            }
+        }
+    }
+}
+
+/// The immersed boundary's forcing of the faces of axis `a` ([`ImmersedBoundary::force`]):
+/// faces in walls take the wall's velocity, the first gas faces the profile through it; the
+/// pressure gradient \[Pa/m\] across a face is what the interpolated faces read.
+fn force_walls(ibm: &mut ImmersedBoundary, g: &Grid, a: usize, pressure: &[f64], us: &mut [f64], aa: &mut [f64]) {
+    let (dims, n_a) = (g.face_dims(a), g.cells[a]);
+    let h = g.spacing;
+    let stride = [1, dims[0], dims[0] * dims[1]][a];
+    let periodic = g.periodic(a);
+    let along = |f: usize| (f / stride) % dims[a];
+    ibm.force(
+        a,
+        us,
+        aa,
+        |f| (along(f) > 0 && along(f) < n_a) || (periodic && along(f) == 0),
+        |f| {
+            let mut idx = [f % dims[0], (f / dims[0]) % dims[1], f / (dims[0] * dims[1])];
+            idx[a] = along(f);
+            match face_cells(g, a, idx) {
+                (Some(lo), Some(hi)) => (pressure[hi] - pressure[lo]) / h,
+                _ => 0.0,
+            }
+        },
+    );
 }
 
 /// Planes of faces per parallel work item of the momentum predictor (fluxes are carried
