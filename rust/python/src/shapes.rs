@@ -31,7 +31,7 @@ fn unknown(field: &str, what: &str, kind: &str, allowed: &str) -> crate::errors:
 /// Builds a core [`Shape`] from its description: a dict of named settings with its `kind`
 /// (`{"kind": "sphere", "radius": r}`, `{"kind": "union", "shapes": [..]}`, …), as the
 /// classes of `demcfd.shapes` build it; a missing or mistyped setting is refused naming
-/// `field.key`.
+/// `field.key`. (Length: one match arm per kind of shape.)
 pub fn shape_from_py(spec: &Bound<'_, PyAny>, field: &str) -> Result<Shape> {
     let d = settings(spec, field, "a shape built by the classes of demcfd.shapes")?;
     let nested = |key: &str| -> Result<Shape> {

@@ -56,6 +56,9 @@ pub struct NextDrift<'a> {
 ///
 /// Returns the first slot whose force or velocity is not finite, if any, and the drift's
 /// bounds when it was taken.
+///
+/// Length: one sweep over the particles that fuses the gather, the kick and the next drift
+/// (the point of the fusion is one pass over memory), with the finiteness check inside it.
 pub fn gather_and_kick(
     particles: &mut Particles,
     neighbors: &NeighborList,

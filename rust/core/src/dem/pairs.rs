@@ -113,6 +113,9 @@ impl PairBuffers {
 /// particle, so pairs farther apart than Δt · `max_speed` skip that test. `at_start`: the
 /// evaluation at t = 0, whose window is the first half step only
 /// ([`dashpot_window_weight_at_start`]).
+///
+/// Length: the block outputs are split and handed to the parallel blocks here, each block
+/// monomorphised for its case (periodic images, contact recording).
 pub fn pair_forces(
     particles: &Particles,
     neighbors: &mut NeighborList,
@@ -338,6 +341,10 @@ impl BlockOutput<'_> {
 /// Indices come from the neighbour list, whose build guarantees `i, j < N` and pair indices
 /// within this chunk's slices; they are checked in debug builds and read unchecked here (the
 /// loads of this loop are a third of its instructions otherwise).
+///
+/// Length: the hot loop of the pair stage (loads, transpose, kinematics, the law, stores),
+/// kept in one body so that the four lanes stay in registers from load to store; the law
+/// itself is [`ContactLaw::evaluate`](crate::dem::contact::ContactLaw::evaluate).
 #[inline(always)]
 fn contact_batch<const PERIODIC: bool, const RECORD: bool>(
     a: &PairChunkInputs<'_>,

@@ -120,6 +120,10 @@ fn prefetch<T>(value: &T) {
 }
 
 /// [`wall_forces`] for the near-wall particles `slots`, whose entries start at `offset`.
+///
+/// Length: the hot loop of the wall stage — per entry the wall's SDF at the particle, the
+/// contact kinematics, the law and the sums into the particle and the wall's load — in one
+/// body, as the pair stage's batch is.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 fn wall_chunk(

@@ -97,7 +97,8 @@ pub enum Motion {
 }
 
 impl Motion {
-    /// Checks the parameters; `field` names the motion in messages.
+    /// Checks the parameters; `field` names the motion in messages. (Length: one arm per
+    /// kind of motion.)
     pub fn validate(&self, field: &str) -> Result<()> {
         let times = |start: f64, stop: f64| -> Result<()> {
             if !start.is_finite() {

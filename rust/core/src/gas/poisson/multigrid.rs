@@ -133,6 +133,9 @@ impl Multigrid {
         report
     }
 
+    /// Length: one preconditioned CG loop; its reductions run in a fixed order over fixed
+    /// planes (what makes the iterate the same bits on any thread count), and kept in one body
+    /// that order reads top to bottom.
     fn solve_with(
         &self,
         buffers: &mut SolveBuffers,

@@ -10,6 +10,9 @@ impl GasSolver {
     /// packing), which a face converts with its own ε_f²: its share of the face's pressure
     /// drop, K U/ε_f², is then what it would be inside the packing, K_p q_pk U, however
     /// smeared the faces it lands on. Returns whether any particle has such a share.
+    ///
+    /// Length: one parallel pass over the particles (β, K_p, R_p) and one deterministic spread
+    /// of each onto its stencil, in slot order.
     pub(super) fn spread_drag(&mut self, particles: &ParticleView<'_>) -> bool {
         let g = &self.config.grid;
         let n = g.cell_count();
