@@ -102,49 +102,21 @@ def run(
     A SIGTERM (``kill``, a batch scheduler's stop) is taken as a Ctrl-C while the run lasts:
     the run stops on a whole step, writes its interrupted snapshot and checkpoint, and raises
     KeyboardInterrupt.
-    """
-    from .simulation import Simulation
 
-    if not isinstance(sim, Simulation):
-        raise InputError(f"invalid sim: {type(sim).__name__} (allowed: a demcfd.Simulation)")
+    (Length: the schedule, the loop and what each way out of it writes — the end, a Ctrl-C,
+    a crash — are kept in one body, so that the order of the writes on every path reads in
+    one place.)
+    """
+    end = _checked_arguments(
+        sim,
+        end_time,
+        output,
+        (output_interval, callback_interval, checkpoint_interval),
+        callbacks,
+        progress,
+        checkpoint,
+    )
     t0 = float(sim.time)
-    if not _is_real(end_time) or not math.isfinite(end_time) or end_time < t0:
-        raise InputError(
-            f"invalid end_time: {end_time!r} (allowed: a number of seconds, finite, >= the time "
-            f"now {t0})"
-        )
-    end = float(end_time)
-    for name, value in (
-        ("output_interval", output_interval),
-        ("callback_interval", callback_interval),
-        ("checkpoint_interval", checkpoint_interval),
-    ):
-        if value is not None and not (_is_real(value) and math.isfinite(value) and value > 0):
-            raise InputError(f"invalid {name}: {value!r} (allowed: a number of seconds > 0)")
-    if isinstance(callbacks, str) or not isinstance(callbacks, Sequence):
-        raise InputError(f"invalid callbacks: {callbacks!r} (allowed: a list of functions)")
-    for k, callback in enumerate(callbacks):
-        if not callable(callback):
-            raise InputError(
-                f"invalid callbacks[{k}]: {callback!r} (allowed: a function taking the simulation)"
-            )
-    if progress is not None and not isinstance(progress, bool):
-        raise InputError(f"invalid progress: {progress!r} (allowed: True, False or None)")
-    if output is not None and not isinstance(output, XdmfSeries | str | os.PathLike):
-        raise InputError(
-            f"invalid output: {output!r} (allowed: an XdmfSeries, a directory path or None)"
-        )
-    if checkpoint is not None:
-        if not isinstance(checkpoint, str | os.PathLike):
-            raise InputError(f"invalid checkpoint: {checkpoint!r} (allowed: a file path)")
-        if os.path.isdir(checkpoint):
-            raise InputError(
-                f"invalid checkpoint: {str(checkpoint)!r} is a directory (allowed: a file path)"
-            )
-    if checkpoint_interval is not None and checkpoint is None:
-        raise InputError("invalid checkpoint_interval: given without a checkpoint file")
-    if checkpoint is not None:
-        require_writable(os.path.dirname(os.path.abspath(checkpoint)))
     series = output if isinstance(output, XdmfSeries) or output is None else XdmfSeries(output)
     marks = _schedule(t0, end, output_interval if series is not None else None)
     calls = set(_schedule(t0, end, callback_interval or output_interval))
@@ -233,6 +205,63 @@ def run(
     if checkpoint is not None:
         sim.save_checkpoint(checkpoint)
     return report
+
+
+def _checked_arguments(
+    sim: Simulation,
+    end_time: float,
+    output: object,
+    intervals: tuple[float | None, float | None, float | None],
+    callbacks: object,
+    progress: object,
+    checkpoint: object,
+) -> float:
+    """Refuses, naming it, any argument of :func:`run` it cannot use, before the first step;
+    returns the end time [s]."""
+    from .simulation import Simulation
+
+    if not isinstance(sim, Simulation):
+        raise InputError(f"invalid sim: {type(sim).__name__} (allowed: a demcfd.Simulation)")
+    t0 = float(sim.time)
+    if not _is_real(end_time) or not math.isfinite(end_time) or end_time < t0:
+        raise InputError(
+            f"invalid end_time: {end_time!r} (allowed: a number of seconds, finite, >= the time "
+            f"now {t0})"
+        )
+    end = float(end_time)
+    output_interval, callback_interval, checkpoint_interval = intervals
+    for name, value in (
+        ("output_interval", output_interval),
+        ("callback_interval", callback_interval),
+        ("checkpoint_interval", checkpoint_interval),
+    ):
+        if value is not None and not (_is_real(value) and math.isfinite(value) and value > 0):
+            raise InputError(f"invalid {name}: {value!r} (allowed: a number of seconds > 0)")
+    if isinstance(callbacks, str) or not isinstance(callbacks, Sequence):
+        raise InputError(f"invalid callbacks: {callbacks!r} (allowed: a list of functions)")
+    for k, callback in enumerate(callbacks):
+        if not callable(callback):
+            raise InputError(
+                f"invalid callbacks[{k}]: {callback!r} (allowed: a function taking the simulation)"
+            )
+    if progress is not None and not isinstance(progress, bool):
+        raise InputError(f"invalid progress: {progress!r} (allowed: True, False or None)")
+    if output is not None and not isinstance(output, XdmfSeries | str | os.PathLike):
+        raise InputError(
+            f"invalid output: {output!r} (allowed: an XdmfSeries, a directory path or None)"
+        )
+    if checkpoint is not None:
+        if not isinstance(checkpoint, str | os.PathLike):
+            raise InputError(f"invalid checkpoint: {checkpoint!r} (allowed: a file path)")
+        if os.path.isdir(checkpoint):
+            raise InputError(
+                f"invalid checkpoint: {str(checkpoint)!r} is a directory (allowed: a file path)"
+            )
+    if checkpoint_interval is not None and checkpoint is None:
+        raise InputError("invalid checkpoint_interval: given without a checkpoint file")
+    if checkpoint is not None:
+        require_writable(os.path.dirname(os.path.abspath(checkpoint)))
+    return end
 
 
 @contextlib.contextmanager

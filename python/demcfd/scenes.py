@@ -158,7 +158,7 @@ class DieFilling:
                 f"invalid die_filling.with_air: {self.with_air!r} (allowed: True or False)"
             )
         if self.threads is not None:
-            from .simulation import _threads
+            from ._settings import _threads
 
             _threads(self.threads)
 
