@@ -4,6 +4,9 @@
 //! wall, the lid-driven cavity, and the empty die whose punch descends (flux through the die
 //! mouth = punch area × speed at every gas step, no leak through a thin wall, no pressure
 //! spike as cells are uncovered).
+//!
+//! (Size: one file for the verification cases with immersed walls, each case a self-contained
+//! test with its set-up; split by case they would repeat the set-up helpers.)
 
 use demcfd_core::gas::{Boundary, Forcing, GasConfig, GasSolver, Grid, ParticleView};
 use demcfd_core::walls::motion::Motion;

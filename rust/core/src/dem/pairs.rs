@@ -4,6 +4,8 @@
 //! whose partner lies in a later block in a per-pair buffer. Each particle then gathers those,
 //! adds gravity and its wall contacts, and takes the second half kick. Fixed blocks and
 //! fixed orders make the result bit-identical for any thread count.
+//!
+//! (Size: the stage is about 460 lines; the rest of the file is its tests.)
 
 use crate::dem::contact::{
     dashpot_window_weight, dashpot_window_weight_at_start, effective_mass, normal_damping, pair_slip_increment,
