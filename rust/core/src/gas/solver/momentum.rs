@@ -85,6 +85,7 @@ impl Predictor<'_> {
     /// each control-volume flux of A evaluated once and carried to the next face along x, y
     /// and z (`carry`: along z one per face of a plane, along y one per row). Faces inside a
     /// wall are left for the immersed boundary (u* = 0 there).
+    #[inline(always)]
     fn slab(&self, k0: usize, us: &mut [f64], aa: &mut [f64], carry: &mut SlabCarries) {
         let (field, a) = (&self.field, self.axis);
         let g = field.grid;
