@@ -188,12 +188,8 @@ def _domain_settings(
             raise InputError(
                 "invalid domain: expected (lower, upper) corners (allowed: two 3-vectors)"
             ) from None
+        # Corners here; lower < upper is the engine's check (Domain::new).
         box = (as_vector("domain.lower", lower), as_vector("domain.upper", upper))
-        if not all(a < b for a, b in zip(*box, strict=True)):
-            raise InputError(
-                f"invalid domain: lower {box[0]}, upper {box[1]} "
-                "(allowed: lower < upper on every axis)"
-            )
     if (
         isinstance(periodic, str)
         or not isinstance(periodic, Sequence)
