@@ -72,13 +72,22 @@ def non_negative(name: str, value: float) -> float:
     return number
 
 
+def _number(name: str, value: Any, allowed: str) -> float:
+    """``value`` as a float if it is a real number (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"invalid {name}: {value!r} is not a real number (allowed: {allowed})")
+    return float(value)
+
+
+def real_or_infinite(name: str, value: Any) -> float:
+    """A real number, infinite (or NaN) passed on: a length or stop time that may be
+    unbounded, whose range the engine checks."""
+    return _number(name, value, "a float, infinite allowed")
+
+
 def real(name: str, value: Any) -> float:
     """A finite real number."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(
-            f"invalid {name}: {value!r} is not a real number (allowed: a finite float)"
-        )
-    number = float(value)
+    number = _number(name, value, "a finite float")
     if not math.isfinite(number):
         raise InputError(f"invalid {name}: got {value} (allowed: finite)")
     return number

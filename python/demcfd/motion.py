@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._validate import FloatArray, as_float_array, as_vector, real
+from ._validate import FloatArray, as_float_array, as_vector, real, real_or_infinite
 from .errors import InputError
 
 
@@ -71,10 +71,7 @@ class Motion:
 
 def _times(name: str, start: float, stop: float) -> tuple[float, float]:
     """Start and stop as numbers (stop may be infinite); their order is the engine's check."""
-    is_number = isinstance(stop, (int, float, np.integer, np.floating)) and not isinstance(
-        stop, bool
-    )
-    return real(f"{name}.start", start), float(stop) if is_number else real(f"{name}.stop", stop)
+    return real(f"{name}.start", start), real_or_infinite(f"{name}.stop", stop)
 
 
 class Static(Motion):

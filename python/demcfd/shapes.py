@@ -29,7 +29,15 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validate import FloatArray, as_float_array, as_vector, non_negative, positive, real
+from ._validate import (
+    FloatArray,
+    as_float_array,
+    as_vector,
+    non_negative,
+    positive,
+    real,
+    real_or_infinite,
+)
 from .errors import InputError
 
 Vector = Sequence[float] | FloatArray
@@ -185,8 +193,7 @@ class _Extrusion(Shape):
 
     def __init__(self, length: float, center: Vector, axis: Vector, name: str) -> None:
         # Infinite allowed (an unbounded prism); the range is the engine's check.
-        is_number = isinstance(length, (int, float)) and not isinstance(length, bool)
-        self.length = float(length) if is_number else real(f"{name}.length", length)
+        self.length = real_or_infinite(f"{name}.length", length)
         self.center = as_vector(f"{name}.center", center)
         self.axis = as_vector(f"{name}.axis", axis)
         self._rotation = _axis_rotation(f"{name}.axis", axis)

@@ -6,15 +6,14 @@
 //! `free_slip`, `inlet` (`velocity`), `outlet` (`pressure`) or `periodic`.
 
 use crate::errors::{invalid, Result};
-use crate::settings::{setting, settings, vector};
+use crate::settings::{kind, setting, settings, unknown, vector};
 use demcfd_core::gas::{Boundary, DragLaw, Forcing, GasConfig, Grid, PressureSolver};
 use pyo3::prelude::*;
 
 fn boundary(spec: &Bound<'_, PyAny>, face: &str) -> Result<Boundary> {
     let field = format!("gas.boundaries['{face}']");
     let b = settings(spec, &field, "a boundary description")?;
-    let kind: String = setting(b, &field, "kind")?;
-    Ok(match kind.as_str() {
+    Ok(match kind(b, &field)?.as_str() {
         "wall" => Boundary::Wall {
             velocity: vector(b, &field, "velocity")?,
         },
@@ -27,9 +26,10 @@ fn boundary(spec: &Bound<'_, PyAny>, face: &str) -> Result<Boundary> {
         },
         "periodic" => Boundary::Periodic,
         other => {
-            return Err(invalid(
+            return Err(unknown(
                 &field,
-                format!("unknown boundary '{other}'"),
+                "boundary",
+                other,
                 "wall, free_slip, inlet, outlet or periodic",
             ))
         }

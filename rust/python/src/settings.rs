@@ -51,3 +51,13 @@ fn python_type<T>() -> &'static str {
 pub fn vector(spec: &Bound<'_, PyDict>, owner: &str, key: &str) -> Result<Vec3> {
     Ok(Vec3::from(setting::<[f64; 3]>(spec, owner, key)?))
 }
+
+/// The `kind` of a described thing (a shape, profile, motion, gas boundary), a string.
+pub fn kind(spec: &Bound<'_, PyDict>, owner: &str) -> Result<String> {
+    setting::<String>(spec, owner, "kind")
+}
+
+/// The refusal of a `kind` that is none of `allowed` (`what`: "shape", "motion", …).
+pub fn unknown(field: &str, what: &str, kind: &str, allowed: &str) -> crate::errors::Error {
+    invalid(field, format!("unknown {what} '{kind}'"), allowed)
+}

@@ -4,7 +4,7 @@
 //! functions that evaluate shapes, sample meshes and query motions.
 
 use crate::errors::{invalid, Result};
-use crate::settings::{setting, settings, vector};
+use crate::settings::{kind, setting, settings, unknown, vector};
 use crate::vectors;
 use demcfd_core::error::require_positive;
 use demcfd_core::walls::mesh::TriangleMesh;
@@ -14,19 +14,9 @@ use nalgebra::{Unit, UnitQuaternion};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
 /// (values (N,), gradients (N, 3)) or (vertices (V, 3), triangles (T, 3)) as numpy arrays.
 type ArrayPair<'py, A, B> = (Bound<'py, A>, Bound<'py, B>);
-
-/// The kind of a shape, profile or motion dict (`kind`, a string).
-fn kind(spec: &Bound<'_, PyDict>, owner: &str) -> Result<String> {
-    setting::<String>(spec, owner, "kind")
-}
-
-fn unknown(field: &str, what: &str, kind: &str, allowed: &str) -> crate::errors::Error {
-    invalid(field, format!("unknown {what} '{kind}'"), allowed)
-}
 
 /// Builds a core [`Shape`] from its description: a dict of named settings with its `kind`
 /// (`{"kind": "sphere", "radius": r}`, `{"kind": "union", "shapes": [..]}`, …), as the
@@ -34,12 +24,7 @@ fn unknown(field: &str, what: &str, kind: &str, allowed: &str) -> crate::errors:
 /// `field.key`. (Length: one match arm per kind of shape.)
 pub fn shape_from_py(spec: &Bound<'_, PyAny>, field: &str) -> Result<Shape> {
     let d = settings(spec, field, "a shape built by the classes of demcfd.shapes")?;
-    let nested = |key: &str| -> Result<Shape> {
-        let inner = d
-            .get_item(key)?
-            .ok_or_else(|| invalid(&format!("{field}.{key}"), "missing".into(), "a shape"))?;
-        shape_from_py(&inner, &format!("{field}.{key}"))
-    };
+    let nested = |key: &str| -> Result<Shape> { shape_from_py(&setting(d, field, key)?, &format!("{field}.{key}")) };
     let shape_kind = kind(d, field)?;
     Ok(match shape_kind.as_str() {
         "half_space" => {
@@ -59,9 +44,7 @@ pub fn shape_from_py(spec: &Bound<'_, PyAny>, field: &str) -> Result<Shape> {
         },
         "extrusion" => {
             let owner = format!("{field}.profile");
-            let p = d
-                .get_item("profile")?
-                .ok_or_else(|| invalid(&owner, "missing".into(), "a profile"))?;
+            let p: Bound<'_, PyAny> = setting(d, field, "profile")?;
             let p = settings(&p, &owner, "a profile")?;
             let profile = match kind(p, &owner)?.as_str() {
                 "disc" => Profile::Disc {
@@ -161,12 +144,8 @@ pub fn motion_from_py(spec: &Bound<'_, PyAny>, field: &str) -> Result<Motion> {
 /// (`material` the index of the wall's material in the scene's list).
 pub fn wall_from_py(spec: &Bound<'_, PyAny>, field: &str) -> Result<Wall> {
     let d = settings(spec, field, "a wall built by demcfd.Wall")?;
-    let part = |key: &str| -> Result<Bound<'_, PyAny>> {
-        d.get_item(key)?
-            .ok_or_else(|| invalid(&format!("{field}.{key}"), "missing".into(), "the setting given"))
-    };
-    let shape = shape_from_py(&part("shape")?, &format!("{field}.shape"))?;
-    let motion = motion_from_py(&part("motion")?, &format!("{field}.motion"))?;
+    let shape = shape_from_py(&setting(d, field, "shape")?, &format!("{field}.shape"))?;
+    let motion = motion_from_py(&setting(d, field, "motion")?, &format!("{field}.motion"))?;
     Ok(Wall::new(shape, setting(d, field, "material")?).moving(motion))
 }
 
