@@ -71,6 +71,8 @@ fn main() {
         velocities: &v,
         radii: &r,
         contacts: &contacts,
+        material: &[],
+        coarse_grain: &[],
     };
     let mut f = vec![Vec3::zeros(); count];
     gas.start(&view);

@@ -21,6 +21,8 @@ const NO_PARTICLES: ParticleView<'static> = ParticleView {
     velocities: &[],
     radii: &[],
     contacts: &[],
+    material: &[],
+    coarse_grain: &[],
 };
 
 fn walls(moving: bool) -> Vec<Wall> {

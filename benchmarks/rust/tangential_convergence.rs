@@ -60,6 +60,7 @@ fn main() {
                     tangential_damping_ratio: 0.0,
                     ..ContactParameters::seed()
                 },
+                coarse_grain: 1.0,
             };
             material.contact.restitution = 0.9;
             let law = PairLaw::new(&material.contact);

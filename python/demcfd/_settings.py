@@ -34,7 +34,18 @@ _MATERIAL_KEYS = ("density", *CONTACT_KEYS)
 
 def _material_settings(m: Material | ContactLaw, density: float = 1.0) -> dict[str, float]:
     """A material (or a pair's contact law) as the engine reads it, by name."""
-    return dict(zip(_MATERIAL_KEYS, _material_tuple(m, density), strict=True))
+    settings = dict(zip(_MATERIAL_KEYS, _material_tuple(m, density), strict=True))
+    if isinstance(m, Material):
+        settings["coarse_grain"] = m.coarse_grain
+    return settings
+
+
+def _material_fingerprint(m: Material) -> tuple[float, ...]:
+    """What a checkpoint must match of a material: its six settings, and its coarse-grain
+    ratio where it is not 1 (so that the checkpoints of scenes without coarse graining keep
+    the fingerprint they had before the ratio existed)."""
+    t = _material_tuple(m)
+    return t if m.coarse_grain == 1.0 else (*t, m.coarse_grain)
 
 
 def _material_tuple(

@@ -8,7 +8,7 @@ tangential spring ``tangential_stiffness_ratio`` × k with a Coulomb slider of
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from . import _core
 from ._validate import real
@@ -49,6 +49,12 @@ class Material:
         tangential_stiffness_ratio: k_t / k [-], > 0.
         tangential_damping_ratio: η_t / η [-], >= 0.
         name: a label for summaries.
+        coarse_grain: coarse-grain ratio ℓ [-], >= 1 (default 1: the particles themselves).
+            With ℓ > 1 each particle of this material, of diameter d, stands for ℓ³ original
+            particles of diameter d / ℓ, and every other attribute is the original
+            particles': the engine makes both springs ℓ times stiffer (so overlaps, e and
+            the stiffness number k / (p d) stay those of the original packing) and takes the
+            drag's β at d / ℓ; see docs/coarse_graining.md. Ignored for wall materials.
 
     Two different materials in contact use, unless a law is given for the pair, springs in
     series (k = 2 k_a k_b / (k_a + k_b)) and the means of e, μ and the ratios.
@@ -61,11 +67,17 @@ class Material:
     tangential_stiffness_ratio: float = 1.0
     tangential_damping_ratio: float = 1.0
     name: str = ""
+    coarse_grain: float = 1.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
             raise InputError(f"invalid material name: {self.name!r} (allowed: a string)")
         _check(self, "Material", density=self.density)
+
+    def coarse_grained(self, ratio: float) -> Material:
+        """This material with coarse-grain ratio ``ratio`` (ℓ >= 1), every other attribute
+        kept: the particles of the result stand for ℓ³ of this material's each."""
+        return replace(self, coarse_grain=ratio)
 
     @property
     def contact_law(self) -> ContactLaw:
@@ -100,4 +112,6 @@ def _check(law: ContactLaw | Material, name: str, density: float) -> None:
     settings = {"density": real(f"{name}.density", density)}
     for key in CONTACT_KEYS:
         settings[key] = real(f"{name}.{key}", getattr(law, key))
+    if isinstance(law, Material):
+        settings["coarse_grain"] = real(f"{name}.coarse_grain", law.coarse_grain)
     _core.check_material(settings, name)

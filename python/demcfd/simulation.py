@@ -17,8 +17,8 @@ from ._settings import (
     _MATERIAL_KEYS,
     _domain_settings,
     _fixed_mask,
+    _material_fingerprint,
     _material_settings,
-    _material_tuple,
     _pair_law_settings,
     _particle_arrays,
     _particle_materials,
@@ -141,6 +141,7 @@ class Simulation:
             raise InputError(f"invalid gas: {type(gas).__name__} is not a demcfd.gas.Gas")
         self._gas = gas
         self._materials = all_mats
+        self._particle_materials = mats
         self._walls = wall_list
         # Steps this object did not time (those a checkpoint brought): the summary's rate
         # divides the timed steps only by the timers' seconds.
@@ -169,7 +170,7 @@ class Simulation:
         # What a checkpoint must match to continue this scene (see demcfd.checkpoint).
         self._scene_settings: dict[str, Any] = {
             "gravity": g,
-            "materials": [_material_tuple(m) for m in all_mats],
+            "materials": [_material_fingerprint(m) for m in all_mats],
             "pair_laws": laws,
             "walls": _positional(wall_specs),
             "gas": None if gas is None else (_positional(gas._spec()), gas.max_step),
@@ -485,6 +486,7 @@ class Simulation:
                 if self._walls
                 else ", no walls"
             )
+            + self._coarse_grain_models()
             + ("; " + self._gas.describe() if self._gas is not None else "; gas: off")
             + (
                 f"; immersed walls ({self._gas.wall_forcing.replace('_', ' ')} forcing)"
@@ -532,6 +534,22 @@ class Simulation:
             for part in ("immersed_boundary", "void_fraction", "coupling", "momentum", "pressure"):
                 lines.append(f"    {'gas ' + part:<20} {stats[part + '_s']:9.3f} s")
         return "\n".join(lines)
+
+    def _coarse_grain_models(self) -> str:
+        """The summary's account of coarse graining: each ratio ℓ and what it scaled."""
+        parts = [
+            f"{m.name or f'materials[{k}]'} ℓ = {m.coarse_grain:g} "
+            f"({m.coarse_grain**3:.4g} originals of d/ℓ per particle)"
+            for k, m in enumerate(self._particle_materials)
+            if m.coarse_grain != 1.0
+        ]
+        if not parts:
+            return ""
+        return (
+            "; coarse grained: "
+            + ", ".join(parts)
+            + " — springs × ℓ (e, μ and ratios kept, t_c × ℓ), drag β at d/ℓ"
+        )
 
     def __repr__(self) -> str:
         return (

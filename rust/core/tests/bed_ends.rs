@@ -69,6 +69,8 @@ fn particles_not_in_a_packing_keep_their_drag_bit_for_bit() {
             velocities: &v,
             radii: &r,
             contacts,
+            material: &[],
+            coarse_grain: &[],
         };
         let mut f = vec![Vec3::zeros(); x.len()];
         gas.start(&view);
@@ -99,6 +101,8 @@ fn momentum_exchange_sums_to_zero_with_packed_surfaces() {
         velocities: &v,
         radii: &r,
         contacts: &z,
+        material: &[],
+        coarse_grain: &[],
     };
     let mut gas = periodic_gas(true);
     let mut forces = vec![Vec3::zeros(); x.len()];

@@ -47,6 +47,8 @@ fn f1_plane_poiseuille_is_second_order() {
             velocities: &v,
             radii: &r,
             contacts: &[],
+            material: &[],
+            coarse_grain: &[],
         };
         let dt = gas.stable_time_step();
         let steps = (60.0 / dt) as usize;
@@ -93,6 +95,8 @@ pub fn cavity(n: usize) -> (f64, f64) {
         velocities: &v,
         radii: &r,
         contacts: &[],
+        material: &[],
+        coarse_grain: &[],
     };
     while gas.time < 25.0 {
         let dt = 0.9 * gas.stable_time_step();
@@ -156,6 +160,8 @@ fn run_fixed(gas: &mut GasSolver, x: &[Vec3], r: &[f64], dt: f64, steps: usize) 
         velocities: &v,
         radii: r,
         contacts: &[],
+        material: &[],
+        coarse_grain: &[],
     };
     let mut forces = vec![Vec3::zeros(); x.len()];
     gas.start(&view);
@@ -312,6 +318,8 @@ fn momentum_exchange_sums_to_zero() {
         velocities: &v,
         radii: &r,
         contacts: &[],
+        material: &[],
+        coarse_grain: &[],
     };
     let mut forces = vec![Vec3::zeros(); x.len()];
     gas.step(&view, 1e-4, &mut forces).unwrap();

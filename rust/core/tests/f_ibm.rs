@@ -31,6 +31,8 @@ const NO_PARTICLES: ParticleView<'static> = ParticleView {
     velocities: &[],
     radii: &[],
     contacts: &[],
+    material: &[],
+    coarse_grain: &[],
 };
 
 /// Periodic along x and z, free slip on the box's y faces: a column across which immersed
@@ -344,6 +346,8 @@ fn die(
         velocities: &v,
         radii: &radii,
         contacts: &[],
+        material: &[],
+        coarse_grain: &[],
     });
     let g = gas.config.grid.clone();
     let mouth = (depth / h).round() as usize;
@@ -358,6 +362,8 @@ fn die(
             velocities: &v,
             radii: &radii,
             contacts: &[],
+            material: &[],
+            coarse_grain: &[],
         };
         gas.step(&view, dt, &mut forces).unwrap();
         let mut flux = 0.0;
@@ -596,6 +602,8 @@ fn void_fraction_of_cut_cells_is_taken_over_their_open_volume() {
         velocities: &v,
         radii: &radii,
         contacts: &[],
+        material: &[],
+        coarse_grain: &[],
     };
     gas.start(&view);
     let ibm = gas.immersed.as_ref().unwrap();

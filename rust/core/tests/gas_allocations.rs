@@ -96,6 +96,8 @@ fn a_gas_step_after_the_first_allocates_nothing() {
         velocities: &v,
         radii: &radii,
         contacts: &contacts,
+        material: &[],
+        coarse_grain: &[],
     };
     let mut forces = vec![Vec3::zeros(); x.len()];
     // As a simulation steps its gas: on a worker of its own thread pool.

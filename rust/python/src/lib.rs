@@ -75,11 +75,16 @@ struct PyDemSystem {
 
 /// A material from its Python settings, `demcfd.simulation._material_settings`: `density`,
 /// `stiffness`, `restitution`, `friction`, `tangential_stiffness_ratio`,
-/// `tangential_damping_ratio`, each by name.
+/// `tangential_damping_ratio`, each by name, and optionally `coarse_grain` (default 1).
 fn material(spec: &Bound<'_, PyAny>, owner: &str) -> Result<Material> {
     let m = settings::settings(spec, owner, "a material description")?;
     let value = |key: &str| settings::setting::<f64>(m, owner, key);
+    let coarse_grain = match m.contains("coarse_grain")? {
+        true => value("coarse_grain")?,
+        false => 1.0,
+    };
     Ok(Material {
+        coarse_grain,
         density: value("density")?,
         contact: ContactParameters {
             stiffness: value("stiffness")?,

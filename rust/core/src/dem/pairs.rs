@@ -510,6 +510,7 @@ mod tests {
                 friction: 0.1,
                 ..ContactParameters::seed()
             },
+            coarse_grain: 1.0,
         };
         let config = SimulationConfig {
             materials: vec![Material::seed(), other],

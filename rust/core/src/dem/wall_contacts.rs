@@ -219,7 +219,7 @@ fn wall_chunk(
                 hist[k] = Vec3::zeros();
                 continue;
             }
-            let law = w.laws.get(p.material[i] as usize, wall.wall.material as usize);
+            let law = w.laws.wall(p.material[i] as usize, wall.wall.material as usize);
             let (kick, kick_spin) = w.predicted.kick_of(i);
             let slip = wall_slip_increment(v_rel, kick, kick_spin, normal, spring_dt);
             let fc = spring_dashpot_contact(

@@ -17,7 +17,8 @@ impl Simulation {
         let particles = Particles::from_input(input, &config.materials)?;
         check_wall_sampling(&config.walls, &particles)?;
         let contact: Vec<ContactParameters> = config.materials.iter().map(|m| m.contact).collect();
-        let mut laws = PairTable::mixed(&contact);
+        let ratios: Vec<f64> = config.materials.iter().map(|m| m.coarse_grain).collect();
+        let mut laws = PairTable::coarse_grained(&contact, &ratios);
         for (a, b, p) in &config.pair_laws {
             laws.set(*a, *b, p)?;
         }
@@ -110,6 +111,8 @@ impl Simulation {
                 velocities: &self.particles.velocity,
                 radii: &self.particles.radius,
                 contacts: &[],
+                material: &self.particles.material,
+                coarse_grain: self.laws.coarse_grain(),
             });
             self.step_gas()?;
         }
@@ -372,7 +375,7 @@ fn shortest_contact(particles: &Particles, walls: &[Wall], laws: &PairTable) -> 
         }
         for w in walls {
             consider(
-                laws.get(a, w.material as usize),
+                laws.wall(a, w.material as usize),
                 lightest[a],
                 format!("particle–wall materials {a}–{}", w.material),
             );

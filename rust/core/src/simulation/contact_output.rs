@@ -144,7 +144,7 @@ impl Simulation {
                 let at = walls[w].evaluate_face(face, &p.position[i]);
                 let normal = -at.gradient / at.gradient.norm();
                 let overlap = p.radius[i] + at.value;
-                let law = self.laws.get(p.material[i] as usize, self.walls[w].material as usize);
+                let law = self.laws.wall(p.material[i] as usize, self.walls[w].material as usize);
                 out.walls.push(record(
                     p.id[i],
                     w as u32,

@@ -268,7 +268,7 @@ impl Simulation {
                 inside |= e.value > 0.0;
                 let overlap = p.radius[i] + e.value;
                 if overlap > 0.0 {
-                    let law = self.laws.get(p.material[i] as usize, wall.wall.material as usize);
+                    let law = self.laws.wall(p.material[i] as usize, wall.wall.material as usize);
                     let spring = overlap * e.gradient.norm();
                     elastic += 0.5 * law.stiffness * spring * spring
                         + 0.5 * law.tangential_stiffness * nl.wall_history[k].norm_squared();

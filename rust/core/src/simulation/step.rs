@@ -20,6 +20,8 @@ impl Simulation {
             velocities: &self.particles.velocity,
             radii: &self.particles.radius,
             contacts: &contacts,
+            material: &self.particles.material,
+            coarse_grain: self.laws.coarse_grain(),
         };
         let forces = &mut gas.held_force;
         forces.resize(view.positions.len(), Vec3::zeros());

@@ -21,6 +21,7 @@ pub fn material(restitution: f64, friction: f64) -> Material {
             friction,
             ..ContactParameters::seed()
         },
+        coarse_grain: 1.0,
     }
 }
 

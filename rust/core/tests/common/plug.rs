@@ -109,6 +109,8 @@ pub fn fixed_bed(grid: Grid, packed_surfaces: bool, x: &[Vec3], contacts: &[u32]
         velocities: &v,
         radii: &r,
         contacts,
+        material: &[],
+        coarse_grain: &[],
     };
     let mut forces = vec![Vec3::zeros(); x.len()];
     gas.start(&view);

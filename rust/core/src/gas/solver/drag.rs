@@ -4,7 +4,8 @@ use super::*;
 
 impl GasSolver {
     /// Drag coefficient of each particle, K_p = β V_p/(1 − ε_p) \[kg/s\], from the slip at the
-    /// start of the step; spread to cells as K \[kg m⁻³ s⁻¹\] and K v̄. A particle in a packing
+    /// start of the step (β at the diameter of the original particles a coarse one stands
+    /// for, [`ParticleView::drag_diameter`]); spread to cells as K \[kg m⁻³ s⁻¹\] and K v̄. A particle in a packing
     /// (docs/coupling.md) takes β at its packing's ε_pk and the slip in it, ε |u − v|/ε_pk,
     /// and is spread as R_p = K_p q_pk (q_pk the mean ε_f^−2 of the faces inside its
     /// packing), which a face converts with its own ε_f²: its share of the face's pressure
@@ -44,18 +45,19 @@ impl GasSolver {
                 let u = gather_vector(s, cell_u);
                 let d = 2.0 * r;
                 let vol = std::f64::consts::PI / 6.0 * d * d * d;
+                let d_drag = particles.drag_diameter(p, d);
                 let packed = particles.contacts.get(p).is_some_and(|&z| in_packing(z));
                 let Some(surface) = surface.filter(|_| packed) else {
-                    let beta = drag.beta(e, (u - v).norm(), d, rho, mu);
+                    let beta = drag.beta(e, (u - v).norm(), d_drag, rho, mu);
                     return (beta * vol / (1.0 - e), e, 0.0);
                 };
                 let (e_pk, q_pk, share) = surface.packing_void(g, s, &particles.positions[p], d, e, sample_weights);
                 if share == 0.0 {
-                    let beta = drag.beta(e, (u - v).norm(), d, rho, mu);
+                    let beta = drag.beta(e, (u - v).norm(), d_drag, rho, mu);
                     return (beta * vol / (1.0 - e), e, 0.0);
                 }
                 let e_pk = e_pk.clamp(min_void, 1.0 - 1e-12);
-                let k = drag.beta(e_pk, (u - v).norm() * e / e_pk, d, rho, mu) * vol / (1.0 - e_pk);
+                let k = drag.beta(e_pk, (u - v).norm() * e / e_pk, d_drag, rho, mu) * vol / (1.0 - e_pk);
                 ((1.0 - share) * k, e_pk, share * k * q_pk)
             })
             .collect_into_vec(kp);

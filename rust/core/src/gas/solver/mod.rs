@@ -60,6 +60,25 @@ pub struct ParticleView<'a> {
     /// Particle–particle contacts of each particle (empty: not known, and no particle counts
     /// as part of a packing, [`in_packing`]).
     pub contacts: &'a [u32],
+    /// Material index of each particle (empty: every particle of material 0).
+    pub material: &'a [u16],
+    /// Coarse-grain ratio ℓ of each material \[-\] (empty: every material 1): a particle of
+    /// diameter d stands for ℓ³ of diameter d/ℓ, and its drag is β at d/ℓ over its own
+    /// volume (docs/coarse_graining.md §3).
+    pub coarse_grain: &'a [f64],
+}
+
+impl ParticleView<'_> {
+    /// The diameter β is taken at for particle `p` of diameter `diameter` \[m\]: that of the
+    /// original particles it stands for, d/ℓ (d itself, bit for bit, when ℓ = 1).
+    #[inline]
+    pub fn drag_diameter(&self, p: usize, diameter: f64) -> f64 {
+        let material = self.material.get(p).copied().unwrap_or(0) as usize;
+        match self.coarse_grain.get(material) {
+            Some(&ratio) if ratio != 1.0 => diameter / ratio,
+            _ => diameter,
+        }
+    }
 }
 
 /// Wall time of the parts of a gas step.
