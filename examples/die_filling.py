@@ -12,12 +12,15 @@ every 1/24 of the run, a checkpoint; and the example saves the fill curves with 
 (with the punch-swept mass ρ_bulk A U t) and a cross-section of pressure and gas velocity as
 PNGs. A run that was stopped goes on from its last checkpoint with ``--resume``; ``--case``
 runs one of the two cases (the other is plotted beside it if it finished earlier in the same
-output folder, its ``*_result.json`` there).
+output folder, its ``*_result.json`` there). ``--coarse-grain L`` runs the same scene with
+coarse particles, each standing for L³ of the powder's (docs/coarse_graining.md), in
+``out/die_filling[_full]_cgL``.
 
     python examples/die_filling.py                        # reduced case
     python examples/die_filling.py --speed 0.3 --output out/die_0.3
     python examples/die_filling.py --full --resume        # the paper's case (hours; resumable)
     python examples/die_filling.py --full --resume --case without_air
+    python examples/die_filling.py --full --coarse-grain 2  # the paper's case, 62,500 particles
 """
 
 from __future__ import annotations
@@ -272,25 +275,35 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         default="both",
         help="run one case only; the other is read back if it finished in --output",
     )
-    parser.add_argument("--output", default=None, help="default out/die_filling[_full]")
+    parser.add_argument(
+        "--coarse-grain",
+        type=float,
+        default=1.0,
+        help="coarse-grain ratio L >= 1: particles L times the powder's, L³ fewer",
+    )
+    parser.add_argument("--output", default=None, help="default out/die_filling[_full][_cgL]")
     parser.add_argument("--threads", type=int, default=None)
     args = parser.parse_args(argv)
-    out = Path(args.output or ("out/die_filling_full" if args.full else "out/die_filling"))
+    default_out = "out/die_filling_full" if args.full else "out/die_filling"
+    if args.coarse_grain != 1.0:
+        default_out += f"_cg{args.coarse_grain:g}"
+    out = Path(args.output or default_out)
     output.require_writable(out)
     base = (
         scenes.die_filling(punch_speed=args.speed or 0.1, threads=args.threads)
         if args.full
         else scenes.reduced_die_filling(args.speed or 0.3, args.particles)
     )
-    base = scenes.DieFilling(**{**base.__dict__, "threads": args.threads})
-    tile = args.tile if args.tile is not None or not args.full else 50_000
+    base = scenes.DieFilling(
+        **{**base.__dict__, "threads": args.threads, "coarse_grain": args.coarse_grain}
+    )
+    # A large bed from a tile of 50,000 (the full case); a smaller one is poured whole.
+    tile = args.tile
+    if tile is None and args.full and base.grain_count > 100_000:
+        tile = 50_000
     bed_file = out / "bed.h5"
     bed = scenes.Bed.load(bed_file) if bed_file.exists() else None
-    if (
-        bed is None
-        or len(bed.positions) != base.particles
-        or bed.diameter != base.particle_diameter
-    ):
+    if bed is None or len(bed.positions) != base.grain_count or bed.diameter != base.grain_diameter:
         bed = base.prepare_bed(path=bed_file, tile_particles=tile)
     print(
         f"bed: {len(bed.positions)} particles settled in {bed.settle_time:.3f} s simulated "
@@ -322,6 +335,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     summary = {
         "speed": base.punch_speed,
         "particles": len(bed.positions),
+        "coarse_grain": base.coarse_grain,
         "bed_solid_fraction": bed.solid_fraction,
         "fill_with_air": logs["with_air"]["fill_ratio"][-1] if "with_air" in logs else None,
         "fill_without_air": (

@@ -94,6 +94,23 @@ def test_die_filling_reduced_case_shows_the_suction_effect(tmp_path: Path) -> No
         assert (tmp_path / name).exists(), name
 
 
+def test_die_filling_reduced_case_coarse_grained(tmp_path: Path) -> None:
+    """The default reduced case at ℓ = 2 (1,000 particles of 1 mm standing for 8,000; the
+    example warns that 6 coarse particles across the die and 1 mm cells are coarse): every
+    particle accounted for, the fill ratio in the original's units, still more powder in the
+    die with air than without (docs/coarse_graining.md; the errors against ℓ = 1 and the
+    paper-size runs are benchmarks/RESULTS.md's)."""
+    example = load("die_filling")
+    case = ["--particles", "8000", "--speed", "0.3", "--coarse-grain", "2"]
+    with pytest.warns(UserWarning, match="across the die"):
+        r = example.main([*case, "--output", str(tmp_path)])
+    s = r["summary"]
+    assert s["coarse_grain"] == 2.0 and s["particles"] == 1000
+    for name in ("with_air", "without_air"):
+        assert r[name]["particles"] == 1000 and r[name]["inside_walls"] == 0, name
+    assert 0.1 < s["fill_without_air"] < s["fill_with_air"] <= s["max_fill"] <= 1.0, s
+
+
 def test_die_filling_case_stopped_by_ctrl_c_resumes_with_the_same_log(tmp_path: Path) -> None:
     """A die-filling case stopped part-way (Ctrl-C here; a kill loses at most the time since
     its last periodic checkpoint) goes on with ``resume`` to the log and series of a run that

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import os
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,7 @@ import numpy as np
 from . import gas as gas_module
 from . import motion, shapes
 from ._files import atomic_path
-from ._validate import FloatArray, positive
+from ._validate import FloatArray, positive, real
 from .errors import InputError
 from .materials import Material
 from .simulation import Simulation
@@ -113,6 +114,11 @@ class DieFilling:
     gas_viscosity: float = 1.8e-5
     end_time: float = 0.24
     threads: int | None = None
+    coarse_grain: float = 1.0
+    """Coarse-grain ratio ℓ >= 1: the scene is run with `particles`/ℓ³ particles of ℓ ×
+    `particle_diameter`, each standing for ℓ³ of the original ones (docs/coarse_graining.md);
+    `particles`, `particle_diameter` and `material` stay the original powder's, and the bed,
+    the fill ratio and the outputs are in its units (masses, fill ratios, lengths)."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -161,6 +167,72 @@ class DieFilling:
             from ._settings import _threads
 
             _threads(self.threads)
+        self._check_coarse_grain()
+
+    def _check_coarse_grain(self) -> None:
+        """The ratio, and coarse particles that fit the die and the grid: refused wider than
+        the die's narrower side, warned below ten across it, and on cells narrower than two
+        coarse diameters (the engine refuses cells narrower than a coarse radius)."""
+        ratio = real("die_filling.coarse_grain", self.coarse_grain)
+        if not ratio >= 1.0:
+            raise InputError(
+                f"invalid die_filling.coarse_grain: {ratio} (allowed: a ratio >= 1; 1: the "
+                "particles themselves)"
+            )
+        if self.material.coarse_grain != 1.0:
+            raise InputError(
+                f"invalid die_filling.material: coarse_grain = {self.material.coarse_grain} "
+                "(allowed: the original powder's material, coarse_grain = 1; give the scene's "
+                "coarse_grain instead)"
+            )
+        if ratio == 1.0:
+            return
+        d = self.grain_diameter
+        feature = min(self.die_width, self.die_depth)
+        if d >= feature:
+            raise InputError(
+                f"invalid die_filling.coarse_grain: {ratio:g} makes particles of {d:.3g} m, "
+                f"no narrower than the die's {feature:.3g} m side (allowed: coarse particles "
+                f"that fit the die, ℓ < {feature / self.particle_diameter:.3g})"
+            )
+        if round(self.particles / ratio**3) < 1:
+            raise InputError(
+                f"invalid die_filling.coarse_grain: {ratio:g} leaves no particle of "
+                f"{self.particles} (allowed: ℓ³ <= particles)"
+            )
+        if feature < 10 * d:
+            warnings.warn(
+                f"die_filling: coarse particles of {d:.3g} m (ℓ = {ratio:g}) are only "
+                f"{feature / d:.1f} across the die's {feature:.3g} m side; a die under ten "
+                "particle diameters wide fills differently (docs/coarse_graining.md §4)",
+                stacklevel=4,
+            )
+        if self.with_air and self.cell_size < 2 * d:
+            warnings.warn(
+                f"die_filling: cells of {self.cell_size:.3g} m are narrower than two coarse "
+                f"diameters ({2 * d:.3g} m at ℓ = {ratio:g}); the void fraction's stencil then "
+                "holds few particles and fluctuates (docs/coarse_graining.md §3)",
+                stacklevel=4,
+            )
+
+    @property
+    def grain_diameter(self) -> float:
+        """Diameter of the simulated particles [m]: ℓ × `particle_diameter`."""
+        return self.coarse_grain * self.particle_diameter
+
+    @property
+    def grain_count(self) -> int:
+        """Number of simulated particles: `particles`/ℓ³, rounded."""
+        if self.coarse_grain == 1.0:
+            return self.particles
+        return max(1, round(self.particles / self.coarse_grain**3))
+
+    @property
+    def grain_material(self) -> Material:
+        """Material of the simulated particles: `material` with the scene's ratio ℓ."""
+        if self.coarse_grain == 1.0:
+            return self.material
+        return self.material.coarse_grained(self.coarse_grain)
 
     @property
     def radius(self) -> float:
@@ -216,9 +288,9 @@ class DieFilling:
         )
 
     def lattice(self, seed: int = 0) -> FloatArray:
-        """`particles` centres on a jittered loose lattice (spacing 1.25 d) inside the D,
-        layer by layer from the floor up."""
-        d = self.particle_diameter
+        """`grain_count` centres on a jittered loose lattice (spacing 1.25 d, d the simulated
+        particles' diameter) inside the D, layer by layer from the floor up."""
+        d = self.grain_diameter
         spacing, jitter = 1.25 * d, 0.1 * d
         r = self.radius
         keep = r - 0.5 * spacing - jitter
@@ -234,10 +306,10 @@ class DieFilling:
                 f"invalid die_filling.particle_diameter: {d} m (allowed: far smaller than "
                 f"the container radius {r} m)"
             )
-        layers = math.ceil(self.particles / len(layer))
+        layers = math.ceil(self.grain_count / len(layer))
         z = (np.arange(layers) + 0.5) * spacing + 0.5 * d
         pos = np.concatenate([np.column_stack([layer, np.full(len(layer), zk)]) for zk in z])
-        pos = pos[: self.particles]
+        pos = pos[: self.grain_count]
         rng = np.random.default_rng(seed)
         jittered: FloatArray = np.asarray(
             pos + rng.uniform(-jitter, jitter, pos.shape), dtype=np.float64
@@ -270,8 +342,9 @@ class DieFilling:
             raise InputError(f"invalid prepare_bed.seed: {seed!r} (allowed: an integer >= 0)")
         positive("prepare_bed.max_time", max_time)
         positive("prepare_bed.rest_speed", rest_speed)
-        d = self.particle_diameter
-        damped = replace(self.material, restitution=0.3, name=f"{self.material.name} (settling)")
+        d = self.grain_diameter
+        material = self.grain_material
+        damped = replace(material, restitution=0.3, name=f"{material.name} (settling)")
         started = time.perf_counter()
         settle_time, steps = 0.0, 0
         if tile_particles is None:
@@ -305,23 +378,25 @@ class DieFilling:
     def _tiled_start(
         self, tile_particles: int, material: Material, seed: int, max_time: float, rest_speed: float
     ) -> tuple[FloatArray, FloatArray, float, int]:
-        """The centres and velocities of `particles` cut from copies of a settled periodic
-        tile of `tile_particles` (see :meth:`prepare_bed`), the tile's settle time and steps."""
+        """The centres and velocities of `grain_count` particles cut from copies of a settled
+        periodic tile of `tile_particles` (see :meth:`prepare_bed`), the tile's settle time
+        and steps."""
         from .beds import loose_lattice
         from .walls import PlaneWall
 
-        if not (isinstance(tile_particles, int) and 1 <= tile_particles <= self.particles):
+        count = self.grain_count
+        if not (isinstance(tile_particles, int) and 1 <= tile_particles <= count):
             raise InputError(
-                f"invalid tile_particles: {tile_particles!r} (allowed: 1 to particles = "
-                f"{self.particles})"
+                f"invalid tile_particles: {tile_particles!r} (allowed: 1 to the scene's "
+                f"{count} simulated particles)"
             )
-        d, r = self.particle_diameter, self.radius
+        d, r = self.grain_diameter, self.radius
         # Per area of the floor the tile holds what the part of the D that centres may take
         # (r − d/2 from the axis, d/2 from the flat wall) must hold, plus 2 % to trim from
         # the top.
         inner = r - d / 2
         usable = math.pi * inner * inner / 2 - inner * d
-        side = math.sqrt(usable * tile_particles / (1.02 * self.particles))
+        side = math.sqrt(usable * tile_particles / (1.02 * count))
         if side < 4 * 1.1 * d:
             raise InputError(
                 f"invalid tile_particles: {tile_particles} makes a tile {side:.3g} m wide "
@@ -349,19 +424,19 @@ class DieFilling:
         # Clear of the walls; the floor's own contacts (overlaps of ~1e-3 r) carry over.
         clear = self.container().shape.signed_distance(pos) <= -0.49 * d
         pos, vel = pos[clear], vel[clear]
-        if len(pos) < self.particles:
+        if len(pos) < count:
             raise InputError(
                 f"invalid tile_particles: the tiled bed holds {len(pos)} particles, fewer than "
-                f"{self.particles} (allowed: a tile that settles at the usual solid fraction)"
+                f"{count} (allowed: a tile that settles at the usual solid fraction)"
             )
-        lowest = np.argsort(pos[:, 2], kind="stable")[: self.particles]
+        lowest = np.argsort(pos[:, 2], kind="stable")[:count]
         lowest.sort()
         return pos[lowest], vel[lowest], float(tile.time), tile.steps
 
     def _interior_solid_fraction(self, x: FloatArray) -> float:
         """Sphere volume with centres in the core of the bed (2 d from the walls and the floor,
-        3 d below the surface) over that core's volume."""
-        d = self.particle_diameter
+        3 d below the surface, d the simulated particles' diameter) over that core's volume."""
+        d = self.grain_diameter
         top = float(np.percentile(x[:, 2], 99)) - 3 * d
         core_r = self.radius - 2 * d
         inside = (
@@ -389,8 +464,8 @@ class DieFilling:
         x = np.asarray(positions, dtype=float)
         return Simulation(
             x,
-            np.full(len(x), self.particle_diameter / 2),
-            material=self.material,
+            np.full(len(x), self.grain_diameter / 2),
+            material=self.grain_material,
             walls=[self.container(), self.punch()],
             gas=self.gas(),
             threads=self.threads,

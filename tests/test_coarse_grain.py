@@ -1,0 +1,255 @@
+"""Coarse graining (docs/coarse_graining.md): a particle of ratio ℓ stands for ℓ³ originals.
+
+What is checked here, at CI size: ℓ = 1 is the engine without the option, bit for bit; a
+binary impact of coarse particles is the originals' scaled exactly (k_c = ℓ k makes the
+impact self-similar: the same restitution, the same steps in contact, the same overlap
+relative to the diameter); the drag is β at the original diameter (a fixed lattice bed gives
+the original's pressure gradient to round-off); a settled bed keeps its bulk density and floor
+load; a coarse die-filling scene is built in the original's units; bad ratios are refused by
+name. The fluidised bed at ℓ = 1, 2, 3, the silo and the die filling against the paper-size
+runs are in benchmarks/ (RESULTS.md, "Coarse graining")."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import demcfd
+from demcfd import gas, scenes
+from demcfd.errors import InputError
+from demcfd.walls import PlaneWall
+
+D = 250e-6  # the seed particle's diameter [m]
+
+
+def impact(ratio: float) -> tuple[demcfd.Simulation, float, float, int]:
+    """Two coarse seed particles meeting head on at 0.1 m/s without gravity: the simulation,
+    the restitution, the peak overlap over the diameter and the steps in contact."""
+    d = ratio * D
+    sim = demcfd.Simulation(
+        [[0.0, 0.0, 0.0], [1.02 * d, 0.0, 0.0]],
+        [d / 2, d / 2],
+        material=demcfd.Material.seed().coarse_grained(ratio),
+        velocities=[[0.05, 0.0, 0.0], [-0.05, 0.0, 0.0]],
+        gravity=(0.0, 0.0, 0.0),
+    )
+    peak, touching = 0.0, 0
+    for _ in range(300):
+        sim.step(1)
+        overlap = d - float(sim.positions[1, 0] - sim.positions[0, 0])
+        if overlap > 0:
+            touching += 1
+            peak = max(peak, overlap)
+    v = sim.velocities
+    return sim, float(v[1, 0] - v[0, 0]) / 0.1, peak / d, touching
+
+
+def test_ratio_one_is_the_engine_without_the_option_bit_for_bit() -> None:
+    """A pour with `coarse_grain=1` explicitly gives the bits of the material without it (the
+    scaling multiplies and divides by 1.0; the state digests of scripts/state_digest.py and
+    profile_bed are those of the build before the option, benchmarks/RESULTS.md)."""
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0, 2e-3, (150, 3)) * [1, 1, 2] + [0, 0, 2 * D]
+    x = x[np.argsort(x[:, 2])]
+    keep = [0]
+    for i in range(1, len(x)):
+        if np.min(np.linalg.norm(x[keep] - x[i], axis=1)) > 1.2 * D:
+            keep.append(i)
+    states = []
+    for material in (demcfd.Material.seed(), demcfd.Material.seed().coarse_grained(1.0)):
+        sim = demcfd.Simulation(
+            x[keep],
+            np.full(len(keep), D / 2),
+            material=material,
+            walls=[PlaneWall((0, 0, 0), (0, 0, 1))],
+        )
+        sim.run_until(0.01)
+        states.append((sim.positions.tobytes(), sim.velocities.tobytes(), sim.time_step))
+        assert "coarse grained" not in sim.summary()
+    assert states[0] == states[1]
+
+
+@pytest.mark.parametrize("ratio", [2.0, 3.0])
+def test_a_binary_impact_of_coarse_particles_is_the_originals_scaled(ratio: float) -> None:
+    """k_c = ℓ k with m_c = ℓ³ m makes the coarse impact the original's with lengths and
+    times × ℓ; the default step t_c/20 follows t_c, so even the discrete impact is the same:
+    restitution, steps in contact and relative peak overlap to round-off."""
+    original, e, peak, steps = impact(1.0)
+    coarse, e_c, peak_c, steps_c = impact(ratio)
+    assert coarse.contact_time == pytest.approx(ratio * original.contact_time, rel=1e-12)
+    assert coarse.time_step == pytest.approx(ratio * original.time_step, rel=1e-12)
+    assert e_c == pytest.approx(e, rel=1e-9) and e == pytest.approx(0.9, abs=2e-3)
+    assert peak_c == pytest.approx(peak, rel=1e-9)
+    assert steps_c == steps
+    assert f"seed ℓ = {ratio:g} ({ratio**3:.4g} originals" in coarse.summary()
+
+
+def lattice_bed_pressure_gradient(ratio: float, velocity: float = 0.05) -> tuple[float, float]:
+    """The pressure gradient [Pa/m] and void fraction inside a fixed cubic lattice (spacing
+    1.25 d) of coarse seed particles in a column periodic along x and y, air drawn up through
+    it at a superficial `velocity`, on cells of 2.5 d (ℓ = 1) whatever ℓ."""
+    d = ratio * D
+    a, cell, across, nz = 1.25 * d, 0.625e-3, 4, 24
+    per, layers = round(across * cell / a), round(16 * cell / a)
+    g = np.arange(per) * a + a / 2
+    gx, gy, gz = np.meshgrid(g, g, np.arange(layers) * a + a / 2 + 4 * cell, indexing="ij")
+    x = np.column_stack([gx.ravel(), gy.ravel(), gz.ravel()])
+    sides = {face: "periodic" for face in ("x-", "x+", "y-", "y+")}
+    air = gas.Gas(
+        cells=(across, across, nz),
+        cell_size=cell,
+        boundaries={**sides, "z-": gas.Inlet((0, 0, velocity)), "z+": gas.Outlet(0.0)},
+    )
+    sim = demcfd.Simulation(
+        x,
+        np.full(len(x), d / 2),
+        material=demcfd.Material.seed().coarse_grained(ratio),
+        gas=air,
+        gravity=(0.0, 0.0, 0.0),
+        fixed=np.ones(len(x), dtype=bool),
+        periodic=("x", "y"),
+        time_step=1e-5,
+    )
+    sim.run_until(0.02)
+    f = sim.gas_fields()
+    assert f is not None
+    p = f["pressure"].mean(axis=(0, 1))
+    eps = f["void_fraction"].mean(axis=(0, 1))[8:17]
+    assert np.ptp(eps) < 1e-12  # a lattice on whole cells: uniform ε inside
+    return float(p[8] - p[16]) / (8 * cell), float(eps.mean())
+
+
+def test_the_drag_of_coarse_particles_is_beta_at_the_original_diameter() -> None:
+    """The same solid volume per cell in lumps 8 times bigger: the pressure gradient is the
+    original's to round-off (2026-12-24: equal to 1e-14), and Ergun's at the original
+    diameter (+2.4 %, as ℓ = 1), not at the coarse one (which would be 2.6 times lower)."""
+    grad_1, eps = lattice_bed_pressure_gradient(1.0)
+    grad_2, eps_2 = lattice_bed_pressure_gradient(2.0)
+    assert eps_2 == pytest.approx(eps, rel=1e-12)
+    assert grad_2 == pytest.approx(grad_1, rel=1e-9)
+
+    def ergun(d: float, u: float = 0.05, mu: float = 1.8e-5, rho: float = 1.0) -> float:
+        return 150 * mu * (1 - eps) ** 2 * u / (eps**3 * d**2) + 1.75 * rho * (1 - eps) * u * u / (
+            eps**3 * d
+        )
+
+    assert grad_2 == pytest.approx(ergun(D), rel=0.05)
+    assert grad_2 > 2 * ergun(2 * D)
+
+
+def settled_bed(ratio: float, originals: int = 4000) -> tuple[float, float, int]:
+    """A bed of `originals`/ℓ³ coarse particles (0.5 mm originals, ρ_s = 1500 kg/m³, e = 0.3,
+    μ = 0.3) poured from a lattice filling a 5 × 5 mm column periodic along x and y, the
+    same 39 mm high whatever ℓ, and settled for 0.4 s: the solid fraction of the bed's middle
+    half (sphere volumes cut exactly at its planes), the floor's load over the bed's weight
+    (mean of the last 50 ms) and the particle count."""
+    d0, side = 0.5e-3, 5e-3
+    d, n = ratio * d0, round(originals / ratio**3)
+    per = int(side / (1.25 * d))
+    a = side / per
+    layers = math.ceil(n / per**2)
+    i, j, k = np.meshgrid(np.arange(per), np.arange(per), np.arange(layers), indexing="ij")
+    order = np.lexsort((i.ravel(), j.ravel(), k.ravel()))
+    x = (np.stack([i.ravel(), j.ravel(), k.ravel()], axis=1)[order][:n] + 0.5) * a
+    x += np.random.default_rng(1).uniform(-0.1, 0.1, x.shape) * d
+    material = demcfd.Material(
+        density=1500.0, stiffness=50.0, restitution=0.3, friction=0.3, coarse_grain=ratio
+    )
+    sim = demcfd.Simulation(
+        x,
+        np.full(n, d / 2),
+        material=material,
+        walls=[PlaneWall((0, 0, 0), (0, 0, 1))],
+        periodic=("x", "y"),
+        domain=((0, 0, -d), (side, side, float(x[:, 2].max()) + 2 * d)),
+    )
+    sim.run_until(0.35)
+    loads = []
+    for t in np.linspace(0.355, 0.4, 10):
+        sim.run_until(float(t))
+        loads.append(-float(sim.wall_forces[0][2]))
+    z, r = sim.positions[:, 2], d / 2
+    top = float(np.percentile(z, 99)) + r
+    lo, hi = 0.25 * top, 0.75 * top
+
+    def below(h: np.ndarray) -> np.ndarray:  # sphere volume below a plane h above its bottom
+        h = np.clip(h, 0.0, 2 * r)
+        return math.pi * h * h * (3 * r - h) / 3
+
+    solid = float((below(hi - (z - r)) - below(lo - (z - r))).sum()) / (side * side * (hi - lo))
+    return solid, float(np.mean(loads)) / (float(sim.masses.sum()) * 9.81), n
+
+
+def test_a_settled_bed_keeps_its_bulk_density_and_floor_load() -> None:
+    """ℓ = 2 against ℓ = 1 (4,000 and 500 particles): the middle half's solid fraction within
+    2 % (2026-12-24: 0.6322 and 0.6291, −0.5 %) and the floor carrying the weight within 2 %
+    (the stiffness number k/(p d) is kept, so the packing compacts as much under its weight)."""
+    solid_1, load_1, n_1 = settled_bed(1.0)
+    solid_2, load_2, n_2 = settled_bed(2.0)
+    assert (n_1, n_2) == (4000, 500)
+    assert 0.58 < solid_1 < 0.66
+    assert solid_2 == pytest.approx(solid_1, rel=0.02)
+    assert load_1 == pytest.approx(1.0, abs=0.02)
+    assert load_2 == pytest.approx(load_1, abs=0.02)
+
+
+def test_a_coarse_die_filling_scene_is_built_in_the_originals_units() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # 4 coarse particles across the die, 0.5 mm cells
+        scene = scenes.small_die_filling(
+            coarse_grain=2.0,
+            die_width=4e-3,
+            die_depth=4e-3,
+            container_diameter=12e-3,
+            gas_height=8e-3,
+        )
+    assert scene.grain_count == 100 and scene.grain_diameter == pytest.approx(1e-3)
+    assert scene.grain_material.coarse_grain == 2.0 and scene.material.coarse_grain == 1.0
+    x = scene.lattice()
+    assert len(x) == 100
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = scene.simulation(x)
+    assert sim.masses.sum() == pytest.approx(
+        800 * math.pi / 6 * (0.5e-3) ** 3 * scene.material.density, rel=1e-12
+    )
+    assert "ℓ = 2" in sim.summary()
+    plain = scenes.small_die_filling()
+    assert plain.grain_count == 800 and plain.grain_material is plain.material
+
+
+def test_coarse_grain_ratios_that_cannot_work_are_refused_or_warned_by_name() -> None:
+    for bad in (0.5, 0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(InputError, match="Material.coarse_grain"):
+            demcfd.Material.seed().coarse_grained(bad)
+    with pytest.raises(InputError, match="Material.coarse_grain: '2' is not a real number"):
+        demcfd.Material.seed().coarse_grained("2")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="die_filling.coarse_grain: 0.5"):
+        scenes.small_die_filling(coarse_grain=0.5)
+    with pytest.raises(InputError, match="no narrower than the die's"):
+        scenes.small_die_filling(coarse_grain=4.0)
+    with pytest.raises(InputError, match="die_filling.material: coarse_grain = 2"):
+        scenes.small_die_filling(material=demcfd.Material.seed().coarse_grained(2.0))
+    with pytest.warns(UserWarning, match="only 2.0 across the die"):
+        scenes.small_die_filling(coarse_grain=2.0)
+    with pytest.warns(UserWarning, match="narrower than two coarse diameters"):
+        scenes.small_die_filling(
+            coarse_grain=2.0, die_width=4e-3, die_depth=4e-3, container_diameter=12e-3
+        )
+    # The engine's own check, for any scene: a coarse material in a Simulation.
+    with pytest.raises(InputError, match=r"materials\[0\].coarse_grain"):
+        demcfd._core.check_material(
+            {
+                "density": 1500.0,
+                "stiffness": 50.0,
+                "restitution": 0.9,
+                "friction": 0.3,
+                "tangential_stiffness_ratio": 1.0,
+                "tangential_damping_ratio": 1.0,
+                "coarse_grain": 0.9,
+            },
+            "materials[0]",
+        )
