@@ -10,6 +10,11 @@ type PourResult = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>, u64);
 
 /// A polydisperse cloud falling into a box: contacts, wall contacts, rebuilds and re-sorts.
 fn pour(threads: usize) -> PourResult {
+    pour_layers(threads, 8, 3000)
+}
+
+/// [`pour`] with `layers` layers of about 900 particles, for `steps` steps.
+fn pour_layers(threads: usize, layers: usize, steps: u64) -> PourResult {
     let side = 0.01;
     let walls = demcfd_core::walls::open_box(side, side, 0);
     let mut input = ParticleInput::default();
@@ -20,7 +25,7 @@ fn pour(threads: usize) -> PourResult {
     };
     let spacing = 2.6 * R;
     let per_side = (side / spacing) as usize;
-    for k in 0..8 {
+    for k in 0..layers {
         for j in 0..per_side {
             for i in 0..per_side {
                 input.positions.push([
@@ -44,7 +49,7 @@ fn pour(threads: usize) -> PourResult {
     };
     let mut sim = Simulation::new(&input, cfg).unwrap();
     assert!(sim.particles().len() > 4 * 1024, "several parallel chunks");
-    sim.step_n(3000).unwrap();
+    sim.step_n(steps).unwrap();
     let p = sim.particles();
     (
         p.by_id(&p.position).iter().map(|v| (*v).into()).collect(),
@@ -64,6 +69,18 @@ fn one_and_two_threads_give_identical_bits() {
     assert!(bits(&a.0) == bits(&b.0), "positions differ");
     assert!(bits(&a.1) == bits(&b.1), "velocities differ");
     assert!(bits(&a.2) == bits(&b.2), "angular velocities differ");
+}
+
+#[test]
+fn one_and_two_threads_give_identical_bits_with_many_pair_blocks() {
+    // 36,000 particles: past 32,768 the pair stage's blocks stay two chunks wide, so there
+    // are 18 of them here (245 at 500,000) and the bits still do not depend on the threads.
+    let n = 40 * (0.01 / (2.6 * R)) as usize * (0.01 / (2.6 * R)) as usize;
+    assert!(n > 32_768 && demcfd_core::determinism::block_size(n) == 2048, "{n}");
+    let a = pour_layers(1, 40, 300);
+    let b = pour_layers(2, 40, 300);
+    let bits = |v: &Vec<[f64; 3]>| v.iter().flat_map(|x| x.map(f64::to_bits)).collect::<Vec<u64>>();
+    assert!(bits(&a.0) == bits(&b.0) && bits(&a.1) == bits(&b.1) && bits(&a.2) == bits(&b.2));
 }
 
 #[test]
