@@ -14,6 +14,10 @@ the rising Ergun branch meets the plateau) against Wen–Yu's Re_mf = sqrt(33.7�
 
     python benchmarks/fluidisation_curve.py                 # 3,000 particles, ~15 minutes
     python benchmarks/fluidisation_curve.py --particles 1000 --hold 0.1 --plateau-hold 0.1
+
+``--coarse-grain L`` runs the same bed as particles/L³ coarse particles of L × 0.5 mm
+(docs/coarse_graining.md); ``--particles`` stays the number of originals, and U_mf and the
+plateau are then compared with the original bed's (benchmarks/RESULTS.md, "Coarse graining").
 """
 
 from __future__ import annotations
@@ -58,6 +62,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         default="0.02,0.05,0.08,0.11,0.14,0.17,0.2,0.25,0.3",
         help="superficial velocities [m/s], comma-separated, ascending",
     )
+    parser.add_argument("--coarse-grain", type=float, default=1.0, help="coarse-grain ratio L >= 1")
     parser.add_argument("--output", default=str(OUT), help="directory of the JSON result")
     args = parser.parse_args(argv)
     for name in ("hold", "plateau_hold"):
@@ -67,12 +72,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             )
     cell = 1e-3
     side = args.cells_across * cell
-    n = args.particles
-    height = 8 * n * math.pi / 6 * D**3 / 0.6 / side**2 + 0.02
+    ratio = args.coarse_grain
+    dc = ratio * D  # the simulated particles' diameter
+    n = max(1, round(args.particles / ratio**3))
+    height = 8 * n * math.pi / 6 * dc**3 / 0.6 / side**2 + 0.02
     nz = int(math.ceil(height / cell))
-    material = demcfd.Material(density=RHO_S, stiffness=50.0, restitution=0.9, friction=0.3)
+    material = demcfd.Material(
+        density=RHO_S, stiffness=50.0, restitution=0.9, friction=0.3, coarse_grain=ratio
+    )
     periodic = args.sides == "periodic"
-    positions = loose_lattice(n, D, side, seed=5)
+    positions = loose_lattice(n, dc, side, seed=5)
     if periodic:
         walls = [PlaneWall((0, 0, 0), (0, 0, 1))]
         gas_sides = {f: "periodic" for f in ("x-", "x+", "y-", "y+")}
@@ -84,7 +93,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     start = time.perf_counter()
     pour = demcfd.Simulation(
         positions,
-        np.full(n, D / 2),
+        np.full(n, dc / 2),
         material=material,
         walls=walls,
         threads=args.threads,
@@ -93,7 +102,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     pour.run_until(0.25)
     settled = pour.positions
     top = float(settled[:, 2].max())
-    solid = n * math.pi / 6 * D**3 / (side**2 * (top + D / 2))
+    solid = n * math.pi / 6 * dc**3 / (side**2 * (top + dc / 2))
     print(
         f"settled in {time.perf_counter() - start:.0f} s: bed top {top * 1e3:.2f} mm, mean solid fraction {solid:.3f}"
     )
@@ -101,7 +110,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ar = D**3 * RHO_F * (RHO_S - RHO_F) * G / (NU * RHO_F) ** 2
     re_mf = math.sqrt(33.7**2 + 0.0408 * ar) - 33.7
     u_mf_wen_yu = re_mf * NU / D
-    weight = n * math.pi / 6 * D**3 * (RHO_S - RHO_F) * G / side**2
+    weight = n * math.pi / 6 * dc**3 * (RHO_S - RHO_F) * G / side**2
     sim = None
     rows = []
     for u in velocities:
@@ -120,7 +129,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         spin = None if sim is None else sim.angular_velocities
         sim = demcfd.Simulation(
             state,
-            np.full(n, D / 2),
+            np.full(n, dc / 2),
             material=material,
             velocities=vel,
             angular_velocities=spin,
@@ -205,6 +214,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         f"{time.perf_counter() - start:.0f} s"
     )
     result = {
+        "coarse_grain": ratio,
+        "particles": n,
+        "wall_seconds": time.perf_counter() - start,
         "sides": args.sides,
         "solid_fraction": solid,
         "core_void_fraction": eps,

@@ -1,0 +1,144 @@
+"""Benchmark: discharge of a flat-bottomed slot silo, original against coarse-grained particles.
+
+A silo W wide (x, plane side walls) and T deep (y, periodic), its floor at z = 0 cut by a slot of
+width D across the whole depth at the middle of x, is filled from a loose lattice with the slot
+closed and settled; then the slot opens and the powder discharges under gravity until
+``--time``. Lengths are given in original particle diameters d (1 mm, ρ_s = 1500 kg/m³,
+k = 500 N/m — a stiffness number k/(p d) of about 2,000 at the floor, as the seed bed's in the
+die — e = 0.5, μ = 0.5). With ``--coarse-grain L`` the same silo is filled with the same mass of
+coarse particles of L d (docs/coarse_graining.md). The discharged mass (centres below the floor,
+and those that left the domain) is sampled every 5 ms; the mass flow is the slope of a line fitted
+to it between 20 % and 60 % of the silo's mass.
+
+Reported against the original's: the measured flow, and Beverloo's law for a slot, W ∝ (D − k_B d)^{3/2}
+with k_B = 1.5, which says how much of any difference is the empty annulus — a band about
+a particle diameter wide along the slot's edges that no coarse model can keep
+(docs/coarse_graining.md §4).
+
+    python benchmarks/silo_discharge.py --coarse-grain 1 --orifice 12
+    python benchmarks/silo_discharge.py --coarse-grain 2 --orifice 12   # 6 coarse diameters
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import demcfd
+from demcfd import shapes
+from demcfd.walls import PlaneWall, Wall
+
+OUT = Path(__file__).parent / "out"
+D0 = 1e-3  # the original particles' diameter [m]
+K_BEVERLOO = 1.5
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--coarse-grain", type=float, default=1.0, help="ratio L >= 1")
+    parser.add_argument("--orifice", type=float, default=12.0, help="slot width D [d]")
+    parser.add_argument("--width", type=float, default=48.0, help="silo width W [d]")
+    parser.add_argument("--depth", type=float, default=8.0, help="periodic depth T [d]")
+    parser.add_argument("--fill", type=float, default=40.0, help="settled fill height [d]")
+    parser.add_argument("--time", type=float, default=0.35, help="discharge time [s]")
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--output", default=str(OUT), help="directory of the JSON result")
+    args = parser.parse_args(argv)
+    ratio = args.coarse_grain
+    d = ratio * D0
+    width, depth, slot = args.width * D0, args.depth * D0, args.orifice * D0
+    material = demcfd.Material(
+        density=1500.0, stiffness=500.0, restitution=0.5, friction=0.5, coarse_grain=ratio
+    )
+    # The same solid volume whatever L: the fill height at a solid fraction of 0.6.
+    originals = round(0.6 * width * depth * args.fill * D0 / (math.pi / 6 * D0**3))
+    n = round(originals / ratio**3)
+    per_x, per_y = int(width / (1.25 * d)), int(depth / (1.25 * d))
+    ax, ay = width / per_x, depth / per_y
+    layers = math.ceil(n / (per_x * per_y))
+    i, j, k = np.meshgrid(np.arange(per_x), np.arange(per_y), np.arange(layers), indexing="ij")
+    order = np.lexsort((i.ravel(), j.ravel(), k.ravel()))
+    cells = np.stack([i.ravel(), j.ravel(), k.ravel()], axis=1)[order][:n] + 0.5
+    x = cells * [ax, ay, 1.25 * d]
+    x += np.random.default_rng(2).uniform(-0.1, 0.1, x.shape) * d
+    top = float(x[:, 2].max()) + 2 * d
+    sides = [PlaneWall((0, 0, 0), (1, 0, 0)), PlaneWall((width, 0, 0), (-1, 0, 0))]
+    floor = shapes.HalfSpace((0, 0, 0), (0, 0, 1))
+    # The slot through the floor, down past the domain's bottom (the floor is all of z < 0).
+    hole = shapes.Box((slot, 4 * depth, 60 * D0), center=(width / 2, depth / 2, -20 * D0))
+    domain = ((0.0, 0.0, -20 * D0), (width, depth, top))
+    settings: dict[str, Any] = {
+        "material": material,
+        "periodic": ("y",),
+        "domain": domain,
+        "threads": args.threads,
+    }
+    start = time.perf_counter()
+    fill = demcfd.Simulation(
+        x, np.full(n, d / 2), walls=[*sides, Wall(floor, material=material)], **settings
+    )
+    fill.run_until(0.3)
+    filled = time.perf_counter() - start
+    sim = demcfd.Simulation(
+        fill.positions,
+        np.full(n, d / 2),
+        velocities=fill.velocities,
+        walls=[*sides, Wall(floor - hole, material=material)],
+        **settings,
+    )
+    total = float(sim.masses.sum())
+    times, out = [], []
+    started = time.perf_counter()
+    while sim.time < args.time - 1e-12:
+        sim.run_until(min(args.time, sim.time + 0.005))
+        lost = sim.lost_particles()
+        below = float(sim.masses[sim.positions[:, 2] < 0.0].sum())
+        times.append(sim.time)
+        out.append(below + float(np.sum(lost["mass"])))
+    discharge_seconds = time.perf_counter() - started
+    t, m = np.asarray(times), np.asarray(out)
+    window = (m > 0.2 * total) & (m < 0.6 * total)
+    if window.sum() < 4:
+        raise SystemExit(
+            f"the discharge reached {m[-1] / total:.0%} of the silo's mass in {args.time} s, "
+            "too little to fit a flow between 20 % and 60 %: a longer --time"
+        )
+    flow = float(np.polyfit(t[window], m[window], 1)[0])
+    beverloo = (slot - K_BEVERLOO * d) ** 1.5 / (slot - K_BEVERLOO * D0) ** 1.5
+    result = {
+        "coarse_grain": ratio,
+        "particles": n,
+        "orifice_diameters": slot / d,
+        "orifice_original_diameters": args.orifice,
+        "mass": total,
+        "mass_flow": flow,
+        "mass_flow_per_depth": flow / depth,
+        "beverloo_ratio_to_original": beverloo,
+        "time_step": sim.time_step,
+        "fill_seconds": filled,
+        "discharge_seconds": discharge_seconds,
+        "times": times,
+        "discharged": out,
+    }
+    print(
+        f"ℓ = {ratio:g}: {n} particles, slot {slot / d:.1f} particle diameters, mass flow "
+        f"{flow * 1e3:.3f} g/s ({flow / depth:.4f} kg/s per m of depth); Beverloo's slot law "
+        f"gives {beverloo:.3f} of the original's; {filled:.0f} s fill, "
+        f"{discharge_seconds:.0f} s discharge"
+    )
+    target = Path(args.output)
+    target.mkdir(parents=True, exist_ok=True)
+    (target / f"silo_discharge_cg{ratio:g}_D{args.orifice:g}.json").write_text(
+        json.dumps(result, indent=1)
+    )
+    return result
+
+
+if __name__ == "__main__":
+    main()
