@@ -19,6 +19,7 @@ import pytest
 
 import demcfd
 from demcfd import gas, scenes
+from demcfd._settings import _material_settings
 from demcfd.errors import InputError
 from demcfd.walls import PlaneWall
 
@@ -241,15 +242,5 @@ def test_coarse_grain_ratios_that_cannot_work_are_refused_or_warned_by_name() ->
         )
     # The engine's own check, for any scene: a coarse material in a Simulation.
     with pytest.raises(InputError, match=r"materials\[0\].coarse_grain"):
-        demcfd._core.check_material(
-            {
-                "density": 1500.0,
-                "stiffness": 50.0,
-                "restitution": 0.9,
-                "friction": 0.3,
-                "tangential_stiffness_ratio": 1.0,
-                "tangential_damping_ratio": 1.0,
-                "coarse_grain": 0.9,
-            },
-            "materials[0]",
-        )
+        settings = _material_settings(demcfd.Material.seed())
+        demcfd._core.check_material({**settings, "coarse_grain": 0.9}, "materials[0]")
