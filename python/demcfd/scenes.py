@@ -302,9 +302,13 @@ class DieFilling:
         inside = gx**2 + gy**2 < keep**2
         layer = np.stack([gx[inside], gy[inside]], axis=1)
         if len(layer) == 0:
+            what = (
+                f"particle_diameter: {d} m"
+                if self.coarse_grain == 1.0
+                else f"coarse_grain: {self.coarse_grain:g} makes particles of {d} m"
+            )
             raise InputError(
-                f"invalid die_filling.particle_diameter: {d} m (allowed: far smaller than "
-                f"the container radius {r} m)"
+                f"invalid die_filling.{what} (allowed: far smaller than the container radius {r} m)"
             )
         layers = math.ceil(self.grain_count / len(layer))
         z = (np.arange(layers) + 0.5) * spacing + 0.5 * d
