@@ -14,13 +14,15 @@ PNGs. A run that was stopped goes on from its last checkpoint with ``--resume``;
 runs one of the two cases (the other is plotted beside it if it finished earlier in the same
 output folder, its ``*_result.json`` there). ``--coarse-grain L`` runs the same scene with
 coarse particles, each standing for L³ of the powder's (docs/coarse_graining.md), in
-``out/die_filling[_full]_cgL``.
+``out/die_filling[_full]_cgL``; ``--cell-size`` sets the gas cells (a coarse particle wants about
+two of its diameters per cell).
 
     python examples/die_filling.py                        # reduced case
     python examples/die_filling.py --speed 0.3 --output out/die_0.3
     python examples/die_filling.py --full --resume        # the paper's case (hours; resumable)
     python examples/die_filling.py --full --resume --case without_air
     python examples/die_filling.py --full --coarse-grain 2  # the paper's case, 62,500 particles
+    python examples/die_filling.py --full --coarse-grain 2 --cell-size 1e-3
 """
 
 from __future__ import annotations
@@ -281,12 +283,23 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         default=1.0,
         help="coarse-grain ratio L >= 1: particles L times the powder's, L³ fewer",
     )
-    parser.add_argument("--output", default=None, help="default out/die_filling[_full][_cgL]")
+    parser.add_argument(
+        "--cell-size",
+        type=float,
+        default=None,
+        help="gas cell size [m] (0.5 mm full, 1 mm reduced; coarse particles want about two "
+        "of their diameters per cell)",
+    )
+    parser.add_argument(
+        "--output", default=None, help="default out/die_filling[_full][_cgL][_cellsHmm]"
+    )
     parser.add_argument("--threads", type=int, default=None)
     args = parser.parse_args(argv)
     default_out = "out/die_filling_full" if args.full else "out/die_filling"
     if args.coarse_grain != 1.0:
         default_out += f"_cg{args.coarse_grain:g}"
+    if args.cell_size is not None:
+        default_out += f"_cells{args.cell_size * 1e3:g}mm"
     out = Path(args.output or default_out)
     output.require_writable(out)
     base = (
@@ -295,7 +308,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         else scenes.reduced_die_filling(args.speed or 0.3, args.particles)
     )
     base = scenes.DieFilling(
-        **{**base.__dict__, "threads": args.threads, "coarse_grain": args.coarse_grain}
+        **{
+            **base.__dict__,
+            "threads": args.threads,
+            "coarse_grain": args.coarse_grain,
+            "cell_size": base.cell_size if args.cell_size is None else args.cell_size,
+        }
     )
     # A large bed from a tile of 50,000 (the full case); a smaller one is poured whole.
     tile = args.tile
