@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import demcfd
+from conftest import benchmark
 from demcfd import gas, scenes
 from demcfd._settings import _material_settings
 from demcfd.errors import InputError
@@ -244,3 +246,101 @@ def test_coarse_grain_ratios_that_cannot_work_are_refused_or_warned_by_name() ->
     with pytest.raises(InputError, match=r"materials\[0\].coarse_grain"):
         settings = _material_settings(demcfd.Material.seed())
         demcfd._core.check_material({**settings, "coarse_grain": 0.9}, "materials[0]")
+
+
+def test_the_die_filling_study_measures_a_curve_against_its_reference() -> None:
+    """benchmarks/coarse_grain_die_filling.py's measure on curves of known difference: a run
+    0.02 below the reference until 0.1 s and 0.01 above after, sampled at other times and
+    ending half a sample later: largest deviation 0.02 (its time), end fill +0.01 / 0.9."""
+    study = benchmark("coarse_grain_die_filling")
+    t_ref = np.linspace(0.0025, 0.24, 96)
+    f_ref = 0.9 * t_ref / t_ref[-1]
+    reference = {"time": t_ref, "fill_ratio": f_ref, "mass": 2.0 * f_ref}
+    t = t_ref + 0.3 * (t_ref[1] - t_ref[0])
+    f = 0.9 * t / t_ref[-1] + np.where(t < 0.1, -0.02, 0.01)
+    got = study.curve_deviation({"time": t, "fill_ratio": f, "mass": 2.0 * f}, reference)
+    assert got["max_fill_deviation"] == pytest.approx(0.02, abs=1e-12)
+    assert got["max_fill_deviation_time"] < 0.1
+    assert got["max_fill_deviation_relative"] == pytest.approx(0.02 / 0.9, abs=1e-12)
+    end = 0.9 * t[-1] / t_ref[-1] + 0.01
+    assert got["end_fill_deviation_relative"] == pytest.approx(end / 0.9 - 1, abs=1e-12)
+    assert got["end_mass_deviation_relative"] == pytest.approx(end / 0.9 - 1, abs=1e-12)
+    with pytest.raises(ValueError, match="overlap"):
+        study.curve_deviation({"time": t + 1.0, "fill_ratio": f, "mass": f}, reference)
+
+
+def test_the_die_filling_study_runs_compares_and_reads_back(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The study's bookkeeping, around a stand-in for examples/die_filling.py that writes a
+    result of known fill curve at once (the example itself runs in tests/test_examples.py;
+    the study's real runs take minutes to hours, benchmarks/RESULTS.md): each case of each
+    configuration run once, with the arguments it names; one bed per ratio shared by its
+    speeds; deviations and the suction gain against the references; a table and a plot; with
+    --report-only the same rows read back and nothing run."""
+    import argparse
+    import json
+
+    study = benchmark("coarse_grain_die_filling")
+    reference_dir = tmp_path / "reference"
+    reference_dir.mkdir()
+    t = np.linspace(0.01, 0.24, 24)
+
+    def result(end_fill: float, particles: int) -> dict[str, object]:
+        fill = end_fill * t / t[-1]
+        log = {"time": list(t), "fill_ratio": list(fill), "mass": list(2e-3 * fill)}
+        return {"log": log, "wall_seconds": 10.0, "steps": 100, "particles": particles, "lost": 0}
+
+    for case, fill in (("with_air", 0.96), ("without_air", 0.90)):
+        (reference_dir / f"{case}_result.json").write_text(json.dumps(result(fill, 500_000)))
+    calls: list[list[str]] = []
+
+    class StandIn:
+        @staticmethod
+        def main(argv: list[str]) -> dict[str, object]:
+            calls.append(argv)
+            parser = argparse.ArgumentParser()
+            for flag in ("--coarse-grain", "--cell-size", "--speed", "--output", "--case"):
+                parser.add_argument(flag)
+            parser.add_argument("--full", action="store_true")
+            parser.add_argument("--resume", action="store_true")
+            a = parser.parse_args(argv)
+            assert a.full and a.resume and float(a.cell_size) == 1e-3
+            out = Path(a.output)
+            if not (out / "bed.h5").exists():
+                scenes.Bed(np.zeros((1, 3)), 1e-3, 0.6, 0.01, 0.1, 7.0, 10).save(out / "bed.h5")
+            assert float(a.coarse_grain) == 2.0
+            speed = float(a.speed)
+            fill = (0.95 if a.case == "with_air" else 0.905) * (1 + 0.1 * (speed - 0.1))
+            (out / f"{a.case}_result.json").write_text(json.dumps(result(fill, 500_000 // 8)))
+            return {
+                c: json.loads((out / f"{c}_result.json").read_text())
+                for c in ("with_air", "without_air")
+                if (out / f"{c}_result.json").exists()
+            } | {"summary": {}}
+
+    monkeypatch.setattr(study, "die_filling_example", lambda: StandIn)
+    argv = ["--runs", "2:1e-3", "--speeds", "0.1", "0.2", "--output", str(tmp_path / "study")]
+    argv += ["--reference", str(reference_dir)]
+    rows = study.main(argv)
+    assert len(calls) == 4  # two speeds, two cases
+    assert [r["speed"] for r in rows] == [0.1, 0.2]
+    at, other = rows
+    assert at["with_air"]["end_fill_deviation_relative"] == pytest.approx(0.95 / 0.96 - 1)
+    assert at["with_air"]["max_fill_deviation"] == pytest.approx(0.01)
+    assert at["without_air"]["end_fill_deviation_relative"] == pytest.approx(0.905 / 0.9 - 1)
+    assert at["suction_gain"] == pytest.approx(0.045)
+    assert at["reference_suction_gain"] == pytest.approx(0.06)
+    assert at["bed_wall_seconds"] == 7.0
+    assert "max_fill_deviation" not in other["with_air"]  # no reference at 0.2 m/s
+    assert other["reference_suction_gain"] is None
+    assert (tmp_path / "study" / "bed_cg2.h5").exists()
+    assert (tmp_path / "study" / "cg2_cells1mm_v0.2" / "bed.h5").exists()  # the shared bed
+    table = (tmp_path / "study" / "table.md").read_text()
+    assert table.count("\n") == 2 + 2 + 4 and "+0.045 (+0.060)" in table, table
+    assert (tmp_path / "study" / "study.png").stat().st_size > 0
+    calls.clear()
+    assert study.main([*argv, "--report-only"]) == rows
+    assert len(calls) == 4  # each finished case read back (the example's --resume)
+    assert study.main([*argv, "--report-only", "--runs", "4:1e-3"]) == []
+    assert len(calls) == 4  # nothing ran at ℓ = 4
