@@ -344,3 +344,56 @@ def test_the_die_filling_study_runs_compares_and_reads_back(
     assert len(calls) == 4  # each finished case read back (the example's --resume)
     assert study.main([*argv, "--report-only", "--runs", "4:1e-3"]) == []
     assert len(calls) == 4  # nothing ran at ℓ = 4
+
+
+def test_a_coupled_mixture_of_ratios_gives_the_same_bits_on_one_and_two_threads() -> None:
+    """Originals and coarse particles (ℓ = 1 and 2, their pairs at the mixed ratio 4/3) in a
+    gas column blown from below, on a floor: 1 and 2 threads give the same bits (positions,
+    velocities, spins, gas velocity and pressure)."""
+    fine, coarse = demcfd.Material.seed(), demcfd.Material.seed().coarse_grained(2.0)
+    a = 0.995 * D  # a lattice of originals pressed together: they burst apart and collide
+    i, j, k = (v.ravel() for v in np.meshgrid(*[np.arange(n) for n in (16, 16, 12)], indexing="ij"))
+    # Blocks of 2 × 2 × 2 sites, one in four of them a coarse particle (2 d) instead.
+    block = (i // 2 + j // 2 + k // 2) % 4 == 0
+    corner = block & (i % 2 == 0) & (j % 2 == 0) & (k % 2 == 0)
+    sites = np.column_stack([i, j, k]).astype(float) * a + a / 2 + np.array([0, 0, D])
+    x = np.vstack([sites[~block], sites[corner] + a / 2])
+    index = np.repeat([0, 1], [np.count_nonzero(~block), np.count_nonzero(corner)])
+    radii = np.where(index == 1, D, D / 2)
+    velocities = np.random.default_rng(3).normal(0.0, 0.05, x.shape)
+    side = 16 * a
+    contacts: list[list[int]] = []
+    runs = []
+    for threads in (1, 2):
+        air = gas.Gas(
+            cells=(4, 4, 12),
+            cell_size=side / 4,
+            boundaries={
+                **{face: "periodic" for face in ("x-", "x+", "y-", "y+")},
+                "z-": gas.Inlet((0, 0, 0.1)),
+                "z+": gas.Outlet(0.0),
+            },
+        )
+        sim = demcfd.Simulation(
+            x,
+            radii,
+            materials=[fine, coarse],
+            material_index=index,
+            velocities=velocities,
+            walls=[PlaneWall((0, 0, 0), (0, 0, 1))],
+            gas=air,
+            periodic=("x", "y"),
+            threads=threads,
+        )
+        contacts.append([])
+        for _ in range(10):
+            sim.step(150)
+            contacts[-1].append(sim.diagnostics().pair_contacts)
+        f = sim.gas_fields()
+        assert f is not None and sim.threads == threads
+        runs.append(
+            [sim.positions, sim.velocities, sim.angular_velocities, f["velocity"], f["pressure"]]
+        )
+    assert contacts[0] == contacts[1] and max(contacts[0]) > 200, contacts
+    for one, two in zip(*runs, strict=True):
+        assert one.tobytes() == two.tobytes()
