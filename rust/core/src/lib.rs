@@ -4,7 +4,7 @@
 //! particles and their contacts ([`dem`]), the walls as signed distance functions ([`walls`]),
 //! the gas with its coupling and immersed boundary ([`gas`]) and the run that steps them
 //! together ([`simulation`]: configuration and checks, the step, checkpoints, diagnostics),
-//! over shared modules — vectors and SIMD lanes ([`lanes`]), the rules that keep every thread
+//! over shared modules — runs over several ranks ([`parallel`]), vectors and SIMD lanes ([`lanes`]), the rules that keep every thread
 //! count to the same bits ([`determinism`]) and the named arrays of a checkpoint ([`state`]).
 //! No Python here: `cargo test` exercises everything. See `ARCHITECTURE.md` at the repository root for the stages of a time step and
 //! where each lives.
@@ -18,6 +18,7 @@ pub mod error;
 pub mod gas;
 pub mod lanes;
 pub mod memory;
+pub mod parallel;
 pub mod simulation;
 pub mod state;
 pub mod walls;
