@@ -56,14 +56,18 @@ def die_filling_example() -> ModuleType:
 
 
 def curve_deviation(
-    log: Mapping[str, Sequence[float]], reference: Mapping[str, Sequence[float]]
+    log: Mapping[str, Sequence[float]],
+    reference: Mapping[str, Sequence[float]],
+    fill_from: float = 0.0,
 ) -> dict[str, float]:
     """How a fill curve `log` departs from the `reference` one (both the example's logs:
-    ``time``, ``fill_ratio``, ``mass``): the largest |Δ fill ratio| over the reference's
-    samples (the run's curve linearly interpolated onto its times, those inside the run's
-    span), that largest deviation over the reference's end fill ratio, the end fill ratio's
-    relative deviation, and the end mass's (which does not depend on the bed each run
-    measures its fill ratio against)."""
+    ``time``, ``fill_ratio``, ``mass``), the run's curve linearly interpolated onto the
+    reference's samples inside its span: the largest |Δ mass in the die| over the reference's
+    end mass (all times) and its time; the largest |Δ fill ratio| from `fill_from` on (a die
+    shallower than a few coarse particles cannot hold the original's fill ratio: its first
+    layer is one coarse particle thick) and its time; the end fill ratio's and end mass's
+    relative deviations (the fill ratio is each run's mass over its own bed's bulk density
+    × the die's volume; the mass does not depend on the bed)."""
     t, f, m = (np.asarray(log[k], dtype=float) for k in ("time", "fill_ratio", "mass"))
     t_ref, f_ref, m_ref = (
         np.asarray(reference[k], dtype=float) for k in ("time", "fill_ratio", "mass")
@@ -72,14 +76,18 @@ def curve_deviation(
     # to half a sampling interval outside the run's span takes the run's end value.
     reach = 0.5 * float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     inside = (t_ref >= t[0] - reach) & (t_ref <= t[-1] + reach)
-    if not inside.any():
+    late = inside & (t_ref >= fill_from - 1e-12)
+    if not late.any():
         raise ValueError("the run's fill curve does not overlap the reference's in time")
-    delta = np.abs(np.interp(t_ref[inside], t, f) - f_ref[inside])
-    worst = int(np.argmax(delta))
+    mass = np.abs(np.interp(t_ref[inside], t, m) - m_ref[inside]) / m_ref[-1]
+    fill = np.abs(np.interp(t_ref[late], t, f) - f_ref[late])
+    k, j = int(np.argmax(mass)), int(np.argmax(fill))
     return {
-        "max_fill_deviation": float(delta[worst]),
-        "max_fill_deviation_time": float(t_ref[inside][worst]),
-        "max_fill_deviation_relative": float(delta[worst] / f_ref[-1]),
+        "max_mass_deviation_relative": float(mass[k]),
+        "max_mass_deviation_time": float(t_ref[inside][k]),
+        "max_fill_deviation": float(fill[j]),
+        "max_fill_deviation_time": float(t_ref[late][j]),
+        "fill_from": fill_from,
         "end_fill_deviation_relative": float(f[-1] / f_ref[-1] - 1.0),
         "end_mass_deviation_relative": float(m[-1] / m_ref[-1] - 1.0),
     }
@@ -103,10 +111,11 @@ def row(
     references: Mapping[str, Mapping[str, Any]],
     bed_seconds: float,
     reference_speed: float = 0.1,
+    fill_from: float = 0.05,
 ) -> dict[str, Any]:
     """One configuration's line of the study: per case its end fill ratio, wall time, steps,
-    particles and (at the references' punch speed) its deviations from them; the suction gain
-    and the references'."""
+    particles and (at the references' punch speed) its deviations from them (the fill ratio's
+    from `fill_from` on); the suction gain and the references'."""
     compared = speed == reference_speed
     out: dict[str, Any] = {
         "name": name,
@@ -126,7 +135,7 @@ def row(
             "lost": int(result["lost"]),
         }
         if compared and case in references:
-            entry.update(curve_deviation(result["log"], references[case]["log"]))
+            entry.update(curve_deviation(result["log"], references[case]["log"], fill_from))
         out[case] = entry
     return out
 
@@ -139,16 +148,17 @@ def table(
 ) -> str:
     """The study as a markdown table, the reference runs (ℓ = 1) first."""
     lines = [
-        "| ℓ | cells [mm] | punch [m/s] | case | particles | wall [s] | end fill | end fill vs full "
-        "| largest Δ fill (at t) | end mass vs full | suction gain (full) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| ℓ | cells [mm] | punch [m/s] | case | particles | wall [s] | end fill | end fill vs ℓ = 1 "
+        "| largest \\|Δ fill\\| (at t) | end mass vs ℓ = 1 | largest \\|Δ mass\\| / end mass (at t) "
+        "| suction gain (ℓ = 1) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     gain = suction_gain(references)
     for case, ref in references.items():
         lines.append(
             f"| 1 | {reference_cells * 1e3:g} | {reference_speed:g} | {case.replace('_', ' ')} | "
             f"{ref['particles']:,} | "
-            f"{ref['wall_seconds']:.0f} | {ref['log']['fill_ratio'][-1]:.3f} | | | | "
+            f"{ref['wall_seconds']:.0f} | {ref['log']['fill_ratio'][-1]:.3f} | | | | | "
             + (f"{gain:+.3f} |" if gain is not None and case == "with_air" else " |")
         )
     for r in rows:
@@ -159,9 +169,10 @@ def table(
             dev = (
                 f"{100 * e['end_fill_deviation_relative']:+.2f} % | "
                 f"{e['max_fill_deviation']:.3f} ({e['max_fill_deviation_time']:.3f} s) | "
-                f"{100 * e['end_mass_deviation_relative']:+.2f} %"
+                f"{100 * e['end_mass_deviation_relative']:+.2f} % | "
+                f"{100 * e['max_mass_deviation_relative']:.2f} % ({e['max_mass_deviation_time']:.3f} s)"
                 if "max_fill_deviation" in e
-                else " | | "
+                else " | | | "
             )
             gains = ""
             if case == "with_air" and r["suction_gain"] is not None:
@@ -173,6 +184,11 @@ def table(
                 f"{case.replace('_', ' ')} | {e['particles']:,} | {e['wall_seconds']:.0f} | "
                 f"{e['end_fill']:.3f} | {dev} | {gains} |"
             )
+    starts = {r[c]["fill_from"] for r in rows for c in CASES if "fill_from" in r.get(c, {})}
+    for start in sorted(starts):
+        lines.append(
+            f"\nΔ fill from t = {start:g} s on (a shallower die holds a few coarse layers)."
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -276,6 +292,9 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     size = ["--full"] if args.reduced is None else ["--particles", str(args.reduced)]
     threads = [] if args.threads is None else ["--threads", str(args.threads)]
     reference_speed, reference_cells = (0.1, 0.5e-3) if args.reduced is None else (0.3, 1e-3)
+    # The fill ratio compared once the die is a quarter of its stroke deep (5 mm full, 2.5 mm
+    # reduced: five coarse particles of ℓ = 4 at full size).
+    fill_from = (0.05, 2.5e-3 / 0.3)[args.reduced is not None]
     speeds = args.speeds or [reference_speed]
     reference = args.reference
     if args.reduced is not None:
@@ -324,7 +343,15 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
                 bed_seconds = scenes.Bed.load(out / "bed.h5").wall_seconds
             rows.append(
                 row(
-                    out.name, ratio, cells, speed, results, references, bed_seconds, reference_speed
+                    out.name,
+                    ratio,
+                    cells,
+                    speed,
+                    results,
+                    references,
+                    bed_seconds,
+                    reference_speed,
+                    fill_from,
                 )
             )
             (args.output / "study.json").write_text(json.dumps(rows, indent=1))

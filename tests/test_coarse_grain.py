@@ -250,18 +250,21 @@ def test_coarse_grain_ratios_that_cannot_work_are_refused_or_warned_by_name() ->
 
 def test_the_die_filling_study_measures_a_curve_against_its_reference() -> None:
     """benchmarks/coarse_grain_die_filling.py's measure on curves of known difference: a run
-    0.02 below the reference until 0.1 s and 0.01 above after, sampled at other times and
-    ending half a sample later: largest deviation 0.02 (its time), end fill +0.01 / 0.9."""
+    0.05 below the reference before 0.02 s, 0.02 below until 0.1 s and 0.01 above after,
+    sampled at other times and ending a third of a sample later: from 0.05 s on the largest
+    fill deviation is 0.02 (before 0.1 s), over all times the mass's is 0.05 / 0.9 (before
+    0.02 s); end fill +0.01 / 0.9."""
     study = benchmark("coarse_grain_die_filling")
     t_ref = np.linspace(0.0025, 0.24, 96)
     f_ref = 0.9 * t_ref / t_ref[-1]
     reference = {"time": t_ref, "fill_ratio": f_ref, "mass": 2.0 * f_ref}
     t = t_ref + 0.3 * (t_ref[1] - t_ref[0])
-    f = 0.9 * t / t_ref[-1] + np.where(t < 0.1, -0.02, 0.01)
-    got = study.curve_deviation({"time": t, "fill_ratio": f, "mass": 2.0 * f}, reference)
+    f = 0.9 * t / t_ref[-1] + np.select([t < 0.02, t < 0.1], [-0.05, -0.02], 0.01)
+    got = study.curve_deviation({"time": t, "fill_ratio": f, "mass": 2.0 * f}, reference, 0.05)
     assert got["max_fill_deviation"] == pytest.approx(0.02, abs=1e-12)
-    assert got["max_fill_deviation_time"] < 0.1
-    assert got["max_fill_deviation_relative"] == pytest.approx(0.02 / 0.9, abs=1e-12)
+    assert 0.05 <= got["max_fill_deviation_time"] < 0.1
+    assert got["max_mass_deviation_relative"] == pytest.approx(0.05 / 0.9, abs=1e-12)
+    assert got["max_mass_deviation_time"] < 0.02
     end = 0.9 * t[-1] / t_ref[-1] + 0.01
     assert got["end_fill_deviation_relative"] == pytest.approx(end / 0.9 - 1, abs=1e-12)
     assert got["end_mass_deviation_relative"] == pytest.approx(end / 0.9 - 1, abs=1e-12)
@@ -328,6 +331,7 @@ def test_the_die_filling_study_runs_compares_and_reads_back(
     at, other = rows
     assert at["with_air"]["end_fill_deviation_relative"] == pytest.approx(0.95 / 0.96 - 1)
     assert at["with_air"]["max_fill_deviation"] == pytest.approx(0.01)
+    assert at["with_air"]["max_mass_deviation_relative"] == pytest.approx(0.01 / 0.96)
     assert at["without_air"]["end_fill_deviation_relative"] == pytest.approx(0.905 / 0.9 - 1)
     assert at["suction_gain"] == pytest.approx(0.045)
     assert at["reference_suction_gain"] == pytest.approx(0.06)
@@ -337,7 +341,8 @@ def test_the_die_filling_study_runs_compares_and_reads_back(
     assert (tmp_path / "study" / "bed_cg2.h5").exists()
     assert (tmp_path / "study" / "cg2_cells1mm_v0.2" / "bed.h5").exists()  # the shared bed
     table = (tmp_path / "study" / "table.md").read_text()
-    assert table.count("\n") == 2 + 2 + 4 and "+0.045 (+0.060)" in table, table
+    assert table.count("\n") == 2 + 2 + 4 + 2 and "+0.045 (+0.060)" in table, table
+    assert "from t = 0.05 s" in table
     assert (tmp_path / "study" / "study.png").stat().st_size > 0
     calls.clear()
     assert study.main([*argv, "--report-only"]) == rows
