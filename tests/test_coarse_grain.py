@@ -50,6 +50,51 @@ def impact(ratio: float) -> tuple[demcfd.Simulation, float, float, int]:
     return sim, float(v[1, 0] - v[0, 0]) / 0.1, peak / d, touching
 
 
+def oblique_wall_impact(ratio: float, degrees: float) -> tuple[float, float, float]:
+    """A coarse seed particle (μ = 0.3, k_t = k) striking a plane wall at 0.1 m/s, `degrees`
+    from the normal, without gravity: the rebound's normal and tangential velocities over the
+    incoming ones, and ω′R over the incoming tangential speed."""
+    d = ratio * D
+    angle = math.radians(degrees)
+    v_n, v_t = 0.1 * math.cos(angle), 0.1 * math.sin(angle)
+    sim = demcfd.Simulation(
+        [[0.0, 0.0, 0.51 * d]],
+        [d / 2],
+        material=demcfd.Material.seed().coarse_grained(ratio),
+        velocities=[[v_t, 0.0, -v_n]],
+        walls=[PlaneWall((0, 0, 0), (0, 0, 1))],
+        gravity=(0.0, 0.0, 0.0),
+    )
+    sim.step(400)
+    assert sim.diagnostics().wall_contacts == 0  # rebounded
+    v, w = sim.velocities[0], sim.angular_velocities[0]
+    return float(v[2]) / v_n, float(v[0]) / v_t, float(w[1]) * d / 2 / v_t
+
+
+@pytest.mark.parametrize("degrees", [10.0, 60.0])
+def test_an_oblique_wall_impact_is_the_originals_in_stick_and_in_sliding(degrees: float) -> None:
+    """At 10° from the normal the contact sticks for most of its time (tan ψ = 0.18 below
+    μ = 0.3: the tangential spring's regime); at 60° it slides throughout (Coulomb's). In both
+    the rebound of ℓ = 2 and 3 is the original's to round-off: the tangential spring is × ℓ
+    with the normal one, so the ratio of tangential to normal stiffness and the friction
+    limit scale alike, and the rotation over ℓ d follows."""
+    original = oblique_wall_impact(1.0, degrees)
+    assert 0.85 < original[0] < 0.95  # e = 0.9 with the wall
+    if degrees == 60.0:
+        # Gross sliding: the friction impulse is μ times the normal one, v_t' = v_t − μ(1 +
+        # e_n) v_n (to 0.1 %: the normal impulse counts the dashpot's pull at the end of the
+        # contact, which friction does not), and the same impulse spins the sphere: ω′R =
+        # (5/2)(v_t − v_t') exactly.
+        slip = 0.3 * (1 + original[0]) / math.tan(math.radians(degrees))
+        assert original[1] == pytest.approx(1 - slip, rel=2e-3)
+        assert original[2] == pytest.approx(2.5 * (1 - original[1]), rel=1e-9)
+    else:
+        assert original[1] < 0.9 and abs(original[2]) > 0.1  # the spring's regime
+    for ratio in (2.0, 3.0):
+        coarse = oblique_wall_impact(ratio, degrees)
+        assert coarse == pytest.approx(original, rel=1e-9), (ratio, coarse, original)
+
+
 def test_ratio_one_is_the_engine_without_the_option_bit_for_bit() -> None:
     """A pour with `coarse_grain=1` explicitly gives the bits of the material without it (the
     scaling multiplies and divides by 1.0; the state digests of scripts/state_digest.py and
