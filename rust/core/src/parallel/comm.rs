@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::sync::{Arc, Condvar, Mutex};
 
 /// The transport between the ranks of one run.
-pub trait Communicator: Send + Sync {
+pub trait Communicator {
     /// This rank, 0 ≤ rank < size.
     fn rank(&self) -> usize;
     /// The number of ranks.

@@ -11,6 +11,8 @@
 //! References: Berger & Bokhari, IEEE Trans. Comput. C-36 (1987) 570 (recursive bisection);
 //! Plimpton, J. Comput. Phys. 117 (1995) 1 (spatial decomposition with ghost atoms).
 
+use super::comm::{all_sum_u64, Communicator};
+
 /// An axis-aligned box \[lower, upper) \[m\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Region {
@@ -105,6 +107,39 @@ impl Decomposition {
         d.split(bounds, 0, ranks, grain, min_width, count_below)?;
         d.open_outer_faces();
         Some(d)
+    }
+
+    /// [`Self::bisect`] over the ranks of `comm` with every rank's `positions` (each rank
+    /// passes its own particles; the counts are summed over the ranks, a collective per
+    /// split): every rank gets the same decomposition, the one a single process holding all
+    /// the particles would make.
+    pub fn bisect_particles(
+        comm: &dyn Communicator,
+        bounds: Region,
+        periodic: [bool; 3],
+        grain: f64,
+        min_width: f64,
+        positions: &[[f64; 3]],
+    ) -> Option<Self> {
+        let mut count_below = |region: &Region, axis: usize, cuts: &[f64]| -> Vec<u64> {
+            let mut counts = vec![0u64; cuts.len() + 1];
+            for x in positions {
+                if region.contains(*x) {
+                    // Cuts ascend: the particle is below every cut from the first above it.
+                    let first = cuts.partition_point(|&c| c <= x[axis]);
+                    counts[first] += 1;
+                }
+            }
+            // counts[k] = particles between cut k-1 and cut k; running sums give "below cut k".
+            let mut below = 0;
+            for c in counts.iter_mut().take(cuts.len()) {
+                below += *c;
+                *c = below;
+            }
+            counts[cuts.len()] += below;
+            all_sum_u64(comm, &counts)
+        };
+        Self::bisect(bounds, periodic, comm.size(), grain, min_width, &mut count_below)
     }
 
     fn split(
@@ -351,6 +386,23 @@ mod tests {
                         }
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn ranks_holding_parts_of_the_particles_build_the_single_process_tree() {
+        let points = cloud(5000);
+        for ranks in [1, 2, 3, 6] {
+            let whole =
+                Decomposition::bisect(BOUNDS, [true, false, false], ranks, 0.01, 0.05, &mut counter(&points)).unwrap();
+            let trees = super::super::comm::LocalRanks::run(ranks, |comm| {
+                // Each rank holds an arbitrary share (every k-th point), as before a first balance.
+                let mine: Vec<[f64; 3]> = points.iter().skip(comm.rank()).step_by(ranks).copied().collect();
+                Decomposition::bisect_particles(comm, BOUNDS, [true, false, false], 0.01, 0.05, &mine).unwrap()
+            });
+            for tree in trees {
+                assert_eq!(tree, whole);
             }
         }
     }

@@ -1,10 +1,15 @@
 //! Runs over several ranks (processes, on one machine or many): how ranks talk
-//! ([`comm`]: the communicator, one process, ranks as threads for tests) and how the domain
+//! ([`comm`]: the communicator, one process, ranks as threads for tests; `mpi`: over MPI,
+//! with the `mpi` feature) and how the domain
 //! is split among them ([`decomposition`]: recursive bisection weighted by particle count,
 //! owners and ghosts). docs/parallel.md describes the decomposed run these build up to.
 
 pub mod comm;
 pub mod decomposition;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 
 pub use comm::{Communicator, LocalRanks, Message, SingleProcess};
 pub use decomposition::{Decomposition, Region};
+#[cfg(feature = "mpi")]
+pub use mpi::MpiWorld;
