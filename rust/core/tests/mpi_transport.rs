@@ -4,7 +4,8 @@
 //! particles equal to the one a single process builds from all of them.
 
 use demcfd_core::parallel::comm::{all_max_f64, all_sum_f64, all_sum_u64};
-use demcfd_core::parallel::{Communicator, Decomposition, MpiWorld, Region};
+use demcfd_core::parallel::decomposition::RankParticles;
+use demcfd_core::parallel::{Communicator, Decomposition, MpiWorld, Region, SingleProcess};
 
 #[test]
 fn collectives_exchanges_and_the_decomposition_agree_on_every_rank() {
@@ -52,30 +53,15 @@ fn collectives_exchanges_and_the_decomposition_agree_on_every_rank() {
     let mine: Vec<[f64; 3]> = points.iter().skip(rank).step_by(size).copied().collect();
     let tree = Decomposition::bisect_particles(&comm, bounds, [true, true, false], 0.01, 0.05, &mine)
         .expect("room for the cuts");
-    let whole = Decomposition::bisect_particles(
-        &demcfd_core::parallel::SingleProcess,
+    // The tree a single process holding every point makes for as many ranks.
+    let reference = Decomposition::bisect(
         bounds,
         [true, true, false],
+        size,
         0.01,
         0.05,
-        &points,
-    );
-    // The single process's tree has one rank; compare the regions a size-rank tree made
-    // from all points in one place.
-    let mut count = |region: &Region, axis: usize, cuts: &[f64]| {
-        let inside: Vec<f64> = points
-            .iter()
-            .filter(|x| region.contains(**x))
-            .map(|x| x[axis])
-            .collect();
-        let mut c: Vec<u64> = cuts
-            .iter()
-            .map(|&cut| inside.iter().filter(|&&v| v < cut).count() as u64)
-            .collect();
-        c.push(inside.len() as u64);
-        c
-    };
-    let reference = Decomposition::bisect(bounds, [true, true, false], size, 0.01, 0.05, &mut count).unwrap();
+        &mut RankParticles::new(&SingleProcess, &points),
+    )
+    .unwrap();
     assert_eq!(tree, reference);
-    assert_eq!(whole.unwrap().ranks(), 1);
 }

@@ -11,7 +11,7 @@
 //! References: Berger & Bokhari, IEEE Trans. Comput. C-36 (1987) 570 (recursive bisection);
 //! Plimpton, J. Comput. Phys. 117 (1995) 1 (spatial decomposition with ghost atoms).
 
-use super::comm::{all_sum_u64, Communicator};
+use super::comm::{all_max_f64, all_sum_u64, Communicator};
 
 /// An axis-aligned box \[lower, upper) \[m\].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,10 +65,63 @@ pub struct Decomposition {
     regions: Vec<Region>,
 }
 
-/// Particle counts below given cut positions inside a region: `(region, axis, cuts)` → the
-/// number of particles of the run (every rank's: a collective) in `region` whose coordinate
-/// along `axis` lies below each cut, and the number in `region` last.
-pub type CountBelow<'a> = dyn FnMut(&Region, usize, &[f64]) -> Vec<u64> + 'a;
+/// What the bisection asks of the run's particles — every rank's, so each answer is a
+/// collective over the ranks: the box their centres span inside a region, and how many lie
+/// below given cuts.
+pub trait ParticleCounts {
+    /// The box spanned by the centres inside `region`, None when it holds none.
+    fn extent(&mut self, region: &Region) -> Option<Region>;
+    /// The number of centres inside `region` below each of the ascending `cuts` along `axis`,
+    /// then the number inside `region`.
+    fn below(&mut self, region: &Region, axis: usize, cuts: &[f64]) -> Vec<u64>;
+}
+
+/// Each rank's own particle centres, summed over the ranks of a communicator.
+pub struct RankParticles<'a> {
+    comm: &'a dyn Communicator,
+    positions: &'a [[f64; 3]],
+}
+
+impl<'a> RankParticles<'a> {
+    /// This rank's `positions` \[m\], counted with every other rank's over `comm`.
+    pub fn new(comm: &'a dyn Communicator, positions: &'a [[f64; 3]]) -> Self {
+        RankParticles { comm, positions }
+    }
+}
+
+impl ParticleCounts for RankParticles<'_> {
+    fn extent(&mut self, region: &Region) -> Option<Region> {
+        // The upper corner and the negated lower one, in one all-gather.
+        let mut far = [f64::NEG_INFINITY; 6];
+        for x in self.positions.iter().filter(|x| region.contains(**x)) {
+            for a in 0..3 {
+                far[a] = far[a].max(-x[a]);
+                far[3 + a] = far[3 + a].max(x[a]);
+            }
+        }
+        let far = all_max_f64(self.comm, &far);
+        (far[3] >= -far[0]).then(|| Region {
+            lower: [-far[0], -far[1], -far[2]],
+            upper: [far[3], far[4], far[5]],
+        })
+    }
+
+    fn below(&mut self, region: &Region, axis: usize, cuts: &[f64]) -> Vec<u64> {
+        let mut counts = vec![0u64; cuts.len() + 1];
+        for x in self.positions.iter().filter(|x| region.contains(**x)) {
+            // The particle is below every cut from the first above it on.
+            counts[cuts.partition_point(|&c| c <= x[axis])] += 1;
+        }
+        // counts[k]: the particles between cuts k − 1 and k; running sums make "below cut k".
+        let mut below = 0;
+        for c in counts.iter_mut().take(cuts.len()) {
+            below += *c;
+            *c = below;
+        }
+        counts[cuts.len()] += below;
+        all_sum_u64(self.comm, &counts)
+    }
+}
 
 impl Decomposition {
     /// One rank owning everything.
@@ -84,18 +137,18 @@ impl Decomposition {
     }
 
     /// Bisects `bounds` over `ranks` ranks. At each split the ranks go half and half (the
-    /// lower half below), along the box's longest axis that can take a cut leaving both sides
-    /// at least `min_width` wide, at the multiple of `grain` (from `bounds.lower`) that comes
-    /// closest to splitting the particles in the ratio of the ranks (`count_below`, every
-    /// rank's particles; ties to the lower cut). Refused (None) when some split has no room
-    /// for such a cut: too many ranks for the box.
+    /// lower half below), along the longest axis of the box the particles span in the region
+    /// (of the region itself when it holds none) that can take a cut leaving both sides at
+    /// least `min_width` wide, at the multiple of `grain` (from `bounds.lower`) that comes
+    /// closest to splitting the particles in the ratio of the ranks (ties to the lower cut).
+    /// Refused (None) when some split has no room for such a cut: too many ranks for the box.
     pub fn bisect(
         bounds: Region,
         periodic: [bool; 3],
         ranks: usize,
         grain: f64,
         min_width: f64,
-        count_below: &mut CountBelow<'_>,
+        particles: &mut dyn ParticleCounts,
     ) -> Option<Self> {
         assert!(ranks >= 1 && grain > 0.0);
         let mut d = Decomposition {
@@ -104,15 +157,14 @@ impl Decomposition {
             nodes: Vec::new(),
             regions: vec![bounds; ranks],
         };
-        d.split(bounds, 0, ranks, grain, min_width, count_below)?;
+        d.split(bounds, 0, ranks, grain, min_width, particles)?;
         d.open_outer_faces();
         Some(d)
     }
 
     /// [`Self::bisect`] over the ranks of `comm` with every rank's `positions` (each rank
-    /// passes its own particles; the counts are summed over the ranks, a collective per
-    /// split): every rank gets the same decomposition, the one a single process holding all
-    /// the particles would make.
+    /// passes its own particles): every rank gets the same decomposition, the one a single
+    /// process holding all the particles would make.
     pub fn bisect_particles(
         comm: &dyn Communicator,
         bounds: Region,
@@ -121,25 +173,8 @@ impl Decomposition {
         min_width: f64,
         positions: &[[f64; 3]],
     ) -> Option<Self> {
-        let mut count_below = |region: &Region, axis: usize, cuts: &[f64]| -> Vec<u64> {
-            let mut counts = vec![0u64; cuts.len() + 1];
-            for x in positions {
-                if region.contains(*x) {
-                    // Cuts ascend: the particle is below every cut from the first above it.
-                    let first = cuts.partition_point(|&c| c <= x[axis]);
-                    counts[first] += 1;
-                }
-            }
-            // counts[k] = particles between cut k-1 and cut k; running sums give "below cut k".
-            let mut below = 0;
-            for c in counts.iter_mut().take(cuts.len()) {
-                below += *c;
-                *c = below;
-            }
-            counts[cuts.len()] += below;
-            all_sum_u64(comm, &counts)
-        };
-        Self::bisect(bounds, periodic, comm.size(), grain, min_width, &mut count_below)
+        let mut particles = RankParticles::new(comm, positions);
+        Self::bisect(bounds, periodic, comm.size(), grain, min_width, &mut particles)
     }
 
     fn split(
@@ -149,7 +184,7 @@ impl Decomposition {
         ranks: usize,
         grain: f64,
         min_width: f64,
-        count_below: &mut CountBelow<'_>,
+        particles: &mut dyn ParticleCounts,
     ) -> Option<usize> {
         let node = self.nodes.len();
         if ranks == 1 {
@@ -159,9 +194,10 @@ impl Decomposition {
         }
         self.nodes.push(Node::Rank(first)); // placeholder, replaced below
         let lower_ranks = ranks / 2;
+        let spanned = particles.extent(&region).unwrap_or(region);
         let mut axes = [0, 1, 2];
         // Longest first; ties in axis order.
-        axes.sort_by(|&a, &b| region.extent(b).total_cmp(&region.extent(a)).then(a.cmp(&b)));
+        axes.sort_by(|&a, &b| spanned.extent(b).total_cmp(&spanned.extent(a)).then(a.cmp(&b)));
         let (axis, cuts) = axes.iter().find_map(|&axis| {
             let lo = region.lower[axis] + min_width;
             let hi = region.upper[axis] - min_width;
@@ -174,7 +210,7 @@ impl Decomposition {
                 .collect();
             (!cuts.is_empty()).then_some((axis, cuts))
         })?;
-        let counts = count_below(&region, axis, &cuts);
+        let counts = particles.below(&region, axis, &cuts);
         assert_eq!(counts.len(), cuts.len() + 1, "counts below each cut, then the total");
         let total = counts[cuts.len()] as f64;
         let target = total * lower_ranks as f64 / ranks as f64;
@@ -188,14 +224,14 @@ impl Decomposition {
         let (mut below, mut above) = (region, region);
         below.upper[axis] = at;
         above.lower[axis] = at;
-        let b = self.split(below, first, lower_ranks, grain, min_width, count_below)?;
+        let b = self.split(below, first, lower_ranks, grain, min_width, particles)?;
         let a = self.split(
             above,
             first + lower_ranks,
             ranks - lower_ranks,
             grain,
             min_width,
-            count_below,
+            particles,
         )?;
         self.nodes[node] = Node::Cut {
             axis,
@@ -303,6 +339,7 @@ impl Decomposition {
 
 #[cfg(test)]
 mod tests {
+    use super::super::comm::SingleProcess;
     use super::*;
 
     /// A deterministic cloud of `n` points in the unit-ish box, denser at low z (a settled bed
@@ -323,20 +360,8 @@ mod tests {
             .collect()
     }
 
-    fn counter(points: &[[f64; 3]]) -> impl FnMut(&Region, usize, &[f64]) -> Vec<u64> + '_ {
-        move |region, axis, cuts| {
-            let inside: Vec<f64> = points
-                .iter()
-                .filter(|x| (0..3).all(|a| x[a] >= region.lower[a] && x[a] < region.upper[a]))
-                .map(|x| x[axis])
-                .collect();
-            let mut counts: Vec<u64> = cuts
-                .iter()
-                .map(|&c| inside.iter().filter(|&&v| v < c).count() as u64)
-                .collect();
-            counts.push(inside.len() as u64);
-            counts
-        }
+    fn counter(points: &[[f64; 3]]) -> RankParticles<'_> {
+        RankParticles::new(&SingleProcess, points)
     }
 
     const BOUNDS: Region = Region {
