@@ -260,6 +260,16 @@ impl Decomposition {
         }
     }
 
+    /// The period along each axis \[m\] (the domain's extent; meaningful on periodic axes).
+    pub fn period(&self) -> [f64; 3] {
+        std::array::from_fn(|a| self.bounds.extent(a))
+    }
+
+    /// Whether axis `axis` is periodic.
+    pub fn is_periodic(&self, axis: usize) -> bool {
+        self.periodic[axis]
+    }
+
     /// The number of ranks.
     pub fn ranks(&self) -> usize {
         self.regions.len()

@@ -1,11 +1,13 @@
 //! Runs over several ranks (processes, on one machine or many): how ranks talk
 //! ([`comm`]: the communicator, one process, ranks as threads for tests; `mpi`: over MPI,
-//! with the `mpi` feature) and how the domain
-//! is split among them ([`decomposition`]: recursive bisection weighted by particle count,
-//! owners and ghosts). docs/parallel.md describes the decomposed run these build up to.
+//! with the `mpi` feature) and how the domain is split among them ([`decomposition`]:
+//! recursive bisection weighted by particle count, owners and ghosts; [`halo`]: which
+//! particles go where, and the messages that carry them).
+//! docs/parallel.md describes the decomposed run these build up to.
 
 pub mod comm;
 pub mod decomposition;
+pub mod halo;
 #[cfg(feature = "mpi")]
 pub mod mpi;
 
