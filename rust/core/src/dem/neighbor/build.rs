@@ -3,6 +3,35 @@
 //! in chunk order.
 
 use super::*;
+use std::collections::HashMap;
+
+/// The old slot of a particle new to this rank's lists (a ghost or a migrated particle that
+/// was not here at the last build).
+pub const NO_OLD_SLOT: u32 = u32::MAX;
+
+/// Contact histories carried by the stable ids of the particles (docs/parallel.md §3): those
+/// of the pairs and wall entries of particles that migrated here, for the lists to take where
+/// this rank's old lists did not hold the pair.
+#[derive(Debug, Default, Clone)]
+pub struct CarriedHistories {
+    /// (id of one particle, id of the other) → the pair's history from the first one's side.
+    pub pairs: HashMap<(u32, u32), Vec3>,
+    /// (id, wall, face) → the entry's history.
+    pub walls: HashMap<(u32, u16, u16), Vec3>,
+}
+
+/// What a list build reads besides the particles and the walls.
+#[derive(Debug, Clone, Copy)]
+pub struct BuildSources<'a> {
+    /// The old slot of each new slot, [`NO_OLD_SLOT`] for a particle new here: the old lists'
+    /// histories carry over through it.
+    pub old_slot: &'a [u32],
+    /// Per slot, whether it is a ghost (a copy of another rank's particle; empty: none). A
+    /// ghost has no wall entries and no pair with another ghost.
+    pub ghost: &'a [bool],
+    /// Histories by stable ids, for the pairs and entries the old lists did not hold.
+    pub carried: Option<&'a CarriedHistories>,
+}
 
 /// Lists of one chunk of particles, built in parallel and then concatenated in order:
 /// (pair counts, partners, pair histories, wall counts, (wall, face) of each wall entry,
@@ -58,8 +87,8 @@ struct RowBuilder<'a> {
     walls: &'a [PlacedWall<'a>],
     /// Per wall and face: the bounds of its surface and whether its exterior is solid.
     wall_reach: &'a [Vec<(Aabb, bool)>],
-    /// The old slot of each new slot.
-    order: &'a [u32],
+    /// The old slot of each new slot, the ghost flags and the histories carried by ids.
+    sources: BuildSources<'a>,
     old: &'a NeighborList,
     old_has_lists: bool,
     /// The shift of each image code \[m\].
@@ -67,8 +96,47 @@ struct RowBuilder<'a> {
 }
 
 impl RowBuilder<'_> {
+    fn is_ghost(&self, slot: usize) -> bool {
+        self.sources.ghost.get(slot).copied().unwrap_or(false)
+    }
+
+    /// The history of the new pair (a, b) from a's side: the old lists' (through the old
+    /// slots), else the one carried by ids, else none.
+    fn pair_history(&self, a: usize, b: usize) -> Vec3 {
+        let (oa, ob) = (self.sources.old_slot[a], self.sources.old_slot[b]);
+        if self.old_has_lists && oa != NO_OLD_SLOT && ob != NO_OLD_SLOT {
+            if let Some(h) = self.old.old_pair_history(oa as usize, ob as usize) {
+                return h;
+            }
+        }
+        if let Some(carried) = self.sources.carried {
+            let (ia, ib) = (self.particles.id[a], self.particles.id[b]);
+            if let Some(h) = carried.pairs.get(&(ia, ib)) {
+                return *h;
+            }
+            if let Some(h) = carried.pairs.get(&(ib, ia)) {
+                return -*h;
+            }
+        }
+        Vec3::zeros()
+    }
+
+    /// The history of new slot `a`'s entry of wall `w`, face `f`, as [`Self::pair_history`].
+    fn wall_history(&self, a: usize, w: u16, f: u16) -> Vec3 {
+        let oa = self.sources.old_slot[a];
+        if self.old_has_lists && oa != NO_OLD_SLOT {
+            if let Some(h) = self.old.old_wall_history(oa as usize, w, f) {
+                return h;
+            }
+        }
+        self.sources
+            .carried
+            .and_then(|c| c.walls.get(&(self.particles.id[a], w, f)).copied())
+            .unwrap_or_else(Vec3::zeros)
+    }
+
     /// The pairs (a, b > a) of particle `a` closer than r_a + r_b + skin, partners ascending,
-    /// with their histories from the old lists.
+    /// with their histories from the old lists; none between two ghosts.
     fn pair_row(&self, a: usize, lists: &mut ChunkLists) {
         let (particles, old) = (self.particles, self.old);
         let grid = &old.grid;
@@ -78,7 +146,7 @@ impl RowBuilder<'_> {
         let ra = particles.radius[a];
         let c = grid.coords(&xa);
         let before = lists.partners.len();
-        let oa = self.order[a] as usize;
+        let ghost_a = self.is_ghost(a);
         let mut visit = |cell: usize, code: u8| {
             let xa_image = if periodic_any {
                 xa - self.shifts[code as usize]
@@ -87,18 +155,16 @@ impl RowBuilder<'_> {
             };
             let (s, e) = (grid.cell_start[cell] as usize, grid.cell_start[cell + 1] as usize);
             for b in s.max(a + 1)..e {
+                if ghost_a && self.is_ghost(b) {
+                    continue;
+                }
                 let reach = ra + particles.radius[b] + old.skin;
                 if (xa_image - particles.position[b]).norm_squared() < reach * reach {
                     lists.partners.push(b as u32);
                     if periodic_any {
                         lists.images.push(code);
                     }
-                    let h = if self.old_has_lists {
-                        old.old_pair_history(oa, self.order[b] as usize)
-                    } else {
-                        Vec3::zeros()
-                    };
-                    lists.histories.push(h);
+                    lists.histories.push(self.pair_history(a, b));
                 }
             }
         };
@@ -113,11 +179,14 @@ impl RowBuilder<'_> {
     }
 
     /// The wall faces within reach of particle `a`, φ(x) + r + skin > 0, with their histories
-    /// from the old lists.
+    /// from the old lists (none for a ghost: its owner takes its wall contacts).
     fn wall_row(&self, a: usize, lists: &mut ChunkLists) {
+        if self.is_ghost(a) {
+            lists.wall_counts.push(0);
+            return;
+        }
         let xa = self.particles.position[a];
         let reach = self.particles.radius[a] + self.old.skin;
-        let oa = self.order[a] as usize;
         let wall_before = lists.wall_ids.len();
         for (w, (wall, faces)) in self.walls.iter().zip(self.wall_reach).enumerate() {
             // A wall of several faces is first tested whole: its solid is the union of theirs
@@ -137,11 +206,7 @@ impl RowBuilder<'_> {
                 };
                 if near {
                     lists.wall_ids.push((w as u16, f as u16));
-                    lists.wall_histories.push(if self.old_has_lists {
-                        self.old.old_wall_history(oa, w as u16, f as u16)
-                    } else {
-                        Vec3::zeros()
-                    });
+                    lists.wall_histories.push(self.wall_history(a, w as u16, f as u16));
                 }
             }
         }
@@ -158,6 +223,20 @@ impl NeighborList {
     /// φ(x) + r + skin > 0. φ is evaluated only for particles within reach of the wall's surface
     /// bounding box; farther ones are inside the wall only if the wall's exterior is solid.
     pub fn build(&mut self, particles: &Particles, walls: &[PlacedWall<'_>], order: &[u32]) {
+        self.build_from(
+            particles,
+            walls,
+            BuildSources {
+                old_slot: order,
+                ghost: &[],
+                carried: None,
+            },
+        );
+    }
+
+    /// [`Self::build`] with ghosts and histories carried by ids ([`BuildSources`]): the old slot
+    /// of a particle new here is [`NO_OLD_SLOT`].
+    pub fn build_from(&mut self, particles: &Particles, walls: &[PlacedWall<'_>], sources: BuildSources<'_>) {
         let n = particles.len();
         let wall_reach: Vec<Vec<(Aabb, bool)>> = walls
             .iter()
@@ -171,7 +250,7 @@ impl NeighborList {
             particles,
             walls,
             wall_reach: &wall_reach,
-            order,
+            sources,
             old: self,
             old_has_lists: self.builds > 0,
             shifts: std::array::from_fn(|c| self.periodicity.shift(c as u8)),

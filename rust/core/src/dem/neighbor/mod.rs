@@ -30,6 +30,7 @@ use rayon::prelude::*;
 mod build;
 mod saved;
 
+pub use build::{BuildSources, CarriedHistories, NO_OLD_SLOT};
 pub use saved::SavedLists;
 
 /// The image code of a partner that acts from where it is (no periodic shift).
@@ -486,27 +487,21 @@ impl NeighborList {
 
     /// History of the pair (old slots `a`, `b`) in the lists before a rebuild, from a's side.
     #[inline]
-    fn old_pair_history(&self, a: usize, b: usize) -> Vec3 {
+    fn old_pair_history(&self, a: usize, b: usize) -> Option<Vec3> {
         let (first, second, sign) = if a < b { (a, b, 1.0) } else { (b, a, -1.0) };
         let (s, e) = (self.pair_start[first] as usize, self.pair_start[first + 1] as usize);
-        for p in s..e {
-            if self.pair_partner[p] as usize == second {
-                return self.pair_history[p] * sign;
-            }
-        }
-        Vec3::zeros()
+        (s..e)
+            .find(|&p| self.pair_partner[p] as usize == second)
+            .map(|p| self.pair_history[p] * sign)
     }
 
     /// History of (old slot `a`, wall `w`, face `f`) before a rebuild.
     #[inline]
-    fn old_wall_history(&self, a: usize, w: u16, f: u16) -> Vec3 {
+    fn old_wall_history(&self, a: usize, w: u16, f: u16) -> Option<Vec3> {
         let (s, e) = (self.wall_start[a] as usize, self.wall_start[a + 1] as usize);
-        for k in s..e {
-            if self.wall_index[k] == w && self.wall_face[k] == f {
-                return self.wall_history[k];
-            }
-        }
-        Vec3::zeros()
+        (s..e)
+            .find(|&k| self.wall_index[k] == w && self.wall_face[k] == f)
+            .map(|k| self.wall_history[k])
     }
 }
 
