@@ -59,6 +59,9 @@ pub struct DriftBounds {
     pub lower: Vec3,
     /// Upper corner of the particle centres' bounding box after the drift \[m\].
     pub upper: Vec3,
+    /// Another rank of a run over several found a non-finite value (its own error names the
+    /// particle; this rank stops too).
+    pub remote_non_finite: bool,
 }
 
 impl DriftBounds {
@@ -73,6 +76,7 @@ impl DriftBounds {
             },
             lower: a.lower.inf(&b.lower),
             upper: a.upper.sup(&b.upper),
+            remote_non_finite: a.remote_non_finite || b.remote_non_finite,
         }
     }
 }
@@ -85,6 +89,7 @@ impl Default for DriftBounds {
             first_non_finite: None,
             lower: Vec3::repeat(f64::INFINITY),
             upper: Vec3::repeat(f64::NEG_INFINITY),
+            remote_non_finite: false,
         }
     }
 }

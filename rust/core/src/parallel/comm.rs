@@ -174,8 +174,9 @@ impl Communicator for SingleProcess {
 }
 
 /// Ranks as threads of one process, for tests of the decomposed run without an MPI launcher:
-/// [`LocalRanks::run`] calls a function on `size` threads, each with its own rank.
-#[derive(Debug)]
+/// [`LocalRanks::run`] calls a function on `size` threads, each with its own rank (a clone is
+/// the same rank's handle).
+#[derive(Debug, Clone)]
 pub struct LocalRanks {
     rank: usize,
     shared: Arc<Shared>,

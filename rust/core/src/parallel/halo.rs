@@ -109,11 +109,14 @@ pub fn leaving(
 }
 
 /// Appends the whole state of `particles` at `slots` to `m`, each position shifted by its image
-/// (in periods of `period` \[m\]): the count, then every field of [`Particles`] in order.
+/// (in periods of `period` \[m\]): the count, the ids and image shifts, then every field of
+/// [`Particles`] in order.
 pub fn pack_particles(particles: &Particles, slots: &[ImageSlot], period: [f64; 3], m: &mut Message) {
     m.put_u64(&[slots.len() as u64]);
     let ids: Vec<u64> = slots.iter().map(|&(s, _)| particles.id[s as usize] as u64).collect();
     m.put_u64(&ids);
+    let shifts: Vec<i8> = slots.iter().flat_map(|&(_, shift)| shift).collect();
+    m.put_i8(&shifts);
     let vectors = |m: &mut Message, field: &[Vec3], shifted: bool| {
         let mut flat = Vec::with_capacity(3 * slots.len());
         for &(s, shift) in slots {
@@ -146,10 +149,12 @@ pub fn pack_particles(particles: &Particles, slots: &[ImageSlot], period: [f64; 
     m.put_u64(&materials);
 }
 
-/// The particles of the next [`pack_particles`] block of `m`.
-pub fn unpack_particles(m: &mut Message) -> Particles {
+/// The particles of the next [`pack_particles`] block of `m`, and the image shift each was
+/// sent with (one particle may come as several images).
+pub fn unpack_particles(m: &mut Message) -> (Particles, Vec<[i8; 3]>) {
     let n = m.u64s(1)[0] as usize;
     let id = m.u64s(n).into_iter().map(|v| v as u32).collect();
+    let shifts = m.i8s(3 * n).chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
     let mut vectors = || -> Vec<Vec3> {
         m.f64s(3 * n)
             .chunks_exact(3)
@@ -166,7 +171,7 @@ pub fn unpack_particles(m: &mut Message) -> Particles {
     let inverse_mass = m.f64s(n);
     let inverse_inertia = m.f64s(n);
     let material = m.u64s(n).into_iter().map(|v| v as u16).collect();
-    Particles {
+    let particles = Particles {
         id,
         position,
         velocity,
@@ -178,19 +183,20 @@ pub fn unpack_particles(m: &mut Message) -> Particles {
         inverse_mass,
         inverse_inertia,
         material,
-    }
+    };
+    (particles, shifts)
 }
 
 /// Sends each neighbour the particles of `sends` (as [`ghost_sends`] or [`leaving`] list them,
-/// one message to every neighbour, empty or not) and returns what each neighbour sent, in the
-/// order of `neighbours`.
+/// one message to every neighbour, empty or not) and returns what each neighbour sent, with
+/// their image shifts, in the order of `neighbours`.
 pub fn exchange_particles(
     comm: &dyn Communicator,
     particles: &Particles,
     neighbours: &[usize],
     sends: &[(usize, Vec<ImageSlot>)],
     period: [f64; 3],
-) -> Vec<Particles> {
+) -> Vec<(Particles, Vec<[i8; 3]>)> {
     let messages: Vec<(usize, Vec<u8>)> = neighbours
         .iter()
         .map(|&q| {
@@ -287,7 +293,8 @@ mod tests {
                         }
                     }
                     let mut arrived: Vec<(u32, [f64; 3])> = Vec::new();
-                    for p in got {
+                    for (p, shifts) in got {
+                        assert_eq!(shifts.len(), p.id.len());
                         for k in 0..p.id.len() {
                             let i = p.id[k] as usize;
                             // The whole state came with it (velocity etc. unshifted).
@@ -346,7 +353,7 @@ mod tests {
                     .map(|s| mine.id[s as usize])
                     .collect();
                 let mut positions: Vec<[f64; 3]> = Vec::new();
-                for p in &arrived {
+                for (p, _) in &arrived {
                     ids.extend(&p.id);
                     positions.extend(p.position.iter().map(|x| [x[0], x[1], x[2]]));
                 }

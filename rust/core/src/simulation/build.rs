@@ -11,6 +11,14 @@ impl Simulation {
     /// against the particles, the pair laws, the skin and the thread pool, the time step, the
     /// gas, the domain and its periodic axes, then the first lists and forces.
     pub fn new(input: &ParticleInput, config: SimulationConfig) -> Result<Self> {
+        let mut sim = Self::assemble(input, config)?;
+        let pool = sim.pool.clone();
+        pool.install(|| sim.initialise())?;
+        Ok(sim)
+    }
+
+    /// Everything [`Self::new`] does before the first lists and forces.
+    pub(super) fn assemble(input: &ParticleInput, config: SimulationConfig) -> Result<Self> {
         config.validate()?;
         let gas_cells = config.gas.as_ref().map_or(0, |g| g.grid.cells.iter().product());
         crate::memory::require_fits(input.positions.len(), gas_cells)?;
@@ -58,7 +66,7 @@ impl Simulation {
         let runaway_speed = 0.5 * particles.radius.iter().cloned().fold(f64::INFINITY, f64::min) / time_step;
         let mut neighbors = NeighborList::new(skin);
         neighbors.set_periodicity(periodicity);
-        let mut sim = Simulation {
+        let sim = Simulation {
             particles,
             neighbors,
             wall_loads: vec![WallLoad::default(); config.walls.len()],
@@ -84,13 +92,12 @@ impl Simulation {
             domain,
             lost: Vec::new(),
             pool,
+            ranks: None,
         };
-        let pool = sim.pool.clone();
-        pool.install(|| sim.initialise())?;
         Ok(sim)
     }
 
-    fn initialise(&mut self) -> Result<()> {
+    pub(super) fn initialise(&mut self) -> Result<()> {
         self.rebuild_neighbors();
         let d = self.diagnostics_inner();
         if d.max_relative_overlap > self.max_initial_overlap {
@@ -347,7 +354,7 @@ fn periodicity(axes: &[bool; 3], domain: Option<&Domain>, grid: Option<&Grid>, m
 /// The shortest contact time and the stability limit over every contact the scene can have:
 /// each pair of particle materials at their smallest masses (a material with one particle has
 /// no pair with itself), and each particle material against each wall material.
-fn shortest_contact(particles: &Particles, walls: &[Wall], laws: &PairTable) -> (f64, f64, String) {
+pub(super) fn shortest_contact(particles: &Particles, walls: &[Wall], laws: &PairTable) -> (f64, f64, String) {
     let mut lightest = vec![f64::INFINITY; laws.len()];
     let mut count = vec![0usize; laws.len()];
     for (m, &mat) in particles.mass.iter().zip(&particles.material) {

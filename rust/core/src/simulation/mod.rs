@@ -6,6 +6,7 @@ pub mod checkpoint;
 pub mod contact_output;
 pub mod diagnostics;
 pub mod domain;
+pub mod ranks;
 mod step;
 
 use crate::dem::contact::effective_mass;
@@ -207,6 +208,8 @@ pub struct Simulation {
     /// The particles removed because they left the domain, in removal order.
     pub(crate) lost: Vec<LostParticle>,
     pub(crate) pool: std::sync::Arc<rayon::ThreadPool>,
+    /// The ghosts, neighbours and transport of a run over several ranks (None: one rank).
+    pub(crate) ranks: Option<Box<ranks::RankLayer>>,
 }
 
 impl std::fmt::Debug for Simulation {

@@ -103,8 +103,20 @@ impl Simulation {
             Some(bounds) => bounds,
             None => self.timed(Stage::KickDrift, Self::kick_and_drift),
         };
+        let bounds = if self.ranks.is_some() {
+            self.exchange_after_drift(bounds)
+        } else {
+            bounds
+        };
         if let Some(slot) = bounds.first_non_finite {
             return Err(self.unstable(slot, "kick and drift"));
+        }
+        if bounds.remote_non_finite {
+            return Err(DemError::Unstable {
+                step: self.steps + 1,
+                stage: "kick and drift",
+                detail: "another rank found a non-finite value (its error names the particle)".into(),
+            });
         }
         self.max_speed = bounds.max_speed_squared.sqrt();
         if self.max_speed > self.runaway_speed {
@@ -210,7 +222,9 @@ impl Simulation {
         let p = &self.particles;
         let (kept, gone): (Vec<u32>, Vec<u32>) =
             (0..p.len() as u32).partition(|&s| domain.contains(&p.position[s as usize]));
-        if kept.is_empty() {
+        // A ghost past the domain is its owner's to record.
+        let gone: Vec<u32> = gone.into_iter().filter(|&s| !self.is_ghost(s as usize)).collect();
+        if kept.is_empty() && self.ranks.is_none() {
             return Err(DemError::Unstable {
                 step: self.steps + 1,
                 stage: "kick and drift",
@@ -243,6 +257,11 @@ impl Simulation {
     /// Re-sorts the particles into cell order and rebuilds the lists; with `kept` (slots in
     /// ascending order), only those particles remain.
     fn rebuild_neighbors_keeping(&mut self, kept: Option<&[u32]>) {
+        if self.ranks.is_some() {
+            self.rebuild_on_ranks(kept);
+            self.after_build();
+            return;
+        }
         let periodic = self.neighbors.periodicity;
         if periodic.any() {
             let rows = &mut self.workspace.pairs.inputs;
@@ -269,6 +288,11 @@ impl Simulation {
         }
         let placed = place(&self.walls, &self.placement.now);
         self.neighbors.build(&self.particles, &placed, &order);
+        self.after_build();
+    }
+
+    /// After a list build: the walls' placement at it, and the pairs' dashpots.
+    fn after_build(&mut self) {
         if self.placement.any_moving {
             let (lo, hi) = self.particles.bounding_box();
             let reach = self.particles.max_radius() + self.neighbors.skin();
