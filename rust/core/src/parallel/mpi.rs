@@ -1,7 +1,7 @@
 //! The MPI transport (cargo feature `mpi`): the [`Communicator`] over MPI's world
 //! communicator, through the rsmpi crate on the system's MPI (Open MPI or MPICH, as Debian and
-//! HPC sites ship them; building needs its headers and libclang). Only the thread that
-//! initialised MPI calls it (MPI_THREAD_FUNNELED): the rayon workers never do.
+//! HPC sites ship them; building needs its headers and libclang). One thread at a time calls
+//! it (MPI_THREAD_SERIALIZED): the one stepping the simulation, never the rayon workers.
 
 use super::comm::Communicator;
 use mpi::collective::CommunicatorCollectives;
@@ -29,6 +29,13 @@ impl MpiWorld {
         }
     }
 }
+
+// SAFETY: the world communicator is a handle MPI lets any thread use under
+// MPI_THREAD_SERIALIZED, which `initialize` asks for; a simulation calls it from one thread at
+// a time (its `&mut self` step), so calls are never concurrent.
+unsafe impl Send for MpiWorld {}
+// SAFETY: as for Send: shared references are only used by the one thread stepping the run.
+unsafe impl Sync for MpiWorld {}
 
 /// A message length as MPI's count (messages past 2³¹ − 1 bytes would need splitting: far
 /// beyond any ghost layer — 10⁸ particles' rows are 10 GB over all ranks, not per message).
