@@ -1,8 +1,8 @@
 //! The decomposition of a bed over ranks (docs/parallel.md): for R ranks, the recursive
 //! bisection's balance (largest rank over the mean), the ghosts each rank holds, the face
-//! neighbours it talks to and the bytes a step's forward exchange sends (144 bytes a ghost:
-//! position, half-step velocity and spin, and the contact rows of predicted velocity and
-//! r ω*), from the particle positions of a settled bed (raw little-endian f64, x y z per
+//! neighbours it talks to and the bytes a step's forward exchange sends (168 bytes a ghost:
+//! position, half-step velocity and spin, and the contact rows of predicted velocity, r ω*
+//! and the kick), from the particle positions of a settled bed (raw little-endian f64, x y z per
 //! particle).
 //!
 //!     python -c "import h5py; h5py.File('out/die_filling_full/bed.h5')['positions'][()].tofile('/tmp/bed.f64')"
@@ -15,7 +15,7 @@ use demcfd_core::parallel::{Decomposition, Region, SingleProcess};
 use std::time::Instant;
 
 /// Bytes of one ghost's contact rows in the per-step exchange.
-const ROW_BYTES: usize = 144;
+const ROW_BYTES: usize = 168;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
