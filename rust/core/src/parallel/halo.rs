@@ -234,6 +234,12 @@ mod tests {
         upper: [2.0, 1.0, 0.8],
     };
 
+    /// The bisection of `points` over `ranks` (each rank computes the same from all of them).
+    fn tree(points: &[[f64; 3]], periodic: [bool; 3], ranks: usize, reach: f64) -> Decomposition {
+        let mut all = RankParticles::new(&SingleProcess, points);
+        Decomposition::bisect(BOUNDS, periodic, ranks, 0.01, reach, &mut all).unwrap()
+    }
+
     /// The whole cloud as `Particles` (id = index), the slots of those `rank` owns.
     fn particles_of(points: &[[f64; 3]], keep: impl Fn(usize) -> bool) -> Particles {
         let slots: Vec<usize> = (0..points.len()).filter(|&i| keep(i)).collect();
@@ -260,15 +266,7 @@ mod tests {
         for periodic in [[false; 3], [true, true, false]] {
             for ranks in [2, 3, 5] {
                 let received = LocalRanks::run(ranks, |comm| {
-                    let d = Decomposition::bisect(
-                        BOUNDS,
-                        periodic,
-                        ranks,
-                        0.01,
-                        reach,
-                        &mut RankParticles::new(&SingleProcess, &points),
-                    )
-                    .unwrap();
+                    let d = tree(&points, periodic, ranks, reach);
                     let rank = comm.rank();
                     let mine = particles_of(&points, |i| d.owner(points[i]) == rank);
                     let near = neighbours(&d, rank, reach);
@@ -321,15 +319,7 @@ mod tests {
         let reach = 0.07;
         for ranks in [2, 3, 4] {
             let results = LocalRanks::run(ranks, |comm| {
-                let d = Decomposition::bisect(
-                    BOUNDS,
-                    [true, false, false],
-                    ranks,
-                    0.01,
-                    reach,
-                    &mut RankParticles::new(&SingleProcess, &points),
-                )
-                .unwrap();
+                let d = tree(&points, [true, false, false], ranks, reach);
                 let rank = comm.rank();
                 let mut mine = particles_of(&points, |i| d.owner(points[i]) == rank);
                 // Everyone moves by up to half the reach (more than a skin's half between

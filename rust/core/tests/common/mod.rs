@@ -3,6 +3,7 @@
 
 pub mod oblique;
 pub mod plug;
+pub mod ranks_scene;
 
 use demcfd_core::{ContactParameters, Material, ParticleInput, Simulation, SimulationConfig, TimeStep, Wall};
 
