@@ -36,8 +36,19 @@ fn ranks_agree_with_one_rank_and_keep_every_particle() {
             let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.5e-3).unwrap();
             assert_eq!(sim.rank_and_size(), (comm.rank(), ranks));
             sim.step_n(steps).unwrap();
-            (owned(&sim), sim.rank_traffic())
+            let d = sim.diagnostics();
+            (owned(&sim), sim.rank_traffic(), (d.kinetic_energy, d.pair_contacts))
         });
+        // The ranks' diagnostics add up to the one rank's: each particle and contact once.
+        let d1 = one.diagnostics();
+        let kinetic: f64 = parts.iter().map(|p| p.2 .0).sum();
+        let contacts: usize = parts.iter().map(|p| p.2 .1).sum();
+        assert!(
+            (kinetic / d1.kinetic_energy - 1.0).abs() < 1e-12,
+            "{kinetic} against {}",
+            d1.kinetic_energy
+        );
+        assert_eq!(contacts, d1.pair_contacts);
         let traffic: Vec<(u64, usize, u64)> = parts.iter().map(|p| p.1).collect();
         let parts: Vec<_> = parts.into_iter().map(|p| p.0).collect();
         // Particles crossed between ranks, every rank held ghosts, and sent them every step.

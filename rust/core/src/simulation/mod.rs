@@ -236,17 +236,38 @@ impl Simulation {
         let p = &self.particles;
         let nl = &self.neighbors;
         let n = p.len();
+        // A rank of several counts its own particles, and a pair with a ghost on the rank of
+        // its particle of lower id: over the ranks, each once.
+        let ghost = |i: usize| self.is_ghost(i);
         let mut d = Diagnostics {
-            kinetic_energy: ordered_sum(n, |i| 0.5 * p.mass[i] * p.velocity[i].norm_squared()),
+            kinetic_energy: ordered_sum(n, |i| {
+                if ghost(i) {
+                    0.0
+                } else {
+                    0.5 * p.mass[i] * p.velocity[i].norm_squared()
+                }
+            }),
             rotational_energy: ordered_sum(n, |i| {
-                if p.is_fixed(i) {
+                if p.is_fixed(i) || ghost(i) {
                     0.0
                 } else {
                     0.5 * p.angular_velocity[i].norm_squared() / p.inverse_inertia[i]
                 }
             }),
-            gravitational_energy: ordered_sum(n, |i| -p.mass[i] * self.gravity.dot(&p.position[i])),
-            momentum: ordered_sum3(n, |i| p.velocity[i] * p.mass[i]),
+            gravitational_energy: ordered_sum(n, |i| {
+                if ghost(i) {
+                    0.0
+                } else {
+                    -p.mass[i] * self.gravity.dot(&p.position[i])
+                }
+            }),
+            momentum: ordered_sum3(n, |i| {
+                if ghost(i) {
+                    Vec3::zeros()
+                } else {
+                    p.velocity[i] * p.mass[i]
+                }
+            }),
             ..Default::default()
         };
         let mut elastic = 0.0;
@@ -255,8 +276,13 @@ impl Simulation {
         for i in 0..n {
             for k in nl.pair_start[i] as usize..nl.pair_start[i + 1] as usize {
                 let j = nl.pair_partner[k] as usize;
+                let counted_here = match (ghost(i), ghost(j)) {
+                    (false, false) => true,
+                    (true, _) => p.id[j] < p.id[i],
+                    (_, true) => p.id[i] < p.id[j],
+                };
                 let overlap = p.radius[i] + p.radius[j] - nl.separation(&p.position, i, k).norm();
-                if overlap > 0.0 {
+                if overlap > 0.0 && counted_here {
                     let law = self.laws.get(p.material[i] as usize, p.material[j] as usize);
                     elastic += 0.5 * law.stiffness * overlap * overlap
                         + 0.5 * law.tangential_stiffness * nl.pair_history[k].norm_squared();
