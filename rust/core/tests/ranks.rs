@@ -81,3 +81,97 @@ fn ranks_agree_with_one_rank_and_keep_every_particle() {
         assert!(sizes.iter().all(|&n| n > 0));
     }
 }
+
+/// The smallest distance between two positions through the periodic faces (x and y).
+fn periodic_distance(a: demcfd_core::Vec3, b: demcfd_core::Vec3) -> f64 {
+    let mut d2 = 0.0;
+    for k in 0..3 {
+        let mut d = (a[k] - b[k]).abs();
+        if k < 2 {
+            d = d.min(L - d);
+        }
+        d2 += d * d;
+    }
+    d2.sqrt()
+}
+
+#[test]
+fn every_rank_reads_the_whole_run_as_one_rank_holds_it() {
+    // The box's top just over the highest layer: particles thrown upwards leave the domain.
+    let (input, mut config) = scene();
+    let top = input.positions.iter().map(|x| x[2]).fold(0.0, f64::max) + 0.05e-3;
+    config.domain = Some(demcfd_core::Domain::new([0.0, 0.0, -L], [L, L, top]).unwrap());
+    let steps = 1500;
+    let mut one = Simulation::new(&input, config.clone()).unwrap();
+    one.step_n(steps).unwrap();
+    let lost = one.lost_of_run();
+    assert!(lost.len() > 5, "{} lost in {} s", lost.len(), one.time());
+    let (ids, x) = (one.ids_of_run(), one.vectors_of_run(&one.particles().position));
+    let load = one.wall_loads_of_run()[0].force;
+    let d = one.diagnostics_of_run();
+    assert_eq!(ids, one.particles().ids_ascending());
+    assert!(load.z < 0.0, "the particles press on the floor: {load}");
+    for ranks in [2, 3] {
+        let runs = LocalRanks::run(ranks, |comm| {
+            let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.5e-3).unwrap();
+            sim.step_n(steps).unwrap();
+            let masses = sim.scalars_of_run(&sim.particles().mass);
+            let positions = sim.vectors_of_run(&sim.particles().position);
+            let count = sim.particle_count_of_run();
+            let (loads, d, lost) = (sim.wall_loads_of_run(), sim.diagnostics_of_run(), sim.lost_of_run());
+            (sim.ids_of_run(), positions, masses, count, loads, d, lost)
+        });
+        for run in &runs {
+            assert_eq!(run.0, ids, "{ranks} ranks: the same ids on every rank");
+            assert_eq!(run.3, ids.len());
+            assert_eq!(run.2, one.scalars_of_run(&one.particles().mass));
+            let worst = run
+                .1
+                .iter()
+                .zip(&x)
+                .map(|(a, b)| periodic_distance(*a, *b))
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-12, "{ranks} ranks: {worst:e} m");
+            assert!(
+                (run.4[0].force - load).norm() <= 1e-9 * load.norm(),
+                "{} against {load}",
+                run.4[0].force
+            );
+            let rd = &run.5;
+            assert!((rd.kinetic_energy / d.kinetic_energy - 1.0).abs() < 1e-9);
+            assert_eq!((rd.pair_contacts, rd.wall_contacts), (d.pair_contacts, d.wall_contacts));
+            assert_eq!((rd.particles_lost, rd.mass_lost), (d.particles_lost, d.mass_lost));
+            let keys = |l: &[demcfd_core::LostParticle]| l.iter().map(|l| (l.step, l.id)).collect::<Vec<_>>();
+            assert_eq!(
+                keys(&run.6),
+                keys(&lost),
+                "{ranks} ranks: each lost particle once, in one order"
+            );
+        }
+        // Every rank read the same bits.
+        for run in &runs[1..] {
+            assert_eq!((&run.1, &run.4, &run.5), (&runs[0].1, &runs[0].4, &runs[0].5));
+        }
+    }
+}
+
+#[test]
+fn a_fault_on_one_rank_stops_every_rank_at_the_same_step() {
+    let (input, config) = scene();
+    let errors = LocalRanks::run(3, |comm| {
+        let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.5e-3).unwrap();
+        sim.step_n(50).unwrap();
+        if comm.rank() == 1 {
+            let slot = (0..sim.particles().len()).find(|&s| !sim.is_ghost(s)).unwrap();
+            sim.inject_nan("particle_velocity", slot).unwrap();
+        }
+        // Each rank stops after the same steps with an error; none waits for the others.
+        let error = sim.step_n(100).unwrap_err().to_string();
+        (sim.steps(), error)
+    });
+    assert!(errors.iter().all(|e| e.0 == errors[0].0), "{errors:?}");
+    assert!(errors[1].1.contains("particle"), "{}", errors[1].1);
+    for e in [&errors[0], &errors[2]] {
+        assert!(e.1.contains("another rank") || e.1.contains("rank 1"), "{}", e.1);
+    }
+}

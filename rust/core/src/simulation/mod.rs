@@ -8,6 +8,7 @@ pub mod diagnostics;
 pub mod domain;
 pub mod ranks;
 mod step;
+mod whole_run;
 
 use crate::dem::contact::effective_mass;
 use crate::dem::gather::{gather_and_kick, GatherInputs, NextDrift};

@@ -40,6 +40,10 @@ pub(crate) struct RankLayer {
     pub(crate) migrations: u64,
     /// Bytes this rank has sent to its neighbours, in all.
     pub(crate) bytes_sent: u64,
+    /// An error this rank found after its step's exchange (in the gather), raised at the next
+    /// collective so that every rank stops at the same step: this one with the error, the
+    /// others naming this rank.
+    pub(crate) pending_error: Option<DemError>,
 }
 
 impl std::fmt::Debug for RankLayer {
@@ -235,6 +239,7 @@ impl Simulation {
             neighbours,
             migrations: 0,
             bytes_sent: 0,
+            pending_error: None,
         }));
         let pool = sim.pool.clone();
         pool.install(|| sim.initialise())?;
@@ -257,6 +262,54 @@ impl Simulation {
     /// Whether slot `slot` is a ghost (a copy of another rank's particle).
     pub fn is_ghost(&self, slot: usize) -> bool {
         self.ranks.as_ref().is_some_and(|r| r.ghost[slot])
+    }
+
+    /// Whether every rank answers yes (one rank alone: its answer).
+    pub(super) fn all_ranks_agree(&self, yes: bool) -> bool {
+        match &self.ranks {
+            None => yes,
+            Some(layer) => all_max_f64(layer.comm.as_ref(), &[if yes { 0.0 } else { 1.0 }])[0] == 0.0,
+        }
+    }
+
+    /// The largest `value` over the ranks (one rank alone: its own).
+    pub(super) fn largest_over_ranks(&self, value: f64) -> f64 {
+        match &self.ranks {
+            None => value,
+            Some(layer) => all_max_f64(layer.comm.as_ref(), &[value])[0],
+        }
+    }
+
+    /// An error found on this rank after its step's exchange is kept until the next collective
+    /// (see [`RankLayer::pending_error`]); one rank alone returns it at once.
+    pub(super) fn hold_for_ranks(&mut self, error: DemError) -> Result<()> {
+        match &mut self.ranks {
+            None => Err(error),
+            Some(layer) => {
+                layer.pending_error.get_or_insert(error);
+                Ok(())
+            }
+        }
+    }
+
+    /// At the end of a batch of steps over ranks: an error any rank holds stops every rank (this
+    /// one with its own error, the others naming the first rank that holds one).
+    pub(super) fn raise_held_errors(&mut self) -> Result<()> {
+        let Some(layer) = &mut self.ranks else { return Ok(()) };
+        let held = layer.pending_error.is_some();
+        let parts = layer.comm.all_gather(&[held as u8]);
+        if let Some(e) = layer.pending_error.take() {
+            return Err(e);
+        }
+        match parts.iter().position(|p| p[0] != 0) {
+            None => Ok(()),
+            Some(rank) => Err(remote_error(self.steps, rank)),
+        }
+    }
+
+    /// The error held after this step's exchange, if this rank holds one.
+    pub(super) fn take_held_error(&mut self) -> Option<DemError> {
+        self.ranks.as_mut().and_then(|l| l.pending_error.take())
     }
 
     /// After the drift of a run over ranks: the ghosts take their owners' new state, and the
@@ -305,7 +358,11 @@ impl Simulation {
         let local = [
             x.max_displacement_squared,
             x.max_speed_squared,
-            if x.first_non_finite.is_some() { 1.0 } else { 0.0 },
+            if x.first_non_finite.is_some() || layer.pending_error.is_some() {
+                1.0
+            } else {
+                0.0
+            },
             -x.lower[0],
             -x.lower[1],
             -x.lower[2],
@@ -471,6 +528,15 @@ impl Simulation {
                 carried: Some(&carried),
             },
         );
+    }
+}
+
+/// The error of a rank stopped by another rank's (which names the particle).
+fn remote_error(steps: u64, rank: usize) -> DemError {
+    DemError::Unstable {
+        step: steps,
+        stage: "contact forces and kick",
+        detail: format!("rank {rank} found a non-finite value (its error names the particle)"),
     }
 }
 

@@ -56,7 +56,8 @@ impl Simulation {
     /// the particles (the same bits, see [`gather_and_kick`]), except where a gas step comes
     /// between them.
     pub fn step(&mut self) -> Result<()> {
-        self.advance(None, false).map(|_| ())
+        self.advance(None, false)?;
+        self.raise_held_errors()
     }
 
     /// Advances `n` steps on this simulation's thread pool.
@@ -75,7 +76,9 @@ impl Simulation {
         while done < n {
             let this = batch.min(n - done);
             // Asked before the batch: whether its last step may take the next one's drift.
-            let more = done + this < n && go_on();
+            // Every rank asks its caller and all go on only if all do (one batch size too):
+            // the ranks take the same steps.
+            let more = self.all_ranks_agree(done + this < n && go_on());
             let start = Instant::now();
             drifted = pool.install(|| {
                 let mut d = drifted;
@@ -85,10 +88,11 @@ impl Simulation {
                 Ok::<_, DemError>(d)
             })?;
             done += this;
+            self.raise_held_errors()?;
             if !more {
                 break;
             }
-            let per_step = start.elapsed().as_secs_f64() / this as f64;
+            let per_step = self.largest_over_ranks(start.elapsed().as_secs_f64() / this as f64);
             batch = ((check_interval.as_secs_f64() / per_step.max(1e-9)) as u64).clamp(1, 1 << 20);
         }
         Ok(done)
@@ -108,6 +112,9 @@ impl Simulation {
         } else {
             bounds
         };
+        if let Some(e) = self.take_held_error() {
+            return Err(e);
+        }
         if let Some(slot) = bounds.first_non_finite {
             return Err(self.unstable(slot, "kick and drift"));
         }
@@ -371,7 +378,10 @@ impl Simulation {
         );
         match bad {
             None => Ok(next),
-            Some(slot) => Err(self.unstable(slot, "contact forces and kick")),
+            Some(slot) => {
+                let e = self.unstable(slot, "contact forces and kick");
+                self.hold_for_ranks(e).map(|()| next)
+            }
         }
     }
 

@@ -1,0 +1,192 @@
+//! The whole run as each rank's caller reads it (docs/parallel.md §5): per-particle arrays by
+//! stable id over every rank's own particles, the particle count, the wall loads, the
+//! diagnostics and the lost-particle record summed or gathered over the ranks in rank order —
+//! the same answer on every rank, and on one rank exactly what the simulation holds. These are
+//! collectives in a run over ranks: every rank calls them in the same sequence.
+
+use super::*;
+use crate::parallel::comm::{all_max_f64, all_sum_f64, all_sum_u64, Message};
+
+impl Simulation {
+    /// Rows of `K` numbers per own particle, in ascending order of stable id over every rank
+    /// (ids as they are; the values as `row(slot)` gives them).
+    fn rows_of_run<const K: usize>(&self, row: impl Fn(usize) -> [f64; K]) -> (Vec<u32>, Vec<[f64; K]>) {
+        let p = &self.particles;
+        let Some(layer) = &self.ranks else {
+            let slots = p.slots_by_id();
+            return (
+                slots.iter().map(|&s| p.id[s]).collect(),
+                slots.iter().map(|&s| row(s)).collect(),
+            );
+        };
+        let own: Vec<usize> = (0..p.len()).filter(|&s| !layer.ghost[s]).collect();
+        let mut m = Message::from_u64(&[own.len() as u64]);
+        m.put_u64(&own.iter().map(|&s| p.id[s] as u64).collect::<Vec<_>>());
+        m.put_f64(&own.iter().flat_map(|&s| row(s)).collect::<Vec<_>>());
+        let mut all: Vec<(u32, [f64; K])> = Vec::new();
+        for part in layer.comm.all_gather(&m.bytes) {
+            let mut part = Message::new(part);
+            let n = part.u64s(1)[0] as usize;
+            let ids = part.u64s(n);
+            let values = part.f64s(K * n);
+            for (k, &id) in ids.iter().enumerate() {
+                let mut r = [0.0; K];
+                r.copy_from_slice(&values[K * k..K * (k + 1)]);
+                all.push((id as u32, r));
+            }
+        }
+        all.sort_unstable_by_key(|&(id, _)| id);
+        all.into_iter().unzip()
+    }
+
+    /// Stable ids of every particle of the run, ascending.
+    pub fn ids_of_run(&self) -> Vec<u32> {
+        match &self.ranks {
+            None => self.particles.ids_ascending(),
+            Some(_) => self.rows_of_run(|_| [0.0; 0]).0,
+        }
+    }
+
+    /// `field` (one vector per slot of this rank) for every particle of the run, in ascending
+    /// order of stable id.
+    pub fn vectors_of_run(&self, field: &[Vec3]) -> Vec<Vec3> {
+        match &self.ranks {
+            None => self.particles.by_id(field),
+            Some(_) => (self.rows_of_run(|s| field[s].into()).1.into_iter())
+                .map(Vec3::from)
+                .collect(),
+        }
+    }
+
+    /// `field` (one number per slot of this rank) for every particle of the run, in ascending
+    /// order of stable id.
+    pub fn scalars_of_run(&self, field: &[f64]) -> Vec<f64> {
+        match &self.ranks {
+            None => self.particles.by_id(field),
+            Some(_) => self.rows_of_run(|s| [field[s]]).1.into_iter().map(|[v]| v).collect(),
+        }
+    }
+
+    /// `flag(slot)` for every particle of the run, in ascending order of stable id.
+    pub fn flags_of_run(&self, flag: impl Fn(usize) -> bool) -> Vec<bool> {
+        let rows = self.rows_of_run(|s| [if flag(s) { 1.0 } else { 0.0 }]).1;
+        rows.into_iter().map(|[v]| v != 0.0).collect()
+    }
+
+    /// Particles in the run (on every rank together).
+    pub fn particle_count_of_run(&self) -> usize {
+        match &self.ranks {
+            None => self.particles.len(),
+            Some(layer) => {
+                let own = layer.ghost.iter().filter(|&&g| !g).count() as u64;
+                all_sum_u64(layer.comm.as_ref(), &[own])[0] as usize
+            }
+        }
+    }
+
+    /// The particles' load on each wall, summed over the ranks in rank order (each rank holds
+    /// its own particles' contacts).
+    pub fn wall_loads_of_run(&self) -> Vec<WallLoad> {
+        let Some(layer) = &self.ranks else {
+            return self.wall_loads.clone();
+        };
+        let local: Vec<f64> = (self.wall_loads.iter())
+            .flat_map(|l| [l.force.x, l.force.y, l.force.z, l.torque.x, l.torque.y, l.torque.z])
+            .collect();
+        let total = all_sum_f64(layer.comm.as_ref(), &local);
+        (total.chunks_exact(6))
+            .map(|c| WallLoad {
+                force: Vec3::new(c[0], c[1], c[2]),
+                torque: Vec3::new(c[3], c[4], c[5]),
+            })
+            .collect()
+    }
+
+    /// The diagnostics of the whole run: energies, momentum and counts summed over the ranks in
+    /// rank order, the largest overlaps over all (each rank counts its own particles, and each
+    /// pair across ranks once, see [`Simulation::diagnostics`]).
+    pub fn diagnostics_of_run(&self) -> Diagnostics {
+        let d = self.diagnostics();
+        let Some(layer) = &self.ranks else {
+            return d;
+        };
+        let comm = layer.comm.as_ref();
+        let sums = all_sum_f64(
+            comm,
+            &[
+                d.kinetic_energy,
+                d.rotational_energy,
+                d.elastic_energy,
+                d.gravitational_energy,
+                d.momentum.x,
+                d.momentum.y,
+                d.momentum.z,
+                d.mass_lost,
+            ],
+        );
+        let counts = all_sum_u64(
+            comm,
+            &[
+                d.pair_contacts as u64,
+                d.wall_contacts as u64,
+                d.particles_inside_walls as u64,
+                d.particles_lost as u64,
+            ],
+        );
+        let most = all_max_f64(comm, &[d.max_overlap, d.max_relative_overlap]);
+        Diagnostics {
+            kinetic_energy: sums[0],
+            rotational_energy: sums[1],
+            elastic_energy: sums[2],
+            gravitational_energy: sums[3],
+            momentum: Vec3::new(sums[4], sums[5], sums[6]),
+            mass_lost: sums[7],
+            pair_contacts: counts[0] as usize,
+            wall_contacts: counts[1] as usize,
+            particles_inside_walls: counts[2] as usize,
+            particles_lost: counts[3] as usize,
+            max_overlap: most[0],
+            max_relative_overlap: most[1],
+        }
+    }
+
+    /// The particles removed from the run because they left the domain, each once (recorded by
+    /// the rank that removed it), by step and then id whatever the ranks (a rank removes the
+    /// particles of one step in its slot order, which the ranks do not share).
+    pub fn lost_of_run(&self) -> Vec<LostParticle> {
+        let Some(layer) = &self.ranks else {
+            let mut all = self.lost.clone();
+            all.sort_by_key(|l| (l.step, l.id));
+            return all;
+        };
+        let mut m = Message::from_u64(&[self.lost.len() as u64]);
+        m.put_u64(&self.lost.iter().flat_map(|l| [l.id as u64, l.step]).collect::<Vec<_>>());
+        let rows: Vec<f64> = (self.lost.iter())
+            .flat_map(|l| {
+                let (x, v) = (l.position, l.velocity);
+                [l.time, x.x, x.y, x.z, v.x, v.y, v.z, l.mass]
+            })
+            .collect();
+        m.put_f64(&rows);
+        let mut all = Vec::new();
+        for part in layer.comm.all_gather(&m.bytes) {
+            let mut part = Message::new(part);
+            let n = part.u64s(1)[0] as usize;
+            let keys = part.u64s(2 * n);
+            let values = part.f64s(8 * n);
+            for k in 0..n {
+                let v = &values[8 * k..8 * (k + 1)];
+                all.push(LostParticle {
+                    id: keys[2 * k] as u32,
+                    step: keys[2 * k + 1],
+                    time: v[0],
+                    position: Vec3::new(v[1], v[2], v[3]),
+                    velocity: Vec3::new(v[4], v[5], v[6]),
+                    mass: v[7],
+                });
+            }
+        }
+        all.sort_unstable_by_key(|l| (l.step, l.id));
+        all
+    }
+}
