@@ -75,8 +75,8 @@ fn ranks_agree_with_one_rank_and_keep_every_particle() {
         );
         // Round-off (the pairs through a split periodic face see their partner's image from
         // x + L, and a particle's sums come in another order), grown by the gas's collisions:
-        // 7e-16 m at 2,000 steps on two ranks (2026-12-24), 1e-18 m at 1,000; over 12,000 steps
-        // it grows to 6e-7 m, as any two runs of a chaotic flow that differ at round-off do.
+        // 7e-16 m at 2,000 steps on two ranks (2026-12-24), 1e-18 m at 1,000, 4.6e-14 m at
+        // 6,000 (3.6e-13 m on 3 to 5 ranks, see the test of wrapped contacts below).
         assert!(worst < 1e-12, "{ranks} ranks: {worst:e} m");
         assert!(sizes.iter().all(|&n| n > 0));
     }
@@ -97,6 +97,8 @@ fn periodic_distance(a: demcfd_core::Vec3, b: demcfd_core::Vec3) -> f64 {
 
 #[test]
 fn every_rank_reads_the_whole_run_as_one_rank_holds_it() {
+    // Cuts on a particle diameter, as the Python front makes them.
+    const GRAIN: f64 = 0.25e-3;
     // The box's top just over the highest layer: particles thrown upwards leave the domain.
     let (input, mut config) = scene();
     let top = input.positions.iter().map(|x| x[2]).fold(0.0, f64::max) + 0.05e-3;
@@ -113,7 +115,7 @@ fn every_rank_reads_the_whole_run_as_one_rank_holds_it() {
     assert!(load.z < 0.0, "the particles press on the floor: {load}");
     for ranks in [2, 3] {
         let runs = LocalRanks::run(ranks, |comm| {
-            let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.5e-3).unwrap();
+            let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), GRAIN).unwrap();
             sim.step_n(steps).unwrap();
             let masses = sim.scalars_of_run(&sim.particles().mass);
             let positions = sim.vectors_of_run(&sim.particles().position);
@@ -173,5 +175,27 @@ fn a_fault_on_one_rank_stops_every_rank_at_the_same_step() {
     assert!(errors[1].1.contains("particle"), "{}", errors[1].1);
     for e in [&errors[0], &errors[2]] {
         assert!(e.1.contains("another rank") || e.1.contains("rank 1"), "{}", e.1);
+    }
+}
+
+#[test]
+fn a_contact_keeps_its_history_when_its_particle_wraps_through_a_split_periodic_face() {
+    // On 3 and 5 ranks some rank spans a periodic axis that another cut splits: a particle it
+    // wraps at a rebuild changes image on its neighbours, and its contacts must keep their
+    // tangential histories (they were lost before: 1e-7 m from one rank at 5,000 steps on 3
+    // ranks, 9e-7 m at 6,000; with the histories 4.5e-14 and 3.6e-13 m).
+    let (input, config) = scene();
+    let steps = 6000;
+    let mut one = Simulation::new(&input, config.clone()).unwrap();
+    one.step_n(steps).unwrap();
+    let reference = one.vectors_of_run(&one.particles().position);
+    for ranks in [3, 5] {
+        let worst = LocalRanks::run(ranks, |comm| {
+            let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.5e-3).unwrap();
+            sim.step_n(steps).unwrap();
+            let x = sim.vectors_of_run(&sim.particles().position);
+            x.iter().zip(&reference).map(|(a, b)| periodic_distance(*a, *b)).fold(0.0, f64::max)
+        });
+        assert!(worst.iter().all(|&w| w < 1e-11), "{ranks} ranks: {worst:?} m");
     }
 }

@@ -392,11 +392,16 @@ impl Simulation {
             Some(k) => k.iter().copied().filter(|&s| !layer.ghost[s as usize]).collect(),
             None => (0..p.len() as u32).filter(|&s| !layer.ghost[s as usize]).collect(),
         };
+        let mut wrapped = vec![false; p.len()];
         for &s in &owned {
             let x = &mut p.position[s as usize];
             let w = layer.decomposition.wrap([x[0], x[1], x[2]]);
+            wrapped[s as usize] = w != [x[0], x[1], x[2]];
             *x = Vec3::new(w[0], w[1], w[2]);
         }
+        // A wrap moves a particle by a period, so its images change shift and the slots the
+        // histories carry through no longer match: those pairs' histories by ids.
+        let mut carried = histories_across_wraps(&self.neighbors, p, &layer.ghost, &wrapped);
         // The slot each stable id had at the last build (owned or ghost): histories carry
         // through it.
         let old_slot_of: HashMap<(u32, [i8; 3]), u32> =
@@ -420,7 +425,6 @@ impl Simulation {
         let arrivals = halo::exchange_particles(layer.comm.as_ref(), p, &layer.neighbours, &sends, [0.0; 3]);
         let arrival_rows = exchange_rows(layer.comm.as_ref(), rows, p, &layer.neighbours, &sends);
         let carried_msgs = layer.comm.exchange(&histories, &layer.neighbours);
-        let mut carried = CarriedHistories::default();
         for bytes in carried_msgs {
             read_histories(&mut Message::new(bytes), &mut carried);
         }
@@ -628,14 +632,36 @@ fn migrant_histories(
 }
 
 /// Reads a [`migrant_histories`] message into `carried`.
+/// The histories of this rank's old pairs that a wrap at this rebuild may leave without a
+/// matching slot (one particle wrapped here, or a ghost whose owner may have wrapped it), by
+/// stable ids: a pair of particles touches through one image only (a periodic box is at
+/// least three neighbour cells long), so the ids name the contact whatever its images.
+fn histories_across_wraps(lists: &NeighborList, p: &Particles, ghost: &[bool], wrapped: &[bool]) -> CarriedHistories {
+    let mut carried = CarriedHistories::default();
+    let moved = |s: usize| ghost[s] || wrapped[s];
+    let n = lists.pair_start.len().saturating_sub(1).min(p.len());
+    for i in 0..n {
+        for q in lists.pair_start[i] as usize..lists.pair_start[i + 1] as usize {
+            let j = lists.pair_partner[q] as usize;
+            if moved(i) || moved(j) {
+                carried.pairs.insert((p.id[i], p.id[j]), lists.pair_history[q]);
+            }
+        }
+    }
+    carried
+}
+
+/// Adds the histories of one neighbour's message (see [`migrant_histories`]) to `carried`,
+/// keeping those this rank already holds for the same pair.
 fn read_histories(m: &mut Message, carried: &mut CarriedHistories) {
     let counts = m.u64s(2);
     let pv = m.f64s(5 * counts[0] as usize);
     let wv = m.f64s(6 * counts[1] as usize);
     for e in pv.chunks_exact(5) {
-        carried
-            .pairs
-            .insert((e[0] as u32, e[1] as u32), Vec3::new(e[2], e[3], e[4]));
+        let (a, b) = (e[0] as u32, e[1] as u32);
+        if !carried.pairs.contains_key(&(b, a)) {
+            carried.pairs.entry((a, b)).or_insert(Vec3::new(e[2], e[3], e[4]));
+        }
     }
     for e in wv.chunks_exact(6) {
         carried
