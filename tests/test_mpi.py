@@ -1,7 +1,9 @@
 """Runs over several ranks on MPI (docs/parallel.md; issue 24): the engine's `mpi_transport`
 (collectives, exchanges, the decomposition) and `mpi_ranks` (the DEM run over ranks against
 one rank, particle by particle) tests built with the `mpi` feature, run as one rank and under
-`mpirun` on two and three. Skips, saying why, where no MPI with its compiler wrapper is
+`mpirun` on two and three; a user's Python scene (`tests/tools/ranks_scene.py`) unchanged
+under `mpirun -np 2` and `3` against one process, with this package's core rebuilt with the
+`mpi` feature. Skips, saying why, where no MPI with its compiler wrapper is
 installed (.ci/run installs Debian's Open MPI and libclang)."""
 
 from __future__ import annotations
@@ -9,8 +11,10 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).parent.parent
@@ -51,3 +55,169 @@ def test_the_mpi_transport_and_the_run_over_ranks_on_one_two_and_three_ranks() -
         assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
         # Each rank ran both test binaries' harnesses and passed.
         assert run.stdout.count("1 passed") == 2 * ranks, run.stdout[-3000:]
+
+
+def _mpi_launcher() -> tuple[list[str], dict[str, str]]:
+    """The launcher's command prefix (less -np) and environment, or a skip saying why."""
+    for tool in ("mpirun", "mpicc", "cargo"):
+        if shutil.which(tool) is None:
+            pytest.skip(f"no {tool} on PATH (the MPI build needs an MPI and its headers)")
+    version = subprocess.run(["mpirun", "--version"], capture_output=True, text=True).stdout
+    env = dict(os.environ)
+    if "Open MPI" in version or "OpenRTE" in version:
+        env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+        return ["mpirun", "--oversubscribe", "-x", "PYTHONPATH"], env
+    return ["mpirun"], env
+
+
+def _package_with_mpi(where: Path, env: dict[str, str]) -> Path:
+    """This demcfd's Python package with its compiled core rebuilt with the `mpi` feature."""
+    import sysconfig
+
+    import demcfd
+
+    build = subprocess.run(
+        ["cargo", "build", "--release", "-p", "demcfd-python", "--features", "mpi"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=3000,
+    )
+    assert build.returncode == 0, build.stderr[-3000:]
+    target = Path(env.get("CARGO_TARGET_DIR", ROOT / "target"))
+    package = where / "demcfd"
+    shutil.copytree(
+        Path(demcfd.__file__).parent, package, ignore=shutil.ignore_patterns("_core*.so")
+    )
+    shutil.copy(
+        target / "release" / "lib_core.so",
+        package / f"_core{sysconfig.get_config_var('EXT_SUFFIX')}",
+    )
+    return where
+
+
+def test_a_python_scene_runs_unchanged_over_two_and_three_ranks(tmp_path: Path) -> None:
+    """`mpirun -np R python scene.py` against `python scene.py`: every rank reads the whole
+    run (the same bits on all), within round-off of one process; only rank 0 writes, and its
+    series reads back as one dataset."""
+    launcher, env = _mpi_launcher()
+    env["PYTHONPATH"] = str(_package_with_mpi(tmp_path / "pkg", env))
+    script = str(ROOT / "tests" / "tools" / "ranks_scene.py")
+    runs = {}
+    for ranks in (1, 2, 3):
+        out = tmp_path / f"ranks{ranks}"
+        out.mkdir()
+        prefix = [] if ranks == 1 else [*launcher, "-np", str(ranks)]
+        run = subprocess.run(
+            [*prefix, sys.executable, script, str(out)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+        reads = [dict(np.load(out / f"run_rank{r}.npz")) for r in range(ranks)]
+        for r, read in enumerate(reads):
+            assert tuple(read["ranks"]) == (r, ranks)
+            for key in read:
+                if key != "ranks":
+                    np.testing.assert_array_equal(
+                        read[key], reads[0][key], err_msg=f"rank {r}: {key}"
+                    )
+        runs[ranks] = (out, reads[0], run.stdout)
+    _, one, _ = runs[1]
+    assert one["contacts"][2] > 5, "particles leave the domain"
+    for ranks in (2, 3):
+        out, read, stdout = runs[ranks]
+        assert f"ranks: {ranks}, particles per rank" in stdout
+        assert int(read["count"]) == int(one["count"]) == len(one["ids"])
+        for key in ("ids", "masses", "lost_ids", "lost_steps", "contacts"):
+            np.testing.assert_array_equal(read[key], one[key], err_msg=f"{ranks} ranks: {key}")
+        d = np.abs(read["positions"] - one["positions"])
+        d[:, :2] = np.minimum(d[:, :2], 6e-3 - d[:, :2])  # through the periodic faces
+        assert d.max() < 1e-12, f"{ranks} ranks: {d.max():e} m"
+        assert np.abs(read["velocities"] - one["velocities"]).max() < 1e-9
+        assert float(read["kinetic"]) == pytest.approx(float(one["kinetic"]), rel=1e-9)
+        np.testing.assert_allclose(read["wall_forces"], one["wall_forces"], rtol=1e-9)
+        np.testing.assert_allclose(read["momentum"], one["momentum"], rtol=1e-7, atol=1e-15)
+        # One series, rank 0's, with nothing of the other ranks left beside it.
+        files = sorted(p.name for p in (out / "series").iterdir())
+        assert files == sorted(p.name for p in (runs[1][0] / "series").iterdir()), files
+        from demcfd.output import read_index
+
+        last = read_index(out / "series")[-1]
+        assert last["arrays"]["particles/position"] == (int(one["count"]), 3)
+        # ParaView's reader (VTK's) opens it as one dataset: every particle of the run.
+        xdmf = pytest.importorskip("vtkmodules.vtkIOXdmf2")
+        reader = xdmf.vtkXdmfReader()
+        reader.SetFileName(str(out / "series" / "demcfd.xmf"))
+        reader.UpdateInformation()
+        reader.UpdateTimeStep(last["time"])
+        data = reader.GetOutputDataObject(0)
+        blocks = {
+            data.GetMetaData(b).Get(data.NAME()): data.GetBlock(b)
+            for b in range(data.GetNumberOfBlocks())
+        }
+        from vtkmodules.util.numpy_support import vtk_to_numpy
+
+        shown = vtk_to_numpy(blocks["particles"].GetPoints().GetData())
+        np.testing.assert_array_equal(shown, read["positions"])
+
+
+def test_an_error_on_one_rank_ends_every_rank_and_what_ranks_lack_is_refused(
+    tmp_path: Path,
+) -> None:
+    launcher, env = _mpi_launcher()
+    env["PYTHONPATH"] = str(_package_with_mpi(tmp_path / "pkg", env))
+    script = str(ROOT / "tests" / "tools" / "ranks_scene.py")
+    run = subprocess.run(
+        [*launcher, "-np", "2", sys.executable, script, str(tmp_path), "fail"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert run.returncode != 0
+    said = run.stderr[-2000:]
+    assert "rank 1 gives up" in said and "rank 1 of 2 stopped" in said, said
+    # What a run over ranks does not offer yet is refused on every rank, naming it.
+    run = subprocess.run(
+        [*launcher, "-np", "2", sys.executable, script, str(tmp_path), "refusals"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    lines = run.stdout.splitlines()
+    for name in ("checkpoint", "save_checkpoint", "contacts", "gas"):
+        said_of = [line for line in lines if line.startswith(f"{name}: ")]
+        assert len(said_of) == 2, lines
+        assert all("invalid" in line and "ranks" in line for line in said_of), lines
+
+
+def test_a_launch_over_ranks_without_an_mpi_build_is_refused() -> None:
+    """The one-process build under a launcher would run R copies of the scene, each writing
+    the same files: refused, saying how to build with MPI."""
+    import demcfd
+
+    if demcfd._core.MPI_BUILD:
+        pytest.skip("this demcfd is built with MPI")
+    code = (
+        "import numpy as np, demcfd\n"
+        "try:\n"
+        "    demcfd.Simulation(np.zeros((1, 3)), np.full(1, 1e-4))\n"
+        "except demcfd.InputError as e:\n"
+        "    print(e)\n"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code],
+        env={**os.environ, "OMPI_COMM_WORLD_SIZE": "2"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert "built without MPI" in run.stdout and "--features mpi" in run.stdout, (
+        run.stdout + run.stderr
+    )

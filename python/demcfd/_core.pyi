@@ -8,6 +8,7 @@ import numpy.typing as npt
 
 __version__: str
 MAX_THREADS: int
+MPI_BUILD: bool
 
 class DemcfdError(Exception):
     """Base class of every error raised by demcfd."""
@@ -26,6 +27,7 @@ class StabilityError(DemcfdError, RuntimeError):
 
 __all__ = [
     "MAX_THREADS",
+    "MPI_BUILD",
     "DemSystem",
     "DemcfdError",
     "InputError",
@@ -38,6 +40,10 @@ __all__ = [
     "check_shape",
     "evaluate_shape",
     "motion_pose",
+    "mpi_abort",
+    "mpi_barrier",
+    "mpi_finalize",
+    "mpi_world",
     "read_stl",
     "sample_mesh",
 ]
@@ -70,6 +76,8 @@ class DemSystem:
         domain: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None,
         periodic: tuple[bool, bool, bool] = ...,
         fixed: list[bool] | None = None,
+        over_ranks: bool = False,
+        rank_grain: float | None = None,
     ) -> DemSystem: ...
     def step(self, steps: int) -> None:
         """Advance ``steps`` time steps with the GIL released (Ctrl-C checked ~every 0.1 s)."""
@@ -141,6 +149,12 @@ class DemSystem:
     def critical_time_step(self) -> float: ...
     @property
     def threads(self) -> int: ...
+    @property
+    def ranks(self) -> tuple[int, int]: ...
+    @property
+    def rank_traffic(self) -> tuple[int, int, int]: ...
+    def ranks_of_run(self) -> list[dict[str, float]]:
+        """Every rank's share of the run, in rank order."""
     def diagnostics(self) -> dict[str, Any]:
         """Energies [J], momentum, overlaps [m] and contact counts."""
     def timers(self) -> dict[str, float]:
@@ -151,6 +165,18 @@ class DemSystem:
         """Continues from a state of state()."""
     def neighbor_stats(self) -> dict[str, float]:
         """Neighbour-list builds, pairs, wall entries, skin [m]."""
+
+def mpi_world() -> tuple[int, int]:
+    """(rank, size) of MPI's world, initialising MPI."""
+
+def mpi_barrier() -> None:
+    """Waits for every rank."""
+
+def mpi_finalize() -> None:
+    """Finalises MPI (once)."""
+
+def mpi_abort(code: int) -> None:
+    """Ends every rank with exit status code."""
 
 def check_shape(spec: dict[str, Any], name: str) -> None:
     """Refuses a shape description the engine would refuse, naming ``name.key``."""

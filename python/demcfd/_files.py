@@ -4,6 +4,11 @@ Every file demcfd writes (snapshots, the XDMF index, checkpoints, beds) goes thr
 :func:`atomic_path`, so a reader — or a run killed with SIGKILL mid-write — only ever sees the
 old file or the new one, never a partial one. The temporary file gets the mode any other
 program's new file would get (0666 less the umask), not ``mkstemp``'s private 0600.
+
+In a run over several ranks (:mod:`demcfd.parallel`) every rank runs the same writing code —
+what it reads of the simulation is a collective — but only rank 0's file is kept: the others
+write into a scratch file that is removed, and every rank leaves the block once rank 0's file
+is in place, so that any rank may read it next.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from . import parallel
 from .errors import InputError
 
 __all__ = ["atomic_bytes", "atomic_path"]
@@ -38,8 +44,9 @@ def atomic_path(target: str | os.PathLike[str], what: str = "output file") -> It
         raise InputError(f"invalid {what}: {str(path)!r} is a directory (allowed: a file path)")
     if not path.parent.is_dir():
         raise InputError(f"invalid {what}: {str(path)!r} (its directory does not exist)")
+    keep = parallel.is_root()
     try:
-        fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+        fd, name = tempfile.mkstemp(dir=path.parent if keep else None, prefix=f".{path.name}.")
     except OSError as e:
         raise InputError(
             f"invalid {what}: {str(path)!r} cannot be written ({e.strerror or e})"
@@ -49,10 +56,14 @@ def atomic_path(target: str | os.PathLike[str], what: str = "output file") -> It
         os.fchmod(fd, 0o666 & ~_umask())
         os.close(fd)
         yield tmp
-        os.replace(tmp, path)
+        if keep:
+            os.replace(tmp, path)
+        else:
+            tmp.unlink()
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    parallel.barrier()
 
 
 def atomic_bytes(target: str | os.PathLike[str], data: bytes, what: str = "output file") -> None:

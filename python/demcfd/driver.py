@@ -27,6 +27,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from . import parallel
 from .errors import InputError, StabilityError
 from .output import XdmfSeries, require_writable
 
@@ -127,7 +128,8 @@ def run(
     calls -= passed
     saves -= passed
     report = RunReport(start_time=t0, end_time=t0, steps=0, wall_seconds=0.0)
-    show = sys.stderr.isatty() if progress is None else progress
+    # Over ranks the bar is rank 0's (demcfd.parallel).
+    show = (sys.stderr.isatty() if progress is None else progress) and parallel.is_root()
     bar = _progress(end - t0, show)
     started = time.perf_counter()
     steps0 = sim.steps
@@ -253,6 +255,11 @@ def _checked_arguments(
     if checkpoint is not None:
         if not isinstance(checkpoint, str | os.PathLike):
             raise InputError(f"invalid checkpoint: {checkpoint!r} (allowed: a file path)")
+        if sim.ranks[1] > 1:
+            raise InputError(
+                f"invalid checkpoint: asked of a run over {sim.ranks[1]} ranks (allowed: none; "
+                "checkpoints over ranks are still to come, docs/parallel.md §5)"
+            )
         if os.path.isdir(checkpoint):
             raise InputError(
                 f"invalid checkpoint: {str(checkpoint)!r} is a directory (allowed: a file path)"

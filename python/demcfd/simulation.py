@@ -12,7 +12,7 @@ from typing import Any, TypeVar
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
+from . import _core, parallel
 from ._settings import (
     _MATERIAL_KEYS,
     _domain_settings,
@@ -93,6 +93,10 @@ class Simulation:
             a porous plug, a rough wall of glued particles. Read back as :attr:`fixed`; saved
             in checkpoints and written to the output.
 
+    Under an MPI launcher (``mpirun -np R python scene.py``, see :mod:`demcfd.parallel`) the
+    scene is split over the R ranks; every array and figure read back is still the whole
+    run's, the same on every rank.
+
     Particles keep the order they were given in: every array read back is in that order.
     Once particles have left the domain the arrays hold the remaining ones, still in that
     order, and :attr:`ids` names them (their indices in the input).
@@ -166,6 +170,7 @@ class Simulation:
             domain=box,
             periodic=periodic_axes,
             fixed=held,
+            over_ranks=parallel.size() > 1,
         )
         # What a checkpoint must match to continue this scene (see demcfd.checkpoint).
         self._scene_settings: dict[str, Any] = {
@@ -330,7 +335,7 @@ class Simulation:
         return self._periodic
 
     def lost_particles(self) -> dict[str, Any]:
-        """The particles removed because they left the domain, in removal order: arrays
+        """The particles removed because they left the domain, by step and then id: arrays
         ``id`` (M,), ``step`` (M,), ``time`` (M,) [s], ``position`` (M, 3) [m] and ``velocity``
         (M, 3) [m/s] as they left, ``mass`` (M,) [kg]."""
         return dict(self._core.lost_particles())
@@ -362,8 +367,21 @@ class Simulation:
 
     @property
     def threads(self) -> int:
-        """Worker threads."""
+        """Worker threads (of this rank)."""
         return self._core.threads
+
+    @property
+    def ranks(self) -> tuple[int, int]:
+        """``(rank, size)``: this process's rank and the number of ranks the run is split
+        over, ``(0, 1)`` in one process (see :mod:`demcfd.parallel`)."""
+        rank, size = self._core.ranks
+        return (int(rank), int(size))
+
+    def rank_shares(self) -> list[dict[str, float]]:
+        """Every rank's share of the run, in rank order: the particles it owns, the ghosts it
+        holds, the particles that migrated away from it, the bytes it sent and the seconds
+        of its step stages (one entry in one process)."""
+        return [dict(r) for r in self._core.ranks_of_run()]
 
     @property
     def materials(self) -> list[Material]:
@@ -517,6 +535,8 @@ class Simulation:
                 else ""
             ),
         ]
+        if self.ranks[1] > 1:
+            lines.append(self._ranks_line())
         for name, seconds in timers.items():
             share = seconds / total if total > 0 else 0.0
             lines.append(f"    {name:<20} {seconds:9.3f} s  {share:6.1%}")
@@ -534,6 +554,22 @@ class Simulation:
             for part in ("immersed_boundary", "void_fraction", "coupling", "momentum", "pressure"):
                 lines.append(f"    {'gas ' + part:<20} {stats[part + '_s']:9.3f} s")
         return "\n".join(lines)
+
+    def _ranks_line(self) -> str:
+        """The summary's account of the ranks: the split, the traffic, the imbalance."""
+        shares = self.rank_shares()
+        owned = [int(r["particles"]) for r in shares]
+        seconds = [r["seconds"] for r in shares]
+        mean = sum(seconds) / len(seconds)
+        return (
+            f"  ranks: {len(shares)}, particles per rank {min(owned)}–{max(owned)}, ghosts "
+            f"{sum(int(r['ghosts']) for r in shares)}, migrations "
+            f"{sum(int(r['migrations']) for r in shares)}, "
+            f"{sum(r['bytes_sent'] for r in shares) / 1e6:.3g} MB sent; stage time per rank "
+            + ", ".join(f"{s:.3f}" for s in seconds)
+            + f" s (imbalance max/mean {max(seconds) / mean if mean > 0 else 1.0:.3f});"
+            + f" the times below are rank {self.ranks[0]}'s"
+        )
 
     def _coarse_grain_models(self) -> str:
         """The summary's account of coarse graining: each ratio ℓ and what it scaled."""

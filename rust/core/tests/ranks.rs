@@ -194,7 +194,10 @@ fn a_contact_keeps_its_history_when_its_particle_wraps_through_a_split_periodic_
             let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.5e-3).unwrap();
             sim.step_n(steps).unwrap();
             let x = sim.vectors_of_run(&sim.particles().position);
-            x.iter().zip(&reference).map(|(a, b)| periodic_distance(*a, *b)).fold(0.0, f64::max)
+            x.iter()
+                .zip(&reference)
+                .map(|(a, b)| periodic_distance(*a, *b))
+                .fold(0.0, f64::max)
         });
         assert!(worst.iter().all(|&w| w < 1e-11), "{ranks} ranks: {worst:?} m");
     }

@@ -18,6 +18,7 @@ use std::time::Duration;
 
 mod errors;
 mod gas;
+mod ranks;
 mod settings;
 mod shapes;
 
@@ -59,8 +60,10 @@ fn scalars(field: &str, value: &Bound<'_, PyAny>, expected: usize) -> Result<Vec
     Ok(array.as_array().iter().copied().collect())
 }
 
+/// `field` (one vector per slot) of every particle of the run, by stable id (over ranks: a
+/// collective, the same array on every rank).
 fn vectors_by_id<'py>(py: Python<'py>, sim: &Simulation, field: &[Vec3]) -> Bound<'py, PyArray2<f64>> {
-    let by_id = sim.particles().by_id(field);
+    let by_id = sim.vectors_of_run(field);
     let flat: Vec<f64> = by_id.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
     Array2::from_shape_vec((by_id.len(), 3), flat)
         .expect("shape")
@@ -111,7 +114,8 @@ impl PyDemSystem {
         positions, radii, materials, *, velocities=None, angular_velocities=None, material_index=None,
         pair_laws=Vec::new(), walls=Vec::new(), gravity=[0.0, 0.0, -9.81], time_step=None,
         time_step_fraction=0.05, skin=None, max_initial_overlap=0.05, threads=None, gas=None,
-        max_gas_step=1e-4, domain=None, periodic=[false, false, false], fixed=None
+        max_gas_step=1e-4, domain=None, periodic=[false, false, false], fixed=None,
+        over_ranks=false, rank_grain=None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -134,6 +138,8 @@ impl PyDemSystem {
         domain: Option<([f64; 3], [f64; 3])>,
         periodic: [bool; 3],
         fixed: Option<Vec<bool>>,
+        over_ranks: bool,
+        rank_grain: Option<f64>,
     ) -> Result<Self> {
         let positions = vectors("positions", positions, None)?;
         let n = positions.len();
@@ -175,7 +181,17 @@ impl PyDemSystem {
             domain: domain.map(|(lower, upper)| Domain::new(lower, upper)).transpose()?,
             periodic,
         };
-        let sim = Simulation::new(&input, config)?;
+        let sim = if over_ranks {
+            // Cuts between ranks on multiples of a particle diameter unless told.
+            let largest = input.radii.iter().copied().fold(0.0, f64::max);
+            let grain = rank_grain.unwrap_or(2.0 * largest);
+            if !(grain.is_finite() && grain > 0.0) {
+                return Err(invalid("rank_grain", format!("{grain}"), "a length > 0 [m]"));
+            }
+            Simulation::new_rank(&input, config, ranks::communicator()?, grain)?
+        } else {
+            Simulation::new(&input, config)?
+        };
         Ok(PyDemSystem { sim })
     }
 
@@ -217,7 +233,7 @@ impl PyDemSystem {
 
     #[setter]
     fn set_velocities(&mut self, value: &Bound<'_, PyAny>) -> Result<()> {
-        let v = vectors("velocities", value, Some(self.sim.particles().len()))?;
+        let v = vectors("velocities", value, Some(self.sim.particle_count_of_run()))?;
         Ok(self.sim.set_velocities_by_id(&v)?)
     }
 
@@ -243,14 +259,14 @@ impl PyDemSystem {
     /// every per-particle array; gaps where particles have left the domain).
     #[getter]
     fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
-        self.sim.particles().ids_ascending().into_pyarray(py)
+        self.sim.ids_of_run().into_pyarray(py)
     }
 
-    /// The particles removed because they left the domain, in removal order, as a dict of
+    /// The particles removed because they left the domain, by step and then id, as a dict of
     /// arrays: id (M,), step (M,), time (M,) \[s\], position (M, 3) \[m\], velocity (M, 3)
     /// \[m/s\], mass (M,) \[kg\].
     fn lost_particles<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
-        let lost = self.sim.lost_particles();
+        let lost = &self.sim.lost_of_run();
         let m = lost.len();
         let rows = |f: fn(&LostParticle) -> Vec3| {
             let flat: Vec<f64> = lost
@@ -285,30 +301,55 @@ impl PyDemSystem {
     /// Radii by particle id, shape (N,) \[m\].
     #[getter]
     fn radii<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.sim
-            .particles()
-            .by_id(&self.sim.particles().radius)
-            .into_pyarray(py)
+        self.sim.scalars_of_run(&self.sim.particles().radius).into_pyarray(py)
     }
 
     /// Masses by particle id, shape (N,) \[kg\].
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.sim.particles().by_id(&self.sim.particles().mass).into_pyarray(py)
+        self.sim.scalars_of_run(&self.sim.particles().mass).into_pyarray(py)
     }
 
     /// Whether each particle is held still, by particle id, shape (N,).
     #[getter]
     fn fixed<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
         let p = self.sim.particles();
-        let flags: Vec<bool> = (0..p.len()).map(|i| p.is_fixed(i)).collect();
-        p.by_id(&flags).into_pyarray(py)
+        self.sim.flags_of_run(|s| p.is_fixed(s)).into_pyarray(py)
     }
 
     /// Number of particles.
     #[getter]
     fn particle_count(&self) -> usize {
-        self.sim.particles().len()
+        self.sim.particle_count_of_run()
+    }
+
+    /// This process's rank and the number of ranks of the run, `(0, 1)` on one.
+    #[getter]
+    fn ranks(&self) -> (usize, usize) {
+        self.sim.rank_and_size()
+    }
+
+    /// This rank's traffic so far: particles migrated away, ghosts held now, bytes sent to
+    /// its neighbours (zeros on one rank).
+    #[getter]
+    fn rank_traffic(&self) -> (u64, usize, u64) {
+        self.sim.rank_traffic()
+    }
+
+    /// Every rank's share of the run, in rank order: a list of dicts (`particles`, `ghosts`,
+    /// `migrations`, `bytes_sent`, `seconds` of step stages).
+    fn ranks_of_run<'py>(&self, py: Python<'py>) -> Result<Vec<Bound<'py, PyDict>>> {
+        let mut out = Vec::new();
+        for share in self.sim.ranks_of_run() {
+            let d = PyDict::new(py);
+            d.set_item("particles", share.particles)?;
+            d.set_item("ghosts", share.ghosts)?;
+            d.set_item("migrations", share.migrations)?;
+            d.set_item("bytes_sent", share.bytes_sent)?;
+            d.set_item("seconds", share.seconds)?;
+            out.push(d);
+        }
+        Ok(out)
     }
 
     /// Number of walls.
@@ -405,7 +446,7 @@ impl PyDemSystem {
 
     /// Energies \[J\], momentum \[kg m/s\], overlaps \[m\] and contact counts, as a dict.
     fn diagnostics<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
-        let d: Diagnostics = py.detach(|| self.sim.diagnostics());
+        let d: Diagnostics = py.detach(|| self.sim.diagnostics_of_run());
         let out = PyDict::new(py);
         out.set_item("kinetic_energy", d.kinetic_energy)?;
         out.set_item("rotational_energy", d.rotational_energy)?;
@@ -435,7 +476,7 @@ impl PyDemSystem {
     /// Force of the particles on each wall at the current time, shape (W, 3) \[N\].
     #[getter]
     fn wall_forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let loads = self.sim.wall_loads();
+        let loads = self.sim.wall_loads_of_run();
         Array2::from_shape_fn((loads.len(), 3), |(w, a)| loads[w].force[a]).into_pyarray(py)
     }
 
@@ -443,7 +484,7 @@ impl PyDemSystem {
     /// \[N m\].
     #[getter]
     fn wall_torques<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let loads = self.sim.wall_loads();
+        let loads = self.sim.wall_loads_of_run();
         Array2::from_shape_fn((loads.len(), 3), |(w, a)| loads[w].torque[a]).into_pyarray(py)
     }
 
@@ -539,6 +580,7 @@ impl PyDemSystem {
 
     /// The dynamic state (checkpoint): a dict of named float64 and uint64 arrays.
     fn state<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
+        self.sim.refuse_over_ranks("checkpoint")?;
         let state = self.sim.state();
         let out = PyDict::new(py);
         for (name, v) in state.reals {
@@ -599,6 +641,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(shapes::read_stl, m)?)?;
     m.add_function(wrap_pyfunction!(shapes::sample_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(shapes::motion_pose, m)?)?;
+    m.add_function(wrap_pyfunction!(ranks::mpi_world, m)?)?;
+    m.add_function(wrap_pyfunction!(ranks::mpi_finalize, m)?)?;
+    m.add_function(wrap_pyfunction!(ranks::mpi_barrier, m)?)?;
+    m.add_function(wrap_pyfunction!(ranks::mpi_abort, m)?)?;
+    m.add("MPI_BUILD", ranks::MPI_BUILD)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("MAX_THREADS", demcfd_core::memory::max_threads())?;
     Ok(())

@@ -28,6 +28,12 @@ impl MpiWorld {
             _universe: universe,
         }
     }
+
+    /// Ends every process of the run with exit status `code` (MPI_Abort): what a rank does
+    /// when it cannot go on, so that the others do not wait for it in a collective.
+    pub fn abort(&self, code: i32) -> ! {
+        self.world.abort(code)
+    }
 }
 
 // SAFETY: the world communicator is a handle MPI lets any thread use under
@@ -61,6 +67,10 @@ impl Communicator for MpiWorld {
         for &c in &counts {
             displacements.push(count(total));
             total += c as usize;
+        }
+        if total == 0 {
+            // Nothing to move (a barrier): MPI refuses the empty buffers' dangling pointers.
+            return vec![Vec::new(); size];
         }
         let mut buffer = vec![0u8; total];
         {

@@ -104,6 +104,7 @@ impl Simulation {
     /// Every component's arrays are read and checked first; nothing changes unless all are
     /// sound.
     pub fn restore(&mut self, state: &State) -> Result<()> {
+        self.refuse_over_ranks("checkpoint")?;
         let version = state.count("version")?;
         if version != STATE_VERSION {
             return Err(DemError::invalid(

@@ -96,6 +96,7 @@ impl Simulation {
     /// Every contact of the last force evaluation (see the module documentation). Needs
     /// contact recording on and a step taken since it was switched on.
     pub fn contacts(&self) -> Result<Contacts> {
+        self.refuse_over_ranks("contacts")?;
         let pairs_kept = &self.workspace.pairs.record;
         let lists = &self.neighbors;
         if !self.workspace.pairs.recording || pairs_kept.len() != lists.pair_partner.len() {

@@ -8,7 +8,7 @@ pub mod diagnostics;
 pub mod domain;
 pub mod ranks;
 mod step;
-mod whole_run;
+pub mod whole_run;
 
 use crate::dem::contact::effective_mass;
 use crate::dem::gather::{gather_and_kick, GatherInputs, NextDrift};
@@ -434,30 +434,35 @@ impl Simulation {
         &mut self.particles
     }
 
-    /// Overwrites the velocities of every particle, in ascending order of stable id \[m/s\]
-    /// (the order of [`Particles::by_id`]).
+    /// Overwrites the velocities of every particle of the run, in ascending order of stable id
+    /// \[m/s\] (the order of [`Particles::by_id`]; over ranks, of [`Simulation::ids_of_run`]:
+    /// a collective, every rank passing the same array and keeping its particles' rows, its
+    /// ghosts' too).
     pub fn set_velocities_by_id(&mut self, velocities: &[[f64; 3]]) -> Result<()> {
-        if velocities.len() != self.particles.len() {
+        let ids = self.ids_of_run();
+        if velocities.len() != ids.len() {
             return Err(DemError::invalid(
                 "velocities",
                 format!("length {}", velocities.len()),
-                format!("length {} (one per particle in the simulation)", self.particles.len()),
+                format!("length {} (one per particle in the simulation)", ids.len()),
             ));
         }
         // All checked before any is set: a refusal leaves the state as it was.
-        let slots = self.particles.slots_by_id();
-        for (k, &slot) in slots.iter().enumerate() {
-            require_finite3(&format!("velocities[{k}]"), velocities[k])?;
-            if self.particles.is_fixed(slot) && velocities[k] != [0.0; 3] {
+        let fixed = self.flags_of_run(|s| self.particles.is_fixed(s));
+        for (k, v) in velocities.iter().enumerate() {
+            require_finite3(&format!("velocities[{k}]"), *v)?;
+            if fixed[k] && *v != [0.0; 3] {
                 return Err(DemError::invalid(
                     format!("velocities[{k}]"),
-                    format!("{:?} m/s for a fixed particle", velocities[k]),
+                    format!("{v:?} m/s for a fixed particle"),
                     "zero for a fixed particle",
                 ));
             }
         }
-        for (k, &slot) in slots.iter().enumerate() {
-            self.particles.velocity[slot] = Vec3::from(velocities[k]);
+        let p = &mut self.particles;
+        for slot in 0..p.len() {
+            let k = ids.binary_search(&p.id[slot]).expect("every slot's id is in the run");
+            p.velocity[slot] = Vec3::from(velocities[k]);
         }
         Ok(())
     }

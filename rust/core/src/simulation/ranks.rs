@@ -251,6 +251,19 @@ impl Simulation {
         self.ranks.as_ref().map_or((0, 1), |r| (r.comm.rank(), r.comm.size()))
     }
 
+    /// Refuses `what` (a field name) in a run over several ranks, which does not offer it yet
+    /// (docs/parallel.md §5).
+    pub fn refuse_over_ranks(&self, what: &str) -> Result<()> {
+        match self.rank_and_size() {
+            (_, 1) => Ok(()),
+            (_, size) => Err(DemError::invalid(
+                what,
+                format!("asked of a run over {size} ranks"),
+                "a run on one rank (over several ranks it is still to come, docs/parallel.md §5)",
+            )),
+        }
+    }
+
     /// This rank's traffic so far: particles that migrated away, ghosts held now, bytes sent to
     /// its neighbours (zeros without ranks).
     pub fn rank_traffic(&self) -> (u64, usize, u64) {

@@ -190,3 +190,51 @@ impl Simulation {
         all
     }
 }
+
+/// One rank's share of a run (see [`Simulation::ranks_of_run`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RankShare {
+    /// Particles the rank owns.
+    pub particles: usize,
+    /// Ghosts it holds (copies of its neighbours' particles within reach).
+    pub ghosts: usize,
+    /// Particles that have migrated away from it so far.
+    pub migrations: u64,
+    /// Bytes it has sent to its neighbours so far.
+    pub bytes_sent: u64,
+    /// Wall time of its step stages so far \[s\].
+    pub seconds: f64,
+}
+
+impl Simulation {
+    /// Every rank's share of the run, in rank order (one entry on one rank): for the run
+    /// summary's load balance. A collective.
+    pub fn ranks_of_run(&self) -> Vec<RankShare> {
+        let (migrations, ghosts, bytes_sent) = self.rank_traffic();
+        let mine = RankShare {
+            particles: self.particles.len() - ghosts,
+            ghosts,
+            migrations,
+            bytes_sent,
+            seconds: self.timers().elapsed.iter().map(|d| d.as_secs_f64()).sum(),
+        };
+        let Some(layer) = &self.ranks else {
+            return vec![mine];
+        };
+        let mut m = Message::from_u64(&[mine.particles as u64, ghosts as u64, migrations, bytes_sent]);
+        m.put_f64(&[mine.seconds]);
+        (layer.comm.all_gather(&m.bytes).into_iter())
+            .map(|part| {
+                let mut part = Message::new(part);
+                let c = part.u64s(4);
+                RankShare {
+                    particles: c[0] as usize,
+                    ghosts: c[1] as usize,
+                    migrations: c[2],
+                    bytes_sent: c[3],
+                    seconds: part.f64s(1)[0],
+                }
+            })
+            .collect()
+    }
+}
