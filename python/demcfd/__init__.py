@@ -4,7 +4,8 @@ Soft-sphere DEM particles and walls of any shape as signed distance functions
 (:mod:`demcfd.shapes`) with prescribed motion (:mod:`demcfd.motion`); the volume-averaged gas
 (:mod:`demcfd.gas`), which sees the same walls as an immersed boundary; a run driver
 (:func:`demcfd.run`) with XDMF/HDF5 output for ParaView (:mod:`demcfd.output`) and plots
-(:mod:`demcfd.plots`). SI units throughout; numpy arrays in and out.
+(:mod:`demcfd.plots`); the same script split over MPI ranks under ``mpirun``
+(:mod:`demcfd.parallel`). SI units throughout; numpy arrays in and out.
 
     >>> import demcfd
     >>> sim = demcfd.Simulation(positions, radii, material=demcfd.Material.seed(),
@@ -13,7 +14,7 @@ Soft-sphere DEM particles and walls of any shape as signed distance functions
     >>> demcfd.run(sim, 0.2, output="out", output_interval=0.01)   # progress bar, snapshots
 """
 
-from . import gas, motion, output, plots, scenes, shapes
+from . import gas, motion, output, parallel, plots, scenes, shapes
 from ._core import __version__
 from .driver import RunReport, run
 from .errors import DemcfdError, InputError, StabilityError, TimeStepError
@@ -37,6 +38,7 @@ __all__ = [
     "gas",
     "motion",
     "output",
+    "parallel",
     "plots",
     "run",
     "scenes",
