@@ -564,7 +564,7 @@ class Simulation:
         return (
             f"  ranks: {len(shares)}, particles per rank {min(owned)}–{max(owned)}, ghosts "
             f"{sum(int(r['ghosts']) for r in shares)}, migrations "
-            f"{sum(int(r['migrations']) for r in shares)}, "
+            f"{sum(int(r['migrations']) for r in shares)}, {self._core.rebalances} rebalances, "
             f"{sum(r['bytes_sent'] for r in shares) / 1e6:.3g} MB sent; stage time per rank "
             + ", ".join(f"{s:.3f}" for s in seconds)
             + f" s (imbalance max/mean {max(seconds) / mean if mean > 0 else 1.0:.3f});"

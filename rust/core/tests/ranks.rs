@@ -202,3 +202,60 @@ fn a_contact_keeps_its_history_when_its_particle_wraps_through_a_split_periodic_
         assert!(worst.iter().all(|&w| w < 1e-11), "{ranks} ranks: {worst:?} m");
     }
 }
+
+#[test]
+fn ranks_rebalance_as_the_particles_pile_up_and_still_follow_one_rank() {
+    // Gravity along −x drives the granular gas against a wall at x = 0: the ranks cut along x
+    // at the start fall out of balance, and a rebuild moves the cuts. Measured: 3 ranks 5
+    // rebalances, 1.075 at the end against 1.655 without; 4 ranks 5, 1.033; every run 2.3e-14 m
+    // from one rank, rebalanced or not (at 3,000 steps 1.9e-9 m, rebalanced or not: the
+    // piling flow grows round-off fast).
+    let (input, mut config) = scene();
+    config.gravity = [-200.0, 0.0, -9.81];
+    config.periodic = [false, true, false];
+    config.walls.push(common::plane([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]));
+    config.walls.push(common::plane([L, 0.0, 0.0], [-1.0, 0.0, 0.0]));
+    let steps = 2000;
+    let mut one = Simulation::new(&input, config.clone()).unwrap();
+    one.step_n(steps).unwrap();
+    let reference = one.vectors_of_run(&one.particles().position);
+    for (ranks, above) in [
+        (3, demcfd_core::simulation::ranks::DEFAULT_REBALANCE_ABOVE),
+        (3, f64::INFINITY),
+        (4, 1.1),
+    ] {
+        let runs = LocalRanks::run(ranks, |comm| {
+            let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.25e-3).unwrap();
+            for bad in [0.5, f64::NAN] {
+                let e = sim.set_rebalance_above(bad).unwrap_err().to_string();
+                assert!(e.contains("rebalance_above"), "{e}");
+            }
+            sim.set_rebalance_above(above).unwrap();
+            sim.step_n(steps).unwrap();
+            let x = sim.vectors_of_run(&sim.particles().position);
+            let worst = x
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| periodic_distance(*a, *b))
+                .fold(0.0, f64::max);
+            let owned: Vec<usize> = sim.ranks_of_run().iter().map(|r| r.particles).collect();
+            (worst, sim.rebalances(), owned)
+        });
+        let (worst, rebalances, owned) = &runs[0];
+        let mean = owned.iter().sum::<usize>() as f64 / ranks as f64;
+        let imbalance = *owned.iter().max().unwrap() as f64 / mean;
+        println!("{ranks} ranks, rebalance above {above}: {rebalances} rebalances, particles per rank {owned:?} (imbalance {imbalance:.3}), {worst:.1e} m from one rank");
+        assert!(runs.iter().all(|r| r.0 < 1e-12), "{ranks} ranks: {worst:e} m");
+        assert_eq!(owned.iter().sum::<usize>(), reference.len());
+        if above.is_finite() {
+            assert!(*rebalances >= 1);
+            assert!(imbalance < 1.25, "{imbalance}");
+        } else {
+            assert_eq!(*rebalances, 0);
+            assert!(
+                imbalance > 1.25,
+                "without rebalancing the piled ranks stay loaded: {imbalance}"
+            );
+        }
+    }
+}

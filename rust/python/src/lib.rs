@@ -329,6 +329,12 @@ impl PyDemSystem {
         self.sim.rank_and_size()
     }
 
+    /// Rebalances of the decomposition so far (0 on one rank).
+    #[getter]
+    fn rebalances(&self) -> u64 {
+        self.sim.rebalances()
+    }
+
     /// This rank's traffic so far: particles migrated away, ghosts held now, bytes sent to
     /// its neighbours (zeros on one rank).
     #[getter]

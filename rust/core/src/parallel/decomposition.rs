@@ -76,6 +76,13 @@ pub trait ParticleCounts {
     fn below(&mut self, region: &Region, axis: usize, cuts: &[f64]) -> Vec<u64>;
 }
 
+/// How a split picks its axis: the longest of the particles' box that can take a cut (a new
+/// tree), or the axis the same cut of an existing tree has (a rebalance).
+enum Axes<'a> {
+    Longest,
+    Kept { axes: &'a [usize], next: usize },
+}
+
 /// Each rank's own particle centres, summed over the ranks of a communicator.
 pub struct RankParticles<'a> {
     comm: &'a dyn Communicator,
@@ -157,7 +164,39 @@ impl Decomposition {
             nodes: Vec::new(),
             regions: vec![bounds; ranks],
         };
-        d.split(bounds, 0, ranks, grain, min_width, particles)?;
+        d.split(bounds, 0, ranks, grain, min_width, particles, &mut Axes::Longest)?;
+        d.open_outer_faces();
+        Some(d)
+    }
+
+    /// The cuts of this decomposition placed anew for `particles` as [`Self::bisect`] places
+    /// them, each along the axis it has now: the rebalance of a run whose particles have
+    /// moved. The tree keeps its shape and axes, so the axes a cut crosses (and with them each
+    /// rank's own periodicity) stay as they were. None when some cut has no room.
+    pub fn rebalanced(&self, grain: f64, min_width: f64, particles: &mut dyn ParticleCounts) -> Option<Self> {
+        // The cuts in the order `split` makes them (the tree's pre-order).
+        let axes: Vec<usize> = (self.nodes.iter())
+            .filter_map(|n| match n {
+                Node::Cut { axis, .. } => Some(*axis),
+                Node::Rank(_) => None,
+            })
+            .collect();
+        let mut d = Decomposition {
+            bounds: self.bounds,
+            periodic: self.periodic,
+            nodes: Vec::new(),
+            regions: vec![self.bounds; self.regions.len()],
+        };
+        let mut keep = Axes::Kept { axes: &axes, next: 0 };
+        d.split(
+            self.bounds,
+            0,
+            self.regions.len(),
+            grain,
+            min_width,
+            particles,
+            &mut keep,
+        )?;
         d.open_outer_faces();
         Some(d)
     }
@@ -177,6 +216,7 @@ impl Decomposition {
         Self::bisect(bounds, periodic, comm.size(), grain, min_width, &mut particles)
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn split(
         &mut self,
         region: Region,
@@ -185,6 +225,7 @@ impl Decomposition {
         grain: f64,
         min_width: f64,
         particles: &mut dyn ParticleCounts,
+        choice: &mut Axes<'_>,
     ) -> Option<usize> {
         let node = self.nodes.len();
         if ranks == 1 {
@@ -194,10 +235,19 @@ impl Decomposition {
         }
         self.nodes.push(Node::Rank(first)); // placeholder, replaced below
         let lower_ranks = ranks / 2;
-        let spanned = particles.extent(&region).unwrap_or(region);
-        let mut axes = [0, 1, 2];
-        // Longest first; ties in axis order.
-        axes.sort_by(|&a, &b| spanned.extent(b).total_cmp(&spanned.extent(a)).then(a.cmp(&b)));
+        let axes: Vec<usize> = match choice {
+            Axes::Longest => {
+                let spanned = particles.extent(&region).unwrap_or(region);
+                let mut axes = vec![0, 1, 2];
+                // Longest first; ties in axis order.
+                axes.sort_by(|&a, &b| spanned.extent(b).total_cmp(&spanned.extent(a)).then(a.cmp(&b)));
+                axes
+            }
+            Axes::Kept { axes, next } => {
+                *next += 1;
+                vec![*axes.get(*next - 1)?]
+            }
+        };
         let (axis, cuts) = axes.iter().find_map(|&axis| {
             let lo = region.lower[axis] + min_width;
             let hi = region.upper[axis] - min_width;
@@ -224,7 +274,7 @@ impl Decomposition {
         let (mut below, mut above) = (region, region);
         below.upper[axis] = at;
         above.lower[axis] = at;
-        let b = self.split(below, first, lower_ranks, grain, min_width, particles)?;
+        let b = self.split(below, first, lower_ranks, grain, min_width, particles, choice)?;
         let a = self.split(
             above,
             first + lower_ranks,
@@ -232,6 +282,7 @@ impl Decomposition {
             grain,
             min_width,
             particles,
+            choice,
         )?;
         self.nodes[node] = Node::Cut {
             axis,
@@ -378,6 +429,38 @@ mod tests {
         lower: [0.0, 0.0, 0.0],
         upper: [2.0, 1.0, 0.8],
     };
+
+    /// The cuts' axes in the tree's pre-order.
+    fn axes(d: &Decomposition) -> Vec<usize> {
+        (d.nodes.iter())
+            .filter_map(|n| match n {
+                Node::Cut { axis, .. } => Some(*axis),
+                Node::Rank(_) => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_rebalance_keeps_the_axes_and_splits_the_moved_particles_evenly() {
+        let points = cloud(20_000);
+        // The particles crowd towards x = 0 (squeezed into the lowest quarter of the box).
+        let crowded: Vec<[f64; 3]> = points.iter().map(|p| [0.25 * p[0], p[1], p[2]]).collect();
+        for ranks in [2, 3, 5, 8] {
+            let d = Decomposition::bisect(BOUNDS, [false; 3], ranks, 0.01, 0.05, &mut counter(&points)).unwrap();
+            let share = |d: &Decomposition| {
+                let mut owned = vec![0usize; ranks];
+                crowded.iter().for_each(|&x| owned[d.owner(x)] += 1);
+                let mean = crowded.len() as f64 / ranks as f64;
+                owned.iter().map(|&o| o as f64 / mean).fold(0.0, f64::max)
+            };
+            let r = d
+                .rebalanced(0.01, 0.05, &mut counter(&crowded))
+                .expect("room for the cuts");
+            assert_eq!(axes(&r), axes(&d), "{ranks} ranks: the same tree");
+            assert!(share(&d) > 1.5, "{ranks} ranks: the old cuts are out of balance");
+            assert!(share(&r) < 1.1, "{ranks} ranks: {} after the rebalance", share(&r));
+        }
+    }
 
     #[test]
     fn bisection_balances_the_particles_and_its_regions_tile_the_box() {

@@ -15,6 +15,9 @@ use crate::parallel::halo::{self, Sends};
 use crate::parallel::Decomposition;
 use std::collections::HashMap;
 
+/// The imbalance (largest rank's particles over the mean) past which a rebuild rebalances.
+pub const DEFAULT_REBALANCE_ABOVE: f64 = 1.1;
+
 /// The transport a rank holds (the run's communicator).
 pub type RankComm = Box<dyn Communicator + Send + Sync>;
 
@@ -40,6 +43,13 @@ pub(crate) struct RankLayer {
     pub(crate) migrations: u64,
     /// Bytes this rank has sent to its neighbours, in all.
     pub(crate) bytes_sent: u64,
+    /// Cuts lie on multiples of this from the domain's lower corner \[m\].
+    pub(crate) grain: f64,
+    /// At a rebuild the cuts move (a rebalance) when the largest rank owns more than this
+    /// many times the mean.
+    pub(crate) rebalance_above: f64,
+    /// Rebalances so far.
+    pub(crate) rebalances: u64,
     /// An error this rank found after its step's exchange (in the gather), raised at the next
     /// collective so that every rank stops at the same step: this one with the error, the
     /// others naming this rank.
@@ -239,6 +249,9 @@ impl Simulation {
             neighbours,
             migrations: 0,
             bytes_sent: 0,
+            grain,
+            rebalance_above: DEFAULT_REBALANCE_ABOVE,
+            rebalances: 0,
             pending_error: None,
         }));
         let pool = sim.pool.clone();
@@ -262,6 +275,28 @@ impl Simulation {
                 "a run on one rank (over several ranks it is still to come, docs/parallel.md §5)",
             )),
         }
+    }
+
+    /// Rebalances of the decomposition so far (0 without ranks).
+    pub fn rebalances(&self) -> u64 {
+        self.ranks.as_ref().map_or(0, |r| r.rebalances)
+    }
+
+    /// Sets the imbalance — the largest rank's particles over the mean — past which a list
+    /// rebuild moves the cuts (default [`DEFAULT_REBALANCE_ABOVE`]; infinity: never). Refused
+    /// below 1 or not a number.
+    pub fn set_rebalance_above(&mut self, ratio: f64) -> Result<()> {
+        if ratio.is_nan() || ratio < 1.0 {
+            return Err(DemError::invalid(
+                "rebalance_above",
+                format!("{ratio}"),
+                "a ratio >= 1 (inf: never)",
+            ));
+        }
+        if let Some(layer) = &mut self.ranks {
+            layer.rebalance_above = ratio;
+        }
+        Ok(())
     }
 
     /// This rank's traffic so far: particles that migrated away, ghosts held now, bytes sent to
@@ -423,6 +458,11 @@ impl Simulation {
                 .enumerate()
                 .map(|(s, (&id, &shift))| ((id, shift), s as u32))
                 .collect();
+        // A rebalance moves the cuts; particles may then go to any rank, not only neighbours.
+        let partners = match rebalance(layer, p, &owned) {
+            true => (0..layer.comm.size()).filter(|&q| q != rank).collect(),
+            false => layer.neighbours.clone(),
+        };
         // Migrations.
         let leaving = halo::leaving(&layer.decomposition, rank, &p.position, |s| {
             !layer.ghost[s] && owned.binary_search(&(s as u32)).is_ok()
@@ -433,11 +473,11 @@ impl Simulation {
             .iter()
             .map(|(q, slots)| (*q, slots.iter().map(|&s| (s, [0i8; 3])).collect()))
             .collect();
-        let histories = migrant_histories(&self.neighbors, p, &leaving, &layer.neighbours);
+        let histories = migrant_histories(&self.neighbors, p, &leaving, &partners);
         let rows = &self.workspace.pairs.inputs;
-        let arrivals = halo::exchange_particles(layer.comm.as_ref(), p, &layer.neighbours, &sends, [0.0; 3]);
-        let arrival_rows = exchange_rows(layer.comm.as_ref(), rows, p, &layer.neighbours, &sends);
-        let carried_msgs = layer.comm.exchange(&histories, &layer.neighbours);
+        let arrivals = halo::exchange_particles(layer.comm.as_ref(), p, &partners, &sends, [0.0; 3]);
+        let arrival_rows = exchange_rows(layer.comm.as_ref(), rows, p, &partners, &sends);
+        let carried_msgs = layer.comm.exchange(&histories, &partners);
         for bytes in carried_msgs {
             read_histories(&mut Message::new(bytes), &mut carried);
         }
@@ -546,6 +586,38 @@ impl Simulation {
             },
         );
     }
+}
+
+/// Moves the cuts of `layer`'s decomposition when its ranks' owned particles (`owned`: this
+/// rank's slots) are out of balance past [`RankLayer::rebalance_above`] (a collective: every
+/// rank decides alike); the face neighbours follow the new cuts. Whether it moved them.
+fn rebalance(layer: &mut RankLayer, p: &Particles, owned: &[u32]) -> bool {
+    let counts = layer.comm.all_gather(&(owned.len() as u64).to_le_bytes());
+    let counts: Vec<f64> = (counts.iter())
+        .map(|c| u64::from_le_bytes(c[..8].try_into().expect("8 bytes")) as f64)
+        .collect();
+    let mean = counts.iter().sum::<f64>() / counts.len() as f64;
+    let largest = counts.iter().copied().fold(0.0, f64::max);
+    if mean == 0.0 || largest <= layer.rebalance_above * mean {
+        return false;
+    }
+    let positions: Vec<[f64; 3]> = (owned.iter())
+        .map(|&s| {
+            let x = p.position[s as usize];
+            [x[0], x[1], x[2]]
+        })
+        .collect();
+    let mut counter = crate::parallel::decomposition::RankParticles::new(layer.comm.as_ref(), &positions);
+    let Some(moved) = layer.decomposition.rebalanced(layer.grain, layer.reach, &mut counter) else {
+        return false;
+    };
+    if moved == layer.decomposition {
+        return false;
+    }
+    layer.decomposition = moved;
+    layer.neighbours = halo::neighbours(&layer.decomposition, layer.rank(), layer.reach);
+    layer.rebalances += 1;
+    true
 }
 
 /// The error of a rank stopped by another rank's (which names the particle).
