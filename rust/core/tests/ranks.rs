@@ -259,3 +259,22 @@ fn ranks_rebalance_as_the_particles_pile_up_and_still_follow_one_rank() {
         }
     }
 }
+
+#[test]
+fn the_same_ranks_give_the_same_bits_run_to_run() {
+    let (input, config) = scene();
+    let run = || {
+        LocalRanks::run(3, |comm| {
+            let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.5e-3).unwrap();
+            sim.step_n(1500).unwrap();
+            let p = sim.particles();
+            (
+                sim.vectors_of_run(&p.position),
+                sim.vectors_of_run(&p.velocity),
+                sim.diagnostics_of_run(),
+            )
+        })
+    };
+    let (first, second) = (run(), run());
+    assert_eq!(first, second);
+}
