@@ -11,6 +11,14 @@ stage and peak memory (max RSS over the process's baseline, per particle).
     python benchmarks/dem_packed_bed.py                      # N = 50k, 500k, 2M; 1 and 2 threads
     python benchmarks/dem_packed_bed.py --sizes 50000 --steps 300
     python benchmarks/dem_packed_bed.py --sizes 500000 --threads 2 --skin 0.1   # skin in radii
+
+Over MPI ranks (demcfd built with MPI, see demcfd.parallel), each rank count × threads per
+rank in turn, repeated and alternated so that a noisy machine hits every row alike:
+
+    python benchmarks/dem_packed_bed.py --sizes 500000 --layouts 1x2 2x1 --repeats 3
+
+(``RxT``: R ranks under ``mpirun -np R`` of T threads each; with ``--layouts`` every row's
+scene has the box as its domain, which a run over ranks needs.)
 """
 
 from __future__ import annotations
@@ -101,12 +109,13 @@ def memory_kb(field: str) -> int:
     return 0
 
 
-def measure(count: int, threads: int, steps: int, skin: float) -> dict[str, float]:
-    """Runs in a child process: build the bed, warm up, time `steps` steps (Verlet skin
-    `skin` × r)."""
+def measure(count: int, threads: int, steps: int, skin: float, bounded: bool) -> dict[str, float]:
+    """Runs in a child process (on every rank, under a launcher): build the bed, warm up, time
+    `steps` steps (Verlet skin `skin` × r); `bounded`: the box as the domain."""
     baseline = memory_kb("VmRSS")
     positions, sx, sy = tiled_bed(count)
     n = len(positions)
+    top = float(positions[:, 2].max()) + 10 * DIAMETER
     sim = demcfd.Simulation(
         positions,
         np.full(n, DIAMETER / 2),
@@ -115,6 +124,7 @@ def measure(count: int, threads: int, steps: int, skin: float) -> dict[str, floa
         threads=threads,
         time_step_fraction=0.05,
         skin=skin * DIAMETER / 2,
+        domain=((0.0, 0.0, -DIAMETER), (sx, sy, top)) if bounded else None,
     )
     del positions
     sim.step(200)  # the mirrored tile faces settle against each other (nm overlaps)
@@ -127,18 +137,28 @@ def measure(count: int, threads: int, steps: int, skin: float) -> dict[str, floa
     stats = sim.neighbor_stats()
     rebuilds = stats["builds"] - builds
     peak_kb = memory_kb("VmHWM")
+    shares = sim.rank_shares()
+    seconds = [r["seconds"] for r in shares]
     return {
         "particles": n,
+        "ranks": len(shares),
         "threads": threads,
+        "imbalance": max(seconds) / (sum(seconds) / len(seconds)) if sum(seconds) > 0 else 1.0,
+        "ghosts_per_rank": sum(r["ghosts"] for r in shares) / len(shares),
+        "bytes_sent_per_rank_step": sum(r["bytes_sent"] for r in shares)
+        / len(shares)
+        / (steps + 200),
         "steps": steps,
         "skin_radii": skin,
         "wall_s": wall,
         "particle_steps_per_s": n * steps / wall,
         "ns_per_particle_step": wall * 1e9 / (n * steps),
-        "pairs_per_particle": stats["pairs"] / n,
+        # This rank's list over the particles it owns (over ranks: rank 0's).
+        "pairs_per_particle": stats["pairs"] / shares[sim.ranks[0]]["particles"],
         "steps_per_rebuild": steps / rebuilds if rebuilds else float("inf"),
         "contacts_per_particle": sim.diagnostics().pair_contacts / n,
-        # Over the interpreter's own footprint; includes the input arrays held during set-up.
+        # Over the interpreter's own footprint; includes the input arrays held during set-up
+        # (over ranks: rank 0's, which holds the whole input as every rank does).
         "bytes_per_particle": (peak_kb - baseline) * 1024 / n,
         "peak_rss_mb": peak_kb / 1024,
         **{f"stage_{k}_ns": (after[k] - before[k]) * 1e9 / (n * steps) for k in after},
@@ -149,6 +169,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[50_000, 500_000, 2_000_000])
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument(
+        "--layouts",
+        nargs="+",
+        help="RxT: R MPI ranks of T threads each (instead of --threads; needs an MPI build)",
+    )
+    parser.add_argument("--repeats", type=int, default=1, help="rounds over the rows, alternated")
     parser.add_argument("--steps", type=int, default=400)
     parser.add_argument(
         "--skin", type=float, default=0.2, help="Verlet skin in particle radii (default 0.2)"
@@ -158,42 +184,65 @@ def main() -> None:
     if not args.skin > 0:
         parser.error(f"--skin: got {args.skin} (allowed: > 0, in particle radii)")
     if args.child:
-        count, threads, steps = (int(v) for v in args.child.split(","))
-        print(json.dumps(measure(count, threads, steps, args.skin)))
+        count, threads, steps, bounded = (int(v) for v in args.child.split(","))
+        row = measure(count, threads, steps, args.skin, bool(bounded))
+        if demcfd.parallel.is_root():
+            print(json.dumps(row))
         return
+    try:
+        layouts = [tuple(int(v) for v in lay.split("x")) for lay in args.layouts or []]
+    except ValueError:
+        parser.error(f"--layouts: got {args.layouts} (allowed: RxT, e.g. 2x1)")
+    bounded = bool(layouts)
+    layouts = layouts or [(1, t) for t in args.threads]
     settled_tile()
     rows = []
-    for count in args.sizes:
-        for threads in args.threads:
-            env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
-            child = f"{count},{threads},{args.steps}"
-            result = subprocess.run(
-                [sys.executable, __file__, "--child", child, "--skin", str(args.skin)],
-                capture_output=True,
-                text=True,
-                env=env,
-            )
-            if result.returncode:
-                print(result.stderr, file=sys.stderr)
-                raise SystemExit(result.returncode)
-            row = json.loads(result.stdout.strip().splitlines()[-1])
-            rows.append(row)
-            print(
-                f"N = {row['particles']:>9,}  threads {threads}: "
-                f"{row['particle_steps_per_s'] / 1e6:6.2f} M particle-steps/s, "
-                f"{row['ns_per_particle_step']:6.1f} ns/particle-step, "
-                f"{row['pairs_per_particle']:.2f} pairs and {row['contacts_per_particle']:.2f} "
-                f"contacts per particle, skin {args.skin:g} r, "
-                f"rebuild every {row['steps_per_rebuild']:.0f} steps, "
-                f"peak {row['peak_rss_mb']:.0f} MB ({row['bytes_per_particle']:.0f} B/particle)",
-                flush=True,
-            )
-            stages = {k[6:-3]: v for k, v in row.items() if k.startswith("stage_")}
-            print(
-                "      ns/particle-step per stage: "
-                + ", ".join(f"{k} {v:.1f}" for k, v in stages.items())
-            )
+    for _ in range(args.repeats):
+        for count in args.sizes:
+            for ranks, threads in layouts:
+                rows.append(run_child(count, ranks, threads, args.steps, args.skin, bounded))
     (OUT / "dem_packed_bed.json").write_text(json.dumps(rows, indent=1))
+
+
+def run_child(count: int, ranks: int, threads: int, steps: int, skin: float, bounded: bool) -> dict:
+    """One row, measured in a child process (under `mpirun -np ranks` for ranks > 1)."""
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    launcher = []
+    if ranks > 1:
+        launcher = ["mpirun", "-np", str(ranks), "--bind-to", "none"]
+        env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    child = f"{count},{threads},{steps},{int(bounded)}"
+    result = subprocess.run(
+        [*launcher, sys.executable, __file__, "--child", child, "--skin", str(skin)],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    if result.returncode:
+        print(result.stderr, file=sys.stderr)
+        raise SystemExit(result.returncode)
+    row = json.loads(result.stdout.strip().splitlines()[-1])
+    print(
+        f"N = {row['particles']:>9,}  {ranks} rank(s) × {threads} thread(s): "
+        f"{row['particle_steps_per_s'] / 1e6:6.2f} M particle-steps/s, "
+        f"{row['ns_per_particle_step']:6.1f} ns/particle-step, "
+        f"{row['pairs_per_particle']:.2f} pairs and {row['contacts_per_particle']:.2f} "
+        f"contacts per particle, skin {skin:g} r, "
+        f"rebuild every {row['steps_per_rebuild']:.0f} steps, "
+        f"peak {row['peak_rss_mb']:.0f} MB ({row['bytes_per_particle']:.0f} B/particle)"
+        + (
+            f", imbalance {row['imbalance']:.3f}, {row['ghosts_per_rank']:.0f} ghosts and "
+            f"{row['bytes_sent_per_rank_step'] / 1e3:.0f} kB sent per rank per step"
+            if ranks > 1
+            else ""
+        ),
+        flush=True,
+    )
+    stages = {k[6:-3]: v for k, v in row.items() if k.startswith("stage_")}
+    print(
+        "      ns/particle-step per stage: " + ", ".join(f"{k} {v:.1f}" for k, v in stages.items())
+    )
+    return row
 
 
 if __name__ == "__main__":
