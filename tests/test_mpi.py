@@ -171,24 +171,17 @@ def test_an_error_on_one_rank_ends_every_rank_and_what_ranks_lack_is_refused(
     launcher, env = _mpi_launcher()
     env["PYTHONPATH"] = str(_package_with_mpi(tmp_path / "pkg", env))
     script = str(ROOT / "tests" / "tools" / "ranks_scene.py")
-    run = subprocess.run(
-        [*launcher, "-np", "2", sys.executable, script, str(tmp_path), "fail"],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+
+    def on_two_ranks(mode: str) -> subprocess.CompletedProcess[str]:
+        command = [*launcher, "-np", "2", sys.executable, script, str(tmp_path), mode]
+        return subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
+
+    run = on_two_ranks("fail")
     assert run.returncode != 0
     said = run.stderr[-2000:]
     assert "rank 1 gives up" in said and "rank 1 of 2 stopped" in said, said
     # What a run over ranks does not offer yet is refused on every rank, naming it.
-    run = subprocess.run(
-        [*launcher, "-np", "2", sys.executable, script, str(tmp_path), "refusals"],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    run = on_two_ranks("refusals")
     assert run.returncode == 0, run.stderr[-2000:]
     lines = run.stdout.splitlines()
     for name in ("checkpoint", "save_checkpoint", "contacts", "gas"):
