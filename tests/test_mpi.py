@@ -183,11 +183,12 @@ def test_an_error_on_one_rank_ends_every_rank_and_what_ranks_lack_is_refused(
     # What a run over ranks does not offer yet is refused on every rank, naming it.
     run = on_two_ranks("refusals")
     assert run.returncode == 0, run.stderr[-2000:]
-    lines = run.stdout.splitlines()
-    for name in ("checkpoint", "save_checkpoint", "contacts", "gas"):
-        said_of = [line for line in lines if line.startswith(f"{name}: ")]
-        assert len(said_of) == 2, lines
-        assert all("invalid" in line and "ranks" in line for line in said_of), lines
+    for rank in (0, 1):
+        lines = (tmp_path / f"refusals_rank{rank}.txt").read_text().splitlines()
+        for name in ("checkpoint", "save_checkpoint", "contacts", "gas"):
+            said_of = [line for line in lines if line.startswith(f"{name}: ")]
+            assert len(said_of) == 1, lines
+            assert "invalid" in said_of[0] and "ranks" in said_of[0], lines
 
 
 def test_a_launch_over_ranks_without_an_mpi_build_is_refused() -> None:

@@ -3,7 +3,8 @@
 along x and y, its top just over the highest particle so that some leave the domain. It
 sets the velocities, runs with output through `demcfd.run`, and saves what it read of the
 run (``python ranks_scene.py OUT [fail|refusals]``; ``fail``: rank 1 raises before the run;
-``refusals``: what a run over ranks does not offer yet, each refused with its error printed)."""
+``refusals``: what a run over ranks does not offer yet, each refused, its error written to
+``OUT/refusals_rankR.txt``)."""
 
 from __future__ import annotations
 
@@ -41,7 +42,7 @@ def scene() -> demcfd.Simulation:
 
 
 def refusals(out: Path) -> None:
-    """Prints the error of each request a run over ranks refuses."""
+    """Writes the error of each request a run over ranks refuses."""
     sim = scene()
     asks = {
         "checkpoint": lambda: demcfd.run(sim, sim.time_step, checkpoint=out / "c.h5"),
@@ -54,12 +55,15 @@ def refusals(out: Path) -> None:
             periodic=("x", "y"),
         ),
     }
+    said = []
     for name, ask in asks.items():
         try:
             ask()
-            print(f"{name}: not refused")
+            said.append(f"{name}: not refused")
         except demcfd.InputError as e:
-            print(f"{name}: {e}")
+            said.append(f"{name}: {e}")
+    # Each rank its own file: the launcher may interleave the ranks' printed lines.
+    (out / f"refusals_rank{sim.ranks[0]}.txt").write_text("\n".join(said) + "\n")
 
 
 def main(out: Path, fail: bool) -> None:
