@@ -278,3 +278,102 @@ fn the_same_ranks_give_the_same_bits_run_to_run() {
     let (first, second) = (run(), run());
     assert_eq!(first, second);
 }
+
+/// The ranks' scene with air blown up through it from the floor at `inlet` \[m/s\] (superficial):
+/// a gas box periodic along x and y, 1 mm cells, 24 mm high, open at the top; the floor is a
+/// distributor the particles rest on and the gas passes.
+fn blown_scene(inlet: f64) -> (demcfd_core::ParticleInput, demcfd_core::SimulationConfig) {
+    use demcfd_core::gas::{Boundary, GasConfig, Grid};
+    let (input, mut config) = scene();
+    let grid = Grid::new(
+        [6, 6, 24],
+        L / 6.0,
+        [0.0; 3],
+        [
+            Boundary::Periodic,
+            Boundary::Periodic,
+            Boundary::Periodic,
+            Boundary::Periodic,
+            Boundary::VelocityInlet {
+                velocity: demcfd_core::Vec3::new(0.0, 0.0, inlet),
+            },
+            Boundary::PressureOutlet { pressure: 0.0 },
+        ],
+    )
+    .unwrap();
+    config.domain = None; // the gas box
+    config.gas = Some(GasConfig {
+        immersed_walls: false,
+        ..GasConfig::air(grid)
+    });
+    (input, config)
+}
+
+#[test]
+fn the_gas_over_ranks_is_every_rank_s_whole_and_follows_one_rank() {
+    // 0.5 m/s: above the bed's minimum fluidisation (about 0.05 m/s), the bed lifts and mixes,
+    // particles move between the ranks and some pack on the floor (the packed-surface drag).
+    let (input, config) = blown_scene(0.5);
+    let steps = 1500;
+    let mut one = Simulation::new(&input, config.clone()).unwrap();
+    one.step_n(steps).unwrap();
+    let gas = one.gas().unwrap();
+    assert!(gas.steps > 10, "{} gas steps", gas.steps);
+    let x = one.vectors_of_run(&one.particles().position);
+    let f = one.vectors_of_run(one.gas_forces());
+    let lifted = one
+        .vectors_of_run(&one.particles().velocity)
+        .iter()
+        .map(|v| v.z)
+        .sum::<f64>();
+    assert!(lifted > 0.0, "the gas lifts the bed: Σ v_z = {lifted}");
+    let drag_up: f64 = f.iter().map(|f| f.z).sum();
+    for ranks in [2, 3] {
+        let runs = LocalRanks::run(ranks, |comm| {
+            let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.25e-3).unwrap();
+            sim.step_n(steps).unwrap();
+            let g = sim.gas().unwrap();
+            let fields = (g.pressure.clone(), g.velocity.clone(), g.void_fraction.clone());
+            let solve = (g.steps, g.last_solve.iterations);
+            let forces = sim.vectors_of_run(sim.gas_forces());
+            let positions = sim.vectors_of_run(&sim.particles().position);
+            (fields, solve, forces, positions, sim.rank_traffic().0)
+        });
+        // Every rank holds the same gas, bit for bit.
+        for run in &runs[1..] {
+            assert_eq!(run.0, runs[0].0, "{ranks} ranks: one gas");
+            assert_eq!((&run.2, &run.3), (&runs[0].2, &runs[0].3));
+        }
+        assert!(runs.iter().map(|r| r.4).sum::<u64>() > 0, "particles migrated");
+        let (fields, solve, forces, positions, _) = &runs[0];
+        assert_eq!(solve.0, gas.steps, "{ranks} ranks: the same gas steps");
+        assert!(
+            solve.1.abs_diff(gas.last_solve.iterations) <= 1,
+            "pressure iterations {} against {}",
+            solve.1,
+            gas.last_solve.iterations
+        );
+        let worst = positions
+            .iter()
+            .zip(&x)
+            .map(|(a, b)| periodic_distance(*a, *b))
+            .fold(0.0, f64::max);
+        let scale = gas.pressure.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+        let dp = fields
+            .0
+            .iter()
+            .zip(&gas.pressure)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let up: f64 = forces.iter().map(|f| f.z).sum();
+        println!(
+            "{ranks} ranks: {} gas steps, {} pressure iterations (one rank {}), largest position difference {worst:.3e} m, pressure {dp:.3e} of {scale:.3e} Pa, Σ gas force z {up:.6e} against {drag_up:.6e} N",
+            solve.0, solve.1, gas.last_solve.iterations
+        );
+        // Round-off: the gas spreads the particles in id order over ranks and in slot order on
+        // one, so its sums differ in the last bits, and the particles follow.
+        assert!(worst < 1e-12, "{ranks} ranks: {worst:e} m");
+        assert!(dp <= 1e-9 * scale, "{ranks} ranks: pressure {dp:e} Pa of {scale:e}");
+        assert!((up / drag_up - 1.0).abs() < 1e-9, "{up} against {drag_up}");
+    }
+}

@@ -112,15 +112,8 @@ impl Simulation {
             ));
         }
         self.workspace.pairs.inputs.fill(&self.particles);
-        if let Some(gas) = &mut self.gas {
-            gas.solver.start(&ParticleView {
-                positions: &self.particles.position,
-                velocities: &self.particles.velocity,
-                radii: &self.particles.radius,
-                contacts: &[],
-                material: &self.particles.material,
-                coarse_grain: self.laws.coarse_grain(),
-            });
+        if self.gas.is_some() {
+            self.start_gas();
             self.step_gas()?;
         }
         // The first evaluation sees the dashpot window of contacts about to begin, over the
@@ -255,6 +248,8 @@ fn gas_coupling(g: GasConfig, walls: &[Wall], particles: &Particles, max_step: f
     Ok(GasCoupling {
         solver,
         held_force: Vec::new(),
+        run_ids: Vec::new(),
+        run_force: Vec::new(),
         interval: 1,
         since: 0,
         max_step,

@@ -171,6 +171,11 @@ pub(crate) struct GasCoupling {
     /// Gas force (drag and −V∇p) on each particle by slot, held between gas steps \[N\]
     /// (state: a checkpoint saves it; empty until the first gas step).
     pub(crate) held_force: Vec<Vec3>,
+    /// Over ranks: the stable ids of every particle of the run at the last gas step, ascending,
+    /// and the gas force on each \[N\] — the same on every rank, from which each rank's slots
+    /// take theirs after a rebuild (empty on one rank).
+    pub(crate) run_ids: Vec<u32>,
+    pub(crate) run_force: Vec<Vec3>,
     /// DEM steps per gas step now.
     pub(crate) interval: u64,
     /// DEM steps since the last gas step.

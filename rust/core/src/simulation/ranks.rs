@@ -1,5 +1,5 @@
-//! A simulation that is one rank of several (docs/parallel.md §3; work in progress: DEM
-//! scenes without gas). Each rank owns the particles whose centres lie in its box of the
+//! A simulation that is one rank of several (docs/parallel.md §3; a gas is every rank's whole,
+//! §4). Each rank owns the particles whose centres lie in its box of the
 //! decomposition and holds ghosts — copies of its neighbours' particles within reach — in the
 //! same cell order, flagged. Every step, after the drift, each rank sends its neighbours the
 //! state of the particles they hold as ghosts and all-gathers the step's bounds (so that every
@@ -142,17 +142,10 @@ fn exchange_rows(
 impl Simulation {
     /// This simulation as rank `comm.rank()` of a run over `comm.size()` ranks: `input` is the
     /// whole scene (every rank passes the same), of which this rank keeps the particles in its
-    /// box of the bisection (cuts on multiples of `grain` \[m\]); the time step is the whole
-    /// scene's. Refused with a gas (not decomposed yet) and with more ranks than the domain
-    /// has room for.
+    /// box of the bisection (cuts on multiples of `grain` \[m\]) of the domain (the given one,
+    /// else the gas box); the time step is the whole scene's. A gas is every rank's whole (see
+    /// [`Simulation::step_gas`]). Refused with more ranks than the domain has room for.
     pub fn new_rank(input: &ParticleInput, config: SimulationConfig, comm: RankComm, grain: f64) -> Result<Self> {
-        if config.gas.is_some() {
-            return Err(DemError::invalid(
-                "gas",
-                "a run over several ranks has no gas yet (docs/parallel.md §4)",
-                "a scene without gas, or one rank",
-            ));
-        }
         config.validate()?;
         let whole = Particles::from_input(input, &config.materials)?;
         let contact: Vec<ContactParameters> = config.materials.iter().map(|m| m.contact).collect();
@@ -165,9 +158,18 @@ impl Simulation {
         };
         let skin = config.skin.unwrap_or(0.2 * whole.max_radius());
         let reach = 2.0 * whole.max_radius() + skin;
-        let domain = config
-            .domain
-            .ok_or_else(|| DemError::invalid("domain", "none", "a domain box for a run over several ranks"))?;
+        let gas_box = config.gas.as_ref().map(|g| Domain {
+            lower: g.grid.origin,
+            upper: g.grid.upper(),
+            periodic: [false; 3],
+        });
+        let domain = (config.domain.or(gas_box)).ok_or_else(|| {
+            DemError::invalid(
+                "domain",
+                "none",
+                "a domain box (or a gas, whose box is the domain) for a run over several ranks",
+            )
+        })?;
         let bounds = crate::parallel::Region {
             lower: [domain.lower[0], domain.lower[1], domain.lower[2]],
             upper: [domain.upper[0], domain.upper[1], domain.upper[2]],

@@ -6,38 +6,76 @@ use super::*;
 
 impl Simulation {
     /// One gas step over the next `interval` DEM steps, with the particles as they are now
-    /// (explicit on the particle side), and the choice of the interval after it.
+    /// (explicit on the particle side), and the choice of the interval after it. Over ranks
+    /// every rank steps the whole gas alike with every rank's particles by id (the same bits
+    /// on every rank, docs/parallel.md §4) and keeps the forces on its own.
     pub(super) fn step_gas(&mut self) -> Result<()> {
         let dt = self.time_step;
-        let Some(gas) = &mut self.gas else { return Ok(()) };
-        let stable = gas.solver.stable_time_step().min(gas.max_step);
-        gas.interval = ((stable / dt).floor() as u64).max(1);
+        if self.gas.is_none() {
+            return Ok(());
+        }
         let contacts = self
             .neighbors
             .contact_counts(&self.particles.position, &self.particles.radius);
-        let view = ParticleView {
-            positions: &self.particles.position,
-            velocities: &self.particles.velocity,
-            radii: &self.particles.radius,
-            contacts: &contacts,
-            material: &self.particles.material,
-            coarse_grain: self.laws.coarse_grain(),
-        };
-        let forces = &mut gas.held_force;
-        forces.resize(view.positions.len(), Vec3::zeros());
+        let run = self
+            .ranks
+            .is_some()
+            .then(|| self.particles_of_run_for_gas(Some(&contacts)));
         let steps = self.steps;
-        gas.solver
-            .step(&view, gas.interval as f64 * dt, forces)
-            .map_err(|e| match e {
-                DemError::Unstable { stage, detail, .. } => DemError::Unstable {
-                    step: steps + 1,
-                    stage,
-                    detail,
-                },
-                other => other,
-            })?;
+        let gas = self.gas.as_mut().expect("a gas");
+        let stable = gas.solver.stable_time_step().min(gas.max_step);
+        gas.interval = ((stable / dt).floor() as u64).max(1);
+        let gas_dt = gas.interval as f64 * dt;
+        let stepped = match &run {
+            None => {
+                let view = ParticleView {
+                    positions: &self.particles.position,
+                    velocities: &self.particles.velocity,
+                    radii: &self.particles.radius,
+                    contacts: &contacts,
+                    material: &self.particles.material,
+                    coarse_grain: self.laws.coarse_grain(),
+                };
+                gas.held_force.resize(view.positions.len(), Vec3::zeros());
+                gas.solver.step(&view, gas_dt, &mut gas.held_force)
+            }
+            Some(run) => {
+                gas.run_force.resize(run.ids.len(), Vec3::zeros());
+                gas.solver
+                    .step(&run.view(self.laws.coarse_grain()), gas_dt, &mut gas.run_force)
+            }
+        };
+        stepped.map_err(|e| match e {
+            DemError::Unstable { stage, detail, .. } => DemError::Unstable {
+                step: steps + 1,
+                stage,
+                detail,
+            },
+            other => other,
+        })?;
         gas.since = 0;
+        if let Some(run) = run {
+            gas.run_ids = run.ids;
+            self.held_force_from_run();
+        }
         Ok(())
+    }
+
+    /// The gas's starting void fraction from the particles (over ranks, every rank's).
+    pub(super) fn start_gas(&mut self) {
+        let run = self.ranks.is_some().then(|| self.particles_of_run_for_gas(None));
+        let Some(gas) = &mut self.gas else { return };
+        match &run {
+            None => gas.solver.start(&ParticleView {
+                positions: &self.particles.position,
+                velocities: &self.particles.velocity,
+                radii: &self.particles.radius,
+                contacts: &[],
+                material: &self.particles.material,
+                coarse_grain: self.laws.coarse_grain(),
+            }),
+            Some(run) => gas.solver.start(&run.view(self.laws.coarse_grain())),
+        }
     }
 
     /// Advances one time step Δt. The stages, in order:
@@ -266,6 +304,7 @@ impl Simulation {
     fn rebuild_neighbors_keeping(&mut self, kept: Option<&[u32]>) {
         if self.ranks.is_some() {
             self.rebuild_on_ranks(kept);
+            self.held_force_from_run();
             self.after_build();
             return;
         }

@@ -238,3 +238,79 @@ impl Simulation {
             .collect()
     }
 }
+
+/// Every rank's own particles as the gas reads them, in ascending order of stable id: the input
+/// of the gas over ranks, which every rank steps whole and alike (docs/parallel.md §4).
+pub(crate) struct RunParticles {
+    pub(crate) ids: Vec<u32>,
+    positions: Vec<Vec3>,
+    velocities: Vec<Vec3>,
+    radii: Vec<f64>,
+    contacts: Vec<u32>,
+    material: Vec<u16>,
+}
+
+impl RunParticles {
+    /// The gas's view of these particles, with the materials' coarse-grain ratios.
+    pub(crate) fn view<'a>(&'a self, coarse_grain: &'a [f64]) -> ParticleView<'a> {
+        ParticleView {
+            positions: &self.positions,
+            velocities: &self.velocities,
+            radii: &self.radii,
+            contacts: &self.contacts,
+            material: &self.material,
+            coarse_grain,
+        }
+    }
+}
+
+impl Simulation {
+    /// Every rank's own particles by stable id with their particle–particle contacts
+    /// (`contacts` per slot of this rank; `None`: not known, and the view has none); the
+    /// bytes this rank sends are counted in its traffic. A collective.
+    pub(crate) fn particles_of_run_for_gas(&mut self, contacts: Option<&[u32]>) -> RunParticles {
+        let p = &self.particles;
+        let (ids, rows) = self.rows_of_run(|s| {
+            let (x, v) = (p.position[s], p.velocity[s]);
+            let touching = contacts.map_or(0.0, |c| c[s] as f64);
+            [
+                x.x,
+                x.y,
+                x.z,
+                v.x,
+                v.y,
+                v.z,
+                p.radius[s],
+                touching,
+                p.material[s] as f64,
+            ]
+        });
+        if let Some(layer) = &mut self.ranks {
+            let own = layer.ghost.iter().filter(|&&g| !g).count() as u64;
+            layer.bytes_sent += own * (layer.comm.size() as u64 - 1) * (8 + 9 * 8);
+        }
+        RunParticles {
+            positions: rows.iter().map(|r| Vec3::new(r[0], r[1], r[2])).collect(),
+            velocities: rows.iter().map(|r| Vec3::new(r[3], r[4], r[5])).collect(),
+            radii: rows.iter().map(|r| r[6]).collect(),
+            contacts: match contacts {
+                Some(_) => rows.iter().map(|r| r[7] as u32).collect(),
+                None => Vec::new(),
+            },
+            material: rows.iter().map(|r| r[8] as u16).collect(),
+            ids,
+        }
+    }
+
+    /// Over ranks: each slot's held gas force from the run's, by stable id (after a gas step
+    /// and after every rebuild, which moves particles between ranks and slots).
+    pub(crate) fn held_force_from_run(&mut self) {
+        let Some(gas) = self.gas.as_mut().filter(|g| !g.run_ids.is_empty()) else {
+            return;
+        };
+        let (ids, force) = (&gas.run_ids, &gas.run_force);
+        gas.held_force.clear();
+        gas.held_force
+            .extend((self.particles.id.iter()).map(|id| ids.binary_search(id).map_or(Vec3::zeros(), |k| force[k])));
+    }
+}
