@@ -165,6 +165,93 @@ def test_a_python_scene_runs_unchanged_over_two_and_three_ranks(tmp_path: Path) 
         np.testing.assert_array_equal(shown, read["positions"])
 
 
+def _reads_of(out: Path, mode: str, ranks: int) -> dict[str, np.ndarray]:
+    """What each rank read (`tests/tools/gas_ranks_scene.py`), checked to be the same bits on
+    every rank; rank 0's."""
+    reads = [dict(np.load(out / f"{mode}_rank{r}.npz")) for r in range(ranks)]
+    for r, read in enumerate(reads):
+        assert tuple(read["ranks"]) == (r, ranks)
+        for key in read:
+            if key != "ranks":
+                np.testing.assert_array_equal(read[key], reads[0][key], err_msg=f"rank {r}: {key}")
+    return reads[0]
+
+
+def test_scenes_with_air_run_unchanged_over_two_and_three_ranks(tmp_path: Path) -> None:
+    """The gas over ranks (every rank's whole, docs/parallel.md §4) against one process: the
+    fluidised-bed example as it is, and the small die filling with air (its settled bed made
+    once, in one process), every rank reading the same bits."""
+    launcher, env = _mpi_launcher()
+    env["PYTHONPATH"] = str(_package_with_mpi(tmp_path / "pkg", env))
+    script = str(ROOT / "tests" / "tools" / "gas_ranks_scene.py")
+
+    def launch(ranks: int, out: Path, mode: str) -> None:
+        prefix = [] if ranks == 1 else [*launcher, "-np", str(ranks)]
+        run = subprocess.run(
+            [*prefix, sys.executable, script, str(out), mode],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+
+    bed = tmp_path / "ranks1"
+    bed.mkdir()
+    launch(1, bed, "bed")
+    runs = {}
+    for ranks in (1, 2, 3):
+        out = tmp_path / f"ranks{ranks}"
+        out.mkdir(exist_ok=True)
+        if ranks > 1:
+            shutil.copy(bed / "bed.h5", out / "bed.h5")
+        launch(ranks, out, "fluidised")
+        launch(ranks, out, "die")
+        runs[ranks] = (out, _reads_of(out, "fluidised", ranks), _reads_of(out, "die", ranks))
+    _, bed1, die1 = runs[1]
+    weight = float(bed1["weight_per_area"])
+    # 0.05 s from the pour: the bed is lifting, its drop 0.75 of its net weight (measured).
+    assert 0.5 < float(bed1["pressure_drop"]) / weight < 1.1
+    stop = 4e-3 / 0.2
+
+    def mouth(log: dict[str, np.ndarray]) -> float:
+        """(gas + powder flux into the die) / the punch's swept flux while it descends."""
+        t, g, p = log["time"], log["gas_flux"], log["powder_flux"]
+        during = (t > 0.3 * stop) & (t < 0.9 * stop)
+        return float(np.mean((g + p)[during]) / log["punch_flux"])
+
+    # The mouth takes in what the punch sweeps (0.951 measured: the die is four cells across
+    # and its powder counted by centres).
+    assert abs(mouth(die1) - 1) < 0.1, mouth(die1)
+    for ranks in (2, 3):
+        out, bed_r, die_r = runs[ranks]
+        # The bed's particles part ways with one process's by round-off, which its collisions
+        # grow over the 10,000 steps: its drop within 2 % of its weight (0.4 % measured).
+        assert abs(float(bed_r["pressure_drop"]) - float(bed1["pressure_drop"])) < 0.02 * weight
+        assert int(die_r["count"]) == 800 and int(die_r["lost"]) == int(die_r["inside"]) == 0
+        assert int(die_r["migrations"].sum()) > 0, "particles moved between the ranks"
+        assert int(die_r["gas_steps"]) == int(die1["gas_steps"])
+        assert abs(int(die_r["iterations"]) - int(die1["iterations"])) <= 1
+        # 2,437 steps: within round-off of one process (2.2e-10 m at 2 ranks, measured), so
+        # the fill curve is the same to within one particle's share of the die (about 0.01).
+        assert np.abs(die_r["positions"] - die1["positions"]).max() < 1e-8
+        assert np.abs(die_r["fill_ratio"] - die1["fill_ratio"]).max() < 0.01
+        assert mouth(die_r) == pytest.approx(mouth(die1), abs=1e-3)
+        # Rank 0's series, read by VTK's XDMF reader: the particles and the gas, one dataset.
+        xdmf = pytest.importorskip("vtkmodules.vtkIOXdmf2")
+        reader = xdmf.vtkXdmfReader()
+        reader.SetFileName(str(out / "die" / "demcfd.xmf"))
+        reader.UpdateInformation()
+        reader.UpdateTimeStep(float(die_r["time"][-1]))
+        data = reader.GetOutputDataObject(0)
+        blocks = {
+            data.GetMetaData(b).Get(data.NAME()): data.GetBlock(b)
+            for b in range(data.GetNumberOfBlocks())
+        }
+        assert blocks["particles"].GetNumberOfPoints() == 800
+        assert blocks["gas"].GetNumberOfCells() == 16 * 8 * 18
+
+
 def test_an_error_on_one_rank_ends_every_rank_and_what_ranks_lack_is_refused(
     tmp_path: Path,
 ) -> None:
@@ -185,7 +272,7 @@ def test_an_error_on_one_rank_ends_every_rank_and_what_ranks_lack_is_refused(
     assert run.returncode == 0, run.stderr[-2000:]
     for rank in (0, 1):
         lines = (tmp_path / f"refusals_rank{rank}.txt").read_text().splitlines()
-        for name in ("checkpoint", "save_checkpoint", "contacts", "gas"):
+        for name in ("checkpoint", "save_checkpoint", "contacts"):
             said_of = [line for line in lines if line.startswith(f"{name}: ")]
             assert len(said_of) == 1, lines
             assert "invalid" in said_of[0] and "ranks" in said_of[0], lines

@@ -18,7 +18,12 @@ script does). Files are written by rank 0 only; the others write nothing and wai
 is written. The progress bar is rank 0's. A rank whose script raises ends every rank
 (``MPI_Abort``), so that none waits for ever for it.
 
-Not over ranks yet (refused with a clear error): the gas, checkpoints, contact tables.
+A gas is every rank's whole: each steps it alike with every rank's particles (docs/parallel.md
+§4), so its fields read the same on every rank. Every read of the run is a collective, the
+summary too: read on every rank, print on one (``s = sim.summary()`` then ``if
+parallel.is_root(): print(s)``); a read on one rank alone waits for the others for ever.
+
+Not over ranks yet (refused with a clear error): checkpoints, contact tables.
 """
 
 from __future__ import annotations

@@ -10,7 +10,16 @@ from typing import Any
 
 import numpy as np
 
+from ._files import atomic_path
+
 __all__ = ["gas_section", "time_series"]
+
+
+def _save(fig: Any, out: Path) -> None:
+    """Saves `fig` to `out` whole or not at all (over ranks: rank 0's, see
+    :func:`demcfd._files.atomic_path`); the format from the suffix."""
+    with atomic_path(out, "plot path") as tmp:
+        fig.savefig(tmp, format=out.suffix.lstrip(".") or None)
 
 
 def _pyplot() -> Any:
@@ -47,7 +56,7 @@ def time_series(
     ax.grid(alpha=0.3)
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out)
+    _save(fig, out)
     plt.close(fig)
     return out
 
@@ -110,7 +119,7 @@ def error_against_cost_panels(
         ax.set_visible(False)
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out)
+    _save(fig, out)
     plt.close(fig)
     return out
 
@@ -166,6 +175,6 @@ def gas_section(
     ax.set_title(title or f"{quantity} and gas velocity, {axis} = {fields[axis][k] * 1e3:.3g} mm")
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out)
+    _save(fig, out)
     plt.close(fig)
     return out

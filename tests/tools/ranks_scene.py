@@ -48,12 +48,6 @@ def refusals(out: Path) -> None:
         "checkpoint": lambda: demcfd.run(sim, sim.time_step, checkpoint=out / "c.h5"),
         "save_checkpoint": lambda: sim.save_checkpoint(out / "c.h5"),
         "contacts": lambda: sim.contacts(),
-        "gas": lambda: demcfd.Simulation(
-            sim.positions,
-            sim.radii,
-            gas=demcfd.gas.Gas(cells=(12, 12, 3), cell_size=0.5e-3, origin=(0.0, 0.0, 0.0)),
-            periodic=("x", "y"),
-        ),
     }
     said = []
     for name, ask in asks.items():
