@@ -377,3 +377,95 @@ fn the_gas_over_ranks_is_every_rank_s_whole_and_follows_one_rank() {
         assert!((up / drag_up - 1.0).abs() < 1e-9, "{up} against {drag_up}");
     }
 }
+
+#[test]
+fn a_run_over_ranks_restarts_from_its_checkpoint_on_the_same_and_on_other_ranks() {
+    // With air (the gas's state and held forces), particles leaving through the top (the lost
+    // record), contacts with the floor and between particles (their histories by ids).
+    let (input, config) = blown_scene(0.5);
+    let (before, after) = (800, 700);
+    let mut one = Simulation::new(&input, config.clone()).unwrap();
+    one.step_n(before + after).unwrap();
+    let x = one.vectors_of_run(&one.particles().position);
+    let d1 = one.diagnostics_of_run();
+    let mut states = Vec::new();
+    for ranks in [2, 3] {
+        let runs = LocalRanks::run(ranks, |comm| {
+            let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.25e-3).unwrap();
+            sim.step_n(before).unwrap();
+            let state = sim.state();
+            sim.step_n(after).unwrap();
+            (state, sim.vectors_of_run(&sim.particles().position))
+        });
+        for run in &runs[1..] {
+            let differ: Vec<&str> = (run.0.reals.iter().zip(&runs[0].0.reals))
+                .filter(|(a, b)| a != b)
+                .map(|(a, _)| a.0.as_str())
+                .chain(
+                    (run.0.integers.iter().zip(&runs[0].0.integers))
+                        .filter(|(a, b)| a != b)
+                        .map(|(a, _)| a.0.as_str()),
+                )
+                .collect();
+            assert!(
+                differ.is_empty(),
+                "{ranks} ranks: every rank writes the same state, not {differ:?}"
+            );
+        }
+        states.push((ranks, runs[0].0.clone(), runs[0].1.clone()));
+    }
+    // Each checkpoint continued on 2 and on 3 ranks.
+    for (written, state, uninterrupted) in &states {
+        for ranks in [2, 3] {
+            let runs = LocalRanks::run(ranks, |comm| {
+                let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.25e-3).unwrap();
+                sim.restore(state).unwrap();
+                assert_eq!(sim.steps(), before);
+                sim.step_n(after).unwrap();
+                let d = sim.diagnostics_of_run();
+                (
+                    sim.vectors_of_run(&sim.particles().position),
+                    d,
+                    sim.particle_count_of_run(),
+                )
+            });
+            for run in &runs[1..] {
+                assert_eq!(run.0, runs[0].0, "the same bits on every rank");
+            }
+            let (positions, d, count) = &runs[0];
+            assert_eq!(*count, x.len());
+            let worst = |a: &[demcfd_core::Vec3], b: &[demcfd_core::Vec3]| {
+                a.iter()
+                    .zip(b)
+                    .map(|(p, q)| periodic_distance(*p, *q))
+                    .fold(0.0, f64::max)
+            };
+            let (to_one, to_uninterrupted) = (worst(positions, &x), worst(positions, uninterrupted));
+            println!(
+                "written on {written} ranks, continued on {ranks}: largest position difference {to_uninterrupted:.3e} m from the uninterrupted run, {to_one:.3e} m from one rank"
+            );
+            // A restart is a list build the uninterrupted run did not have (its pairs in another
+            // order): round-off, as between ranks.
+            assert!(
+                to_uninterrupted < 1e-12 && to_one < 1e-12,
+                "{to_uninterrupted:e}, {to_one:e} m"
+            );
+            assert_eq!((d.pair_contacts, d.wall_contacts), (d1.pair_contacts, d1.wall_contacts));
+            assert!((d.kinetic_energy / d1.kinetic_energy - 1.0).abs() < 1e-9);
+        }
+    }
+    // A one-process checkpoint is refused over ranks, and one written over ranks in one
+    // process, each saying why.
+    let mut one = Simulation::new(&input, config.clone()).unwrap();
+    let e = one.restore(&states[0].1).unwrap_err().to_string();
+    assert!(e.contains("written over 2 ranks"), "{e}");
+    let single = one.state();
+    let errors = LocalRanks::run(2, |comm| {
+        let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.25e-3).unwrap();
+        sim.restore(&single).unwrap_err().to_string()
+    });
+    assert!(
+        errors.iter().all(|e| e.contains("written by one process")),
+        "{errors:?}"
+    );
+}

@@ -584,9 +584,9 @@ impl PyDemSystem {
         vectors_by_id(py, &self.sim, f)
     }
 
-    /// The dynamic state (checkpoint): a dict of named float64 and uint64 arrays.
+    /// The dynamic state (checkpoint): a dict of named float64 and uint64 arrays (over ranks
+    /// the whole run's, the same on every rank: a collective).
     fn state<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
-        self.sim.refuse_over_ranks("checkpoint")?;
         let state = self.sim.state();
         let out = PyDict::new(py);
         for (name, v) in state.reals {

@@ -58,6 +58,9 @@ impl Simulation {
     /// arrays (particles, neighbour lists, gas), the simulation its clock, the walls'
     /// placement and loads, the held gas forces and the particles that left the domain.
     pub fn state(&self) -> State {
+        if self.ranks.is_some() {
+            return self.state_of_run();
+        }
         let mut s = State::default();
         s.put_int("version", vec![STATE_VERSION]);
         s.put("time", vec![self.time]);
@@ -104,13 +107,22 @@ impl Simulation {
     /// Every component's arrays are read and checked first; nothing changes unless all are
     /// sound.
     pub fn restore(&mut self, state: &State) -> Result<()> {
-        self.refuse_over_ranks("checkpoint")?;
+        if self.ranks.is_some() {
+            return self.restore_over_ranks(state);
+        }
         let version = state.count("version")?;
         if version != STATE_VERSION {
             return Err(DemError::invalid(
                 "checkpoint",
                 format!("format version {version}"),
                 format!("version {STATE_VERSION} (written by this demcfd)"),
+            ));
+        }
+        if let Ok(&[ranks]) = state.integer("run_over_ranks", Some(1)) {
+            return Err(DemError::invalid(
+                "checkpoint",
+                format!("written over {ranks} ranks"),
+                "a checkpoint written by one process (one written over ranks continues over ranks, any number)",
             ));
         }
         let dt = state.scalar("time_step")?;
@@ -185,7 +197,7 @@ impl Simulation {
 
 /// The particles that left the domain, as a state holds them: with the `n` remaining, one
 /// record for each of the scene's `n_scene` particles.
-fn read_lost(state: &State, n: usize, n_scene: usize) -> Result<Vec<LostParticle>> {
+pub(super) fn read_lost(state: &State, n: usize, n_scene: usize) -> Result<Vec<LostParticle>> {
     let lost_ids = state.small("lost_id", None, n_scene as u64 - 1).unwrap_or_default();
     let lost_steps = match state.integer("lost_step", Some(lost_ids.len())) {
         Ok(v) => v.to_vec(),

@@ -7,6 +7,7 @@ pub mod contact_output;
 pub mod diagnostics;
 pub mod domain;
 pub mod ranks;
+mod run_checkpoint;
 mod step;
 pub mod whole_run;
 

@@ -54,6 +54,10 @@ pub(crate) struct RankLayer {
     /// collective so that every rank stops at the same step: this one with the error, the
     /// others naming this rank.
     pub(crate) pending_error: Option<DemError>,
+    /// The scene's particle count (the stable ids are 0 to it).
+    pub(crate) scene_particles: usize,
+    /// Contact histories restored from a checkpoint, by ids, for the next list build.
+    pub(crate) restored: Option<CarriedHistories>,
 }
 
 impl std::fmt::Debug for RankLayer {
@@ -255,6 +259,8 @@ impl Simulation {
             rebalance_above: DEFAULT_REBALANCE_ABOVE,
             rebalances: 0,
             pending_error: None,
+            scene_particles: input.positions.len(),
+            restored: None,
         }));
         let pool = sim.pool.clone();
         pool.install(|| sim.initialise())?;
@@ -452,6 +458,10 @@ impl Simulation {
         // A wrap moves a particle by a period, so its images change shift and the slots the
         // histories carry through no longer match: those pairs' histories by ids.
         let mut carried = histories_across_wraps(&self.neighbors, p, &layer.ghost, &wrapped);
+        if let Some(restored) = layer.restored.take() {
+            carried.pairs.extend(restored.pairs);
+            carried.walls.extend(restored.walls);
+        }
         // The slot each stable id had at the last build (owned or ghost): histories carry
         // through it.
         let old_slot_of: HashMap<(u32, [i8; 3]), u32> =

@@ -10,7 +10,7 @@ use crate::parallel::comm::{all_max_f64, all_sum_f64, all_sum_u64, Message};
 impl Simulation {
     /// Rows of `K` numbers per own particle, in ascending order of stable id over every rank
     /// (ids as they are; the values as `row(slot)` gives them).
-    fn rows_of_run<const K: usize>(&self, row: impl Fn(usize) -> [f64; K]) -> (Vec<u32>, Vec<[f64; K]>) {
+    pub(super) fn rows_of_run<const K: usize>(&self, row: impl Fn(usize) -> [f64; K]) -> (Vec<u32>, Vec<[f64; K]>) {
         let p = &self.particles;
         let Some(layer) = &self.ranks else {
             let slots = p.slots_by_id();

@@ -69,6 +69,24 @@ impl NeighborList {
         })
     }
 
+    /// Empty lists over particles at `positions` \[m\] with `builds` builds so far: the next
+    /// build finds no old pair (a restart over ranks, whose histories come by ids).
+    pub fn forget(&mut self, positions: &[Vec3], builds: u64) {
+        let n = positions.len();
+        self.restore(SavedLists {
+            skin: self.skin,
+            builds,
+            pair_start: vec![0; n + 1],
+            pair_partner: Vec::new(),
+            pair_history: Vec::new(),
+            wall_start: vec![0; n + 1],
+            wall_index: Vec::new(),
+            wall_face: Vec::new(),
+            wall_history: Vec::new(),
+            position_at_build: positions.to_vec(),
+        });
+    }
+
     /// Puts lists read back from a checkpoint ([`Self::read_state`]) in place; the
     /// transposed list and the chunk bounds are derived again (the same bits as at the build).
     pub fn restore(&mut self, saved: SavedLists) {
