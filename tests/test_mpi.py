@@ -252,6 +252,54 @@ def test_scenes_with_air_run_unchanged_over_two_and_three_ranks(tmp_path: Path) 
         assert blocks["gas"].GetNumberOfCells() == 16 * 8 * 18
 
 
+def test_a_run_over_ranks_restarts_from_its_checkpoint_on_other_ranks(tmp_path: Path) -> None:
+    """The die filling with air written to a checkpoint at half its time on 2 ranks and
+    continued on 3 (and the other way round) ends where the uninterrupted one-process run
+    does, to round-off; a checkpoint of one process is refused over ranks."""
+    launcher, env = _mpi_launcher()
+    env["PYTHONPATH"] = str(_package_with_mpi(tmp_path / "pkg", env))
+    script = str(ROOT / "tests" / "tools" / "gas_ranks_scene.py")
+
+    def launch(ranks: int, out: Path, mode: str) -> subprocess.CompletedProcess[str]:
+        prefix = [] if ranks == 1 else [*launcher, "-np", str(ranks)]
+        return subprocess.run(
+            [*prefix, sys.executable, script, str(out), mode],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+
+    one = tmp_path / "one"
+    one.mkdir()
+    for mode in ("bed", "die"):
+        run = launch(1, one, mode)
+        assert run.returncode == 0, run.stderr[-3000:]
+    whole = _reads_of(one, "die", 1)
+    for written, continued in ((2, 3), (3, 2)):
+        out = tmp_path / f"{written}to{continued}"
+        out.mkdir()
+        shutil.copy(one / "bed.h5", out / "bed.h5")
+        for ranks, mode in ((written, "half"), (continued, "resume")):
+            run = launch(ranks, out, mode)
+            assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+        half, rest = _reads_of(out, "half", written), _reads_of(out, "resume", continued)
+        assert int(rest["count"]) == 800 and int(rest["lost"]) == 0
+        assert int(rest["gas_steps"]) == int(whole["gas_steps"])
+        # The second half's log follows the whole run's, sample by sample.
+        k = len(half["time"])
+        np.testing.assert_allclose(rest["time"], whole["time"][k:], rtol=1e-12)
+        assert np.abs(rest["fill_ratio"] - whole["fill_ratio"][k:]).max() < 0.01
+        # A restart is a list build the uninterrupted run did not have: round-off.
+        d = np.abs(rest["positions"] - whole["positions"]).max()
+        assert d < 1e-8, f"written on {written} ranks, continued on {continued}: {d:e} m"
+    # One process's checkpoint is refused over ranks, saying why.
+    run = launch(1, one, "half")
+    assert run.returncode == 0, run.stderr[-3000:]
+    run = launch(2, one, "resume")
+    assert run.returncode != 0 and "written by one process" in run.stderr, run.stderr[-2000:]
+
+
 def test_an_error_on_one_rank_ends_every_rank_and_what_ranks_lack_is_refused(
     tmp_path: Path,
 ) -> None:
@@ -272,7 +320,7 @@ def test_an_error_on_one_rank_ends_every_rank_and_what_ranks_lack_is_refused(
     assert run.returncode == 0, run.stderr[-2000:]
     for rank in (0, 1):
         lines = (tmp_path / f"refusals_rank{rank}.txt").read_text().splitlines()
-        for name in ("checkpoint", "save_checkpoint", "contacts"):
+        for name in ("contacts",):
             said_of = [line for line in lines if line.startswith(f"{name}: ")]
             assert len(said_of) == 1, lines
             assert "invalid" in said_of[0] and "ranks" in said_of[0], lines

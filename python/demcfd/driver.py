@@ -255,11 +255,6 @@ def _checked_arguments(
     if checkpoint is not None:
         if not isinstance(checkpoint, str | os.PathLike):
             raise InputError(f"invalid checkpoint: {checkpoint!r} (allowed: a file path)")
-        if sim.ranks[1] > 1:
-            raise InputError(
-                f"invalid checkpoint: asked of a run over {sim.ranks[1]} ranks (allowed: none; "
-                "checkpoints over ranks are still to come, docs/parallel.md §5)"
-            )
         if os.path.isdir(checkpoint):
             raise InputError(
                 f"invalid checkpoint: {str(checkpoint)!r} is a directory (allowed: a file path)"

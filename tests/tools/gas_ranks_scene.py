@@ -10,6 +10,10 @@
     the small die filling with air from that bed (the punch at 0.2 m/s for 12 ms), logged
     by the die-filling example's own recorder: fill curve, fluxes through the die mouth.
 
+``python gas_ranks_scene.py OUT half`` then ``... OUT resume`` (on another number of ranks)
+    the same die filling run to half its time with a checkpoint (``OUT/die.checkpoint.h5``),
+    then continued from it to the end.
+
 Each rank saves what it read to ``OUT/MODE_rankR.npz``.
 """
 
@@ -52,20 +56,26 @@ def fluidised(out: Path) -> None:
     save(out, "fluidised", **{k: np.array(v) for k, v in result.items()})
 
 
-def die(out: Path) -> None:
+def die(out: Path, mode: str = "die") -> None:
     s = scene()
     bed = scenes.Bed.load(out / "bed.h5")
     sim = s.simulation(bed.positions)
     recorder = example("die_filling")
     log: dict[str, list[float]] = {k: [] for k in recorder.LOG_KEYS}
+    checkpoint = out / "die.checkpoint.h5"
+    end = s.end_time / 2 if mode == "half" else s.end_time
+    if mode == "resume":
+        sim.load_checkpoint(checkpoint)
     callback = recorder.record(s, bed.solid_fraction, log)
     demcfd.run(
         sim,
-        s.end_time,
-        output=out / "die",
+        end,
+        output=out / mode,
         output_interval=s.end_time / 4,
         callbacks=[callback],
         callback_interval=s.end_time / 24,
+        checkpoint=checkpoint if mode == "half" else None,
+        checkpoint_interval=s.end_time / 2 if mode == "half" else None,
     )
     d = sim.diagnostics()
     stats = sim.gas_stats()
@@ -73,7 +83,7 @@ def die(out: Path) -> None:
     shares = sim.rank_shares()
     save(
         out,
-        "die",
+        mode,
         **{k: np.array(v) for k, v in log.items()},
         positions=sim.positions,
         count=np.array(sim.particle_count),
@@ -98,4 +108,4 @@ if __name__ == "__main__":
     elif mode == "fluidised":
         fluidised(out)
     else:
-        die(out)
+        die(out, mode)

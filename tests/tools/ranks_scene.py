@@ -45,8 +45,6 @@ def refusals(out: Path) -> None:
     """Writes the error of each request a run over ranks refuses."""
     sim = scene()
     asks = {
-        "checkpoint": lambda: demcfd.run(sim, sim.time_step, checkpoint=out / "c.h5"),
-        "save_checkpoint": lambda: sim.save_checkpoint(out / "c.h5"),
         "contacts": lambda: sim.contacts(),
     }
     said = []
