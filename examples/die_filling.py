@@ -194,10 +194,9 @@ def run_case(
         k = round(sim.time / interval)
         if k >= 1 and round(k * interval / sim.time_step) == sim.steps:
             segment["at_checkpoint"] = {k: v for k, v in segment.items() if k != "at_checkpoint"}
-        text = json.dumps({"scene": this_scene, "log": log, "segments": segments})
-        tmp = log_file.with_suffix(".tmp")
-        tmp.write_text(text)
-        tmp.replace(log_file)
+        output.write_text(
+            log_file, json.dumps({"scene": this_scene, "log": log, "segments": segments})
+        )
 
     series = output.XdmfSeries(out, name=name, resume=resumed)
     try:
@@ -243,7 +242,7 @@ def run_case(
     fields = sim.gas_fields()
     if fields is not None:
         plots.gas_section(out / "section.png", fields, axis="x", quantity="pressure")
-    result_file.write_text(json.dumps(result, indent=1))
+    output.write_text(result_file, json.dumps(result, indent=1))
     print(sim.summary())
     return result
 
@@ -362,7 +361,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "max_fill": max(max(log["fill_ratio"]) for log in logs.values()),
         "punch_flux": area * base.punch_speed,
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    output.write_text(out / "summary.json", json.dumps(summary, indent=2))
     print(
         "fill ratio at the end: "
         + ", ".join(

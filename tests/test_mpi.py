@@ -132,6 +132,7 @@ def test_a_python_scene_runs_unchanged_over_two_and_three_ranks(tmp_path: Path) 
         out, read, stdout = runs[ranks]
         assert f"ranks: {ranks}, particles per rank" in stdout
         assert int(read["count"]) == int(one["count"]) == len(one["ids"])
+        assert float(read["largest"]) == ranks - 1
         for key in ("ids", "masses", "lost_ids", "lost_steps", "contacts"):
             np.testing.assert_array_equal(read[key], one[key], err_msg=f"{ranks} ranks: {key}")
         d = np.abs(read["positions"] - one["positions"])

@@ -42,6 +42,7 @@ __all__ = [
     "motion_pose",
     "mpi_abort",
     "mpi_barrier",
+    "mpi_largest",
     "mpi_finalize",
     "mpi_world",
     "read_stl",
@@ -170,6 +171,9 @@ class DemSystem:
 
 def mpi_world() -> tuple[int, int]:
     """(rank, size) of MPI's world, initialising MPI."""
+
+def mpi_largest(value: float) -> float:
+    """The largest value over the ranks."""
 
 def mpi_barrier() -> None:
     """Waits for every rank."""

@@ -167,7 +167,8 @@ def run(
         while (left := sim.steps_until(mark)) > 0:
             tick = time.perf_counter()
             sim.step(min(piece, left))
-            took = time.perf_counter() - tick
+            # Every rank takes the next piece alike (each asks the run for the same steps).
+            took = parallel.largest(time.perf_counter() - tick)
             piece = max(1, min(4 * piece, int(piece * 0.2 / max(took, 1e-6))))
             elapsed = time.perf_counter() - started
             bar.update(max(0.0, min(sim.time, end) - t0 - bar.n))

@@ -37,7 +37,22 @@ from .errors import InputError
 if TYPE_CHECKING:
     from .simulation import Simulation
 
-__all__ = ["XdmfSeries", "read_index", "read_series", "require_writable", "series_in"]
+__all__ = [
+    "XdmfSeries",
+    "read_index",
+    "read_series",
+    "require_writable",
+    "series_in",
+    "write_text",
+]
+
+
+def write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Writes `text` (UTF-8) to `path` whole or not at all — a reader, or a run killed mid-write,
+    sees the old file or the new one — synced to disk; under MPI ranks rank 0 writes it and
+    every rank waits until it is there (:mod:`demcfd.parallel`). Returns the path."""
+    atomic_bytes(path, text.encode())
+    return Path(path)
 
 
 def require_writable(directory: str | os.PathLike[str]) -> Path:

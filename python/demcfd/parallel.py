@@ -23,7 +23,10 @@ A gas is every rank's whole: each steps it alike with every rank's particles (do
 summary too: read on every rank, print on one (``s = sim.summary()`` then ``if
 parallel.is_root(): print(s)``); a read on one rank alone waits for the others for ever.
 
-Not over ranks yet (refused with a clear error): checkpoints, contact tables.
+Checkpoints hold the whole run by stable ids: rank 0 writes, every rank reads, and one
+written on R ranks continues on any number of ranks (not in one process).
+
+Not over ranks yet (refused with a clear error): contact tables.
 """
 
 from __future__ import annotations
@@ -93,6 +96,15 @@ def barrier() -> None:
     """Waits until every rank has come here (nothing to wait for on one rank)."""
     if world()[1] > 1:
         _core.mpi_barrier()
+
+
+def largest(value: float) -> float:
+    """The largest of ``value`` over the ranks, the same on every rank (every rank must call
+    it); ``value`` itself on one rank. For decisions that must agree, such as how many steps
+    the next piece of a run takes when each rank timed its own."""
+    if world()[1] > 1:
+        return float(_core.mpi_largest(float(value)))
+    return float(value)
 
 
 _Hook = Callable[[type[BaseException], BaseException, TracebackType | None], object]

@@ -272,8 +272,12 @@ class DieFilling:
     def gas(self) -> gas_module.Gas | None:
         """The air around the container and in the die, from two cells below the punch's final
         position to `gas_height` above the floor (None without air)."""
-        if not self.with_air:
-            return None
+        return self._air() if self.with_air else None
+
+    def _air(self) -> gas_module.Gas:
+        """The air of :meth:`gas`, with or without `with_air`: its box is also the particles'
+        domain of the run without air (the same box in both cases; over MPI ranks the box
+        that is cut between them)."""
         r = self.radius
         # Two cells of die below the punch's last position: the punch face then always
         # sweeps gas cells (the box's own bottom face would stop the flow).
@@ -466,12 +470,19 @@ class DieFilling:
     def simulation(self, positions: Any, **settings: Any) -> Simulation:
         """The die-filling run from a settled bed's `positions` (with air if `with_air`)."""
         x = np.asarray(positions, dtype=float)
+        air = self._air()
+        lower = tuple(float(v) for v in air.origin)
+        upper = tuple(
+            float(o + n * air.cell_size) for o, n in zip(air.origin, air.cells, strict=True)
+        )
         return Simulation(
             x,
             np.full(len(x), self.grain_diameter / 2),
             material=self.grain_material,
             walls=[self.container(), self.punch()],
             gas=self.gas(),
+            # With air the gas box is the domain; without, the same box given.
+            domain=None if self.with_air else (lower, upper),
             threads=self.threads,
             **settings,
         )

@@ -85,6 +85,8 @@ def main(out: Path, fail: bool) -> None:
         contacts=np.array([d.pair_contacts, d.wall_contacts, d.particles_lost]),
         ranks=np.array(sim.ranks),
         count=sim.particle_count,
+        # What every rank decides alike from numbers each measured (the driver's pieces).
+        largest=demcfd.parallel.largest(float(sim.ranks[0])),
     )
     # Each rank saves what it read: the test checks that all read the same.
     np.savez(out / f"run_rank{sim.ranks[0]}.npz", **read)

@@ -650,6 +650,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(ranks::mpi_world, m)?)?;
     m.add_function(wrap_pyfunction!(ranks::mpi_finalize, m)?)?;
     m.add_function(wrap_pyfunction!(ranks::mpi_barrier, m)?)?;
+    m.add_function(wrap_pyfunction!(ranks::mpi_largest, m)?)?;
     m.add_function(wrap_pyfunction!(ranks::mpi_abort, m)?)?;
     m.add("MPI_BUILD", ranks::MPI_BUILD)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -99,6 +99,21 @@ pub fn mpi_barrier() -> Result<()> {
     Err(not_built())
 }
 
+/// The largest of `value` over the ranks (every rank calls it, and gets the same answer).
+#[pyfunction]
+pub fn mpi_largest(value: f64) -> Result<f64> {
+    #[cfg(feature = "mpi")]
+    {
+        let w = communicator()?;
+        Ok(demcfd_core::parallel::comm::all_max_f64(w.as_ref(), &[value])[0])
+    }
+    #[cfg(not(feature = "mpi"))]
+    {
+        let _ = value;
+        Err(not_built())
+    }
+}
+
 /// Finalises MPI if this process initialised it (at interpreter exit; once).
 #[pyfunction]
 pub fn mpi_finalize() {
