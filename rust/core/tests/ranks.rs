@@ -379,7 +379,7 @@ fn the_gas_over_ranks_is_every_rank_s_whole_and_follows_one_rank() {
 }
 
 #[test]
-fn a_run_over_ranks_restarts_from_its_checkpoint_on_the_same_and_on_other_ranks() {
+fn a_run_over_ranks_restarts_from_its_checkpoint_with_the_same_bits_on_its_ranks_and_correctly_on_others() {
     // With air (the gas's state and held forces), particles leaving through the top (the lost
     // record), contacts with the floor and between particles (their histories by ids).
     let (input, config) = blown_scene(0.5);
@@ -393,7 +393,7 @@ fn a_run_over_ranks_restarts_from_its_checkpoint_on_the_same_and_on_other_ranks(
         let runs = LocalRanks::run(ranks, |comm| {
             let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 0.25e-3).unwrap();
             sim.step_n(before).unwrap();
-            let state = sim.state();
+            let state = sim.checkpoint();
             sim.step_n(after).unwrap();
             (state, sim.vectors_of_run(&sim.particles().position))
         });
@@ -444,8 +444,11 @@ fn a_run_over_ranks_restarts_from_its_checkpoint_on_the_same_and_on_other_ranks(
             println!(
                 "written on {written} ranks, continued on {ranks}: largest position difference {to_uninterrupted:.3e} m from the uninterrupted run, {to_one:.3e} m from one rank"
             );
-            // A restart is a list build the uninterrupted run did not have (its pairs in another
-            // order): round-off, as between ranks.
+            // On the ranks that wrote it the run goes on with the same bits; on others to
+            // round-off (their pairs' forces summed in another order), as between ranks.
+            if ranks == *written {
+                assert_eq!(positions, uninterrupted, "{ranks} ranks: the same bits");
+            }
             assert!(
                 to_uninterrupted < 1e-12 && to_one < 1e-12,
                 "{to_uninterrupted:e}, {to_one:e} m"

@@ -578,16 +578,17 @@ impl PyDemSystem {
     #[getter]
     fn gas_forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let f = self.sim.gas_forces();
-        if f.is_empty() {
-            return Array2::<f64>::zeros((self.sim.particles().len(), 3)).into_pyarray(py);
+        // Over ranks the same branch on every rank (a rank may hold no particle).
+        if self.sim.gas().is_none() {
+            return Array2::<f64>::zeros((self.sim.particle_count_of_run(), 3)).into_pyarray(py);
         }
         vectors_by_id(py, &self.sim, f)
     }
 
     /// The dynamic state (checkpoint): a dict of named float64 and uint64 arrays (over ranks
     /// the whole run's, the same on every rank: a collective).
-    fn state<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
-        let state = self.sim.state();
+    fn state<'py>(&mut self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
+        let state = self.sim.checkpoint();
         let out = PyDict::new(py);
         for (name, v) in state.reals {
             out.set_item(name, v.into_pyarray(py))?;

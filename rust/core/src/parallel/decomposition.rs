@@ -201,6 +201,70 @@ impl Decomposition {
         Some(d)
     }
 
+    /// The cuts as numbers, (axis, position \[m\]) in the tree's pre-order: with the domain,
+    /// its periodic axes and the rank count, all that makes this decomposition (a checkpoint
+    /// keeps them, see [`Self::with_cuts`]).
+    pub fn cuts(&self) -> Vec<f64> {
+        (self.nodes.iter())
+            .filter_map(|n| match n {
+                Node::Cut { axis, at, .. } => Some([*axis as f64, *at]),
+                Node::Rank(_) => None,
+            })
+            .flatten()
+            .collect()
+    }
+
+    /// This decomposition's tree of ranks with the cuts `cuts` of [`Self::cuts`] (of a
+    /// decomposition of the same domain and ranks); None unless they fit: one (axis, position)
+    /// per inner node, each inside its region.
+    pub fn with_cuts(&self, cuts: &[f64]) -> Option<Self> {
+        let inner = self.nodes.iter().filter(|n| matches!(n, Node::Cut { .. })).count();
+        if cuts.len() != 2 * inner {
+            return None;
+        }
+        let mut d = Decomposition {
+            bounds: self.bounds,
+            periodic: self.periodic,
+            nodes: Vec::new(),
+            regions: vec![self.bounds; self.regions.len()],
+        };
+        let mut next = 0;
+        d.place(self.bounds, 0, self.regions.len(), cuts, &mut next)?;
+        d.open_outer_faces();
+        Some(d)
+    }
+
+    /// The subtree of `ranks` ranks from `first` over `region` with the cuts of `cuts` from
+    /// `*next` on, as [`Self::split`] lays it out; its node.
+    fn place(&mut self, region: Region, first: usize, ranks: usize, cuts: &[f64], next: &mut usize) -> Option<usize> {
+        let node = self.nodes.len();
+        if ranks == 1 {
+            self.nodes.push(Node::Rank(first));
+            self.regions[first] = region;
+            return Some(node);
+        }
+        self.nodes.push(Node::Rank(first));
+        let (axis, at) = (cuts[2 * *next], cuts[2 * *next + 1]);
+        *next += 1;
+        let axis = [0.0, 1.0, 2.0].iter().position(|&a| a == axis)?;
+        if !(at > region.lower[axis] && at < region.upper[axis]) {
+            return None;
+        }
+        let lower_ranks = ranks / 2;
+        let (mut below, mut above) = (region, region);
+        below.upper[axis] = at;
+        above.lower[axis] = at;
+        let b = self.place(below, first, lower_ranks, cuts, next)?;
+        let a = self.place(above, first + lower_ranks, ranks - lower_ranks, cuts, next)?;
+        self.nodes[node] = Node::Cut {
+            axis,
+            at,
+            below: b,
+            above: a,
+        };
+        Some(node)
+    }
+
     /// [`Self::bisect`] over the ranks of `comm` with every rank's `positions` (each rank
     /// passes its own particles): every rank gets the same decomposition, the one a single
     /// process holding all the particles would make.
@@ -459,6 +523,31 @@ mod tests {
             assert_eq!(axes(&r), axes(&d), "{ranks} ranks: the same tree");
             assert!(share(&d) > 1.5, "{ranks} ranks: the old cuts are out of balance");
             assert!(share(&r) < 1.1, "{ranks} ranks: {} after the rebalance", share(&r));
+        }
+    }
+
+    #[test]
+    fn the_cuts_make_the_same_decomposition_again_and_wrong_cuts_are_refused() {
+        let points = cloud(20_000);
+        for ranks in 1..=9 {
+            let d =
+                Decomposition::bisect(BOUNDS, [true, false, false], ranks, 0.01, 0.05, &mut counter(&points)).unwrap();
+            let fresh = Decomposition::bisect(
+                BOUNDS,
+                [true, false, false],
+                ranks,
+                0.02,
+                0.05,
+                &mut counter(&points[..500]),
+            )
+            .unwrap();
+            assert_eq!(fresh.with_cuts(&d.cuts()), Some(d.clone()), "{ranks} ranks");
+            if ranks > 1 {
+                let mut outside = d.cuts();
+                outside[1] = 10.0;
+                assert_eq!(fresh.with_cuts(&outside), None);
+                assert_eq!(fresh.with_cuts(&d.cuts()[2..]), None);
+            }
         }
     }
 

@@ -562,8 +562,16 @@ impl Simulation {
         for r in &ghost_ranges {
             ghost_flag[r.clone()].iter_mut().for_each(|g| *g = true);
         }
-        // One cell order over both; the rows of every slot from its state.
-        let order = self.neighbors.spatial_order(&next.position, next.max_radius());
+        // One cell order over both, within a cell by stable id and image shift: the order
+        // depends on the particles' state only, not on the slots they came from (so a restart
+        // from a checkpoint builds the very lists the run built when it wrote it). The rows of
+        // every slot from its state.
+        let mut by_id: Vec<u32> = (0..next.len() as u32).collect();
+        by_id.sort_unstable_by_key(|&k| (next.id[k as usize], next_shift[k as usize]));
+        let sorted: Vec<Vec3> = by_id.iter().map(|&k| next.position[k as usize]).collect();
+        let order: Vec<u32> = (self.neighbors.spatial_order(&sorted, next.max_radius()).into_iter())
+            .map(|k| by_id[k as usize])
+            .collect();
         next.permute(&order);
         let mut inverse = vec![0u32; order.len()];
         for (new, &o) in order.iter().enumerate() {

@@ -4,9 +4,10 @@
 //! the walls' loads and the gas (every rank's whole). Every rank writes the same state. A
 //! restart on any number of ranks bisects the restored positions anew, gives each rank its
 //! particles and builds its lists with those histories (the path migrations take), so it
-//! continues correctly on another R; the same R gives the uninterrupted run's result to
-//! round-off (the restart is a list build the uninterrupted run did not have: its pairs come
-//! in another slot order), not its bits.
+//! continues correctly on another R. On the same R it keeps the run's cuts, and since a list
+//! build over ranks orders the slots by cell, stable id and image shift whatever order they
+//! came in, and [`Simulation::checkpoint`] builds the lists before it takes the state, the
+//! restart builds the very lists and slots the run had: it continues with the same bits.
 
 use super::checkpoint::{read_lost, STATE_VERSION};
 use super::*;
@@ -20,6 +21,19 @@ use crate::state::{damaged, flat, State};
 const RUN_OVER_RANKS: &str = "run_over_ranks";
 
 impl Simulation {
+    /// The state to write to a checkpoint: [`Self::state`]; over ranks the lists are built
+    /// first (a list build, which the run may take at any step: its forces are the same to
+    /// round-off), so that a restart on the same ranks, which builds them from the state,
+    /// continues with the very lists and slots — the same bits as the run that wrote it. A
+    /// collective over ranks.
+    pub fn checkpoint(&mut self) -> State {
+        if self.ranks.is_some() {
+            let pool = self.pool.clone();
+            pool.install(|| self.rebuild_neighbors());
+        }
+        self.state()
+    }
+
     /// The whole run's state, the same on every rank (see the module documentation). A
     /// collective.
     pub(super) fn state_of_run(&self) -> State {
@@ -73,6 +87,8 @@ impl Simulation {
                 .collect(),
         );
         s.put("run_wall_history", walls.iter().flat_map(|e| xyz(&e.3)).collect());
+        let layer = self.ranks.as_ref().expect("a rank layer");
+        s.put("run_cuts", layer.decomposition.cuts());
         s.put("neighbor_skin", vec![self.neighbors.skin()]);
         s.put_int("neighbor_builds", vec![self.neighbors.builds]);
         let loads = self.wall_loads_of_run();
@@ -245,12 +261,17 @@ impl Simulation {
         };
         let time = state.scalar("time")?;
         let steps = state.count("steps")?;
-        // The restored particles bisected anew (every rank alike): this rank's share.
+        // The cuts the run had on as many ranks; on others placed anew for the restored
+        // particles (every rank alike).
         let layer = self.ranks.as_ref().expect("a rank layer");
         let d = &layer.decomposition;
         let positions: Vec<[f64; 3]> = whole.position.iter().map(|x| d.wrap([x[0], x[1], x[2]])).collect();
-        let decomposition = d
-            .rebalanced(
+        let written = state.count(RUN_OVER_RANKS)? as usize;
+        let decomposition = if written == layer.comm.size() {
+            d.with_cuts(state.real("run_cuts", None)?)
+                .ok_or_else(|| damaged("run_cuts", format!("not the cuts of {written} ranks here")))?
+        } else {
+            d.rebalanced(
                 layer.grain,
                 layer.reach,
                 &mut RankParticles::new(&SingleProcess, &positions),
@@ -261,7 +282,8 @@ impl Simulation {
                     "particles the ranks cannot be cut between",
                     "a checkpoint of this scene",
                 )
-            })?;
+            })?
+        };
 
         // Everything read and checked: put it in place.
         let rank = layer.comm.rank();
