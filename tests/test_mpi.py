@@ -256,7 +256,8 @@ def test_scenes_with_air_run_unchanged_over_two_and_three_ranks(tmp_path: Path) 
 def test_a_run_over_ranks_restarts_from_its_checkpoint_on_other_ranks(tmp_path: Path) -> None:
     """The die filling with air written to a checkpoint at half its time on 2 ranks and
     continued on 3 (and the other way round) ends where the uninterrupted one-process run
-    does, to round-off; a checkpoint of one process is refused over ranks."""
+    does, to round-off; continued on 2, it ends with the same bits as the 2-rank run that
+    wrote it and went on; a checkpoint of one process is refused over ranks."""
     launcher, env = _mpi_launcher()
     env["PYTHONPATH"] = str(_package_with_mpi(tmp_path / "pkg", env))
     script = str(ROOT / "tests" / "tools" / "gas_ranks_scene.py")
@@ -294,6 +295,18 @@ def test_a_run_over_ranks_restarts_from_its_checkpoint_on_other_ranks(tmp_path: 
         # A restart is a list build the uninterrupted run did not have: round-off.
         d = np.abs(rest["positions"] - whole["positions"]).max()
         assert d < 1e-8, f"written on {written} ranks, continued on {continued}: {d:e} m"
+    # On the ranks that wrote it a restart goes on with the same bits as the run that wrote
+    # the checkpoint and went on.
+    out = tmp_path / "2to2"
+    out.mkdir()
+    shutil.copy(one / "bed.h5", out / "bed.h5")
+    for mode in ("through", "half", "resume"):
+        run = launch(2, out, mode)
+        assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    through, rest = _reads_of(out, "through", 2), _reads_of(out, "resume", 2)
+    np.testing.assert_array_equal(rest["positions"], through["positions"])
+    k = len(through["time"]) - len(rest["time"])
+    np.testing.assert_array_equal(rest["fill_ratio"], through["fill_ratio"][k:])
     # One process's checkpoint is refused over ranks, saying why.
     run = launch(1, one, "half")
     assert run.returncode == 0, run.stderr[-3000:]

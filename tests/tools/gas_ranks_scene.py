@@ -12,7 +12,8 @@
 
 ``python gas_ranks_scene.py OUT half`` then ``... OUT resume`` (on another number of ranks)
     the same die filling run to half its time with a checkpoint (``OUT/die.checkpoint.h5``),
-    then continued from it to the end.
+    then continued from it to the end; ``... OUT through``: the same run to the end in one go,
+    writing the checkpoint at half time as it passes.
 
 Each rank saves what it read to ``OUT/MODE_rankR.npz``.
 """
@@ -74,8 +75,8 @@ def die(out: Path, mode: str = "die") -> None:
         output_interval=s.end_time / 4,
         callbacks=[callback],
         callback_interval=s.end_time / 24,
-        checkpoint=checkpoint if mode == "half" else None,
-        checkpoint_interval=s.end_time / 2 if mode == "half" else None,
+        checkpoint=checkpoint if mode in ("half", "through") else None,
+        checkpoint_interval=s.end_time / 2 if mode in ("half", "through") else None,
     )
     d = sim.diagnostics()
     stats = sim.gas_stats()
