@@ -361,12 +361,17 @@ class DieFilling:
             pos, vel, settle_time, steps = self._tiled_start(
                 tile_particles, damped, seed, max_time, rest_speed
             )
+        r = self.radius
+        top = float(np.max(pos[:, 2])) + 2 * d
         sim = Simulation(
             pos,
             np.full(len(pos), d / 2),
             material=damped,
             velocities=vel,
             walls=[self.container(damped), self.punch(False, damped)],
+            # The container's box up to over the lattice: nothing leaves it as the powder
+            # falls, and over MPI ranks it is the box cut between them.
+            domain=((-r, 0.0, -self.punch_height), (r, r, max(top, self.gas_height))),
             threads=self.threads,
         )
         _settle(sim, max_time, rest_speed)
