@@ -180,8 +180,8 @@ def _reads_of(out: Path, mode: str, ranks: int) -> dict[str, np.ndarray]:
 
 def test_scenes_with_air_run_unchanged_over_two_and_three_ranks(tmp_path: Path) -> None:
     """The gas over ranks (every rank's whole, docs/parallel.md §4) against one process: the
-    fluidised-bed example as it is, and the small die filling with air (its settled bed made
-    once, in one process), every rank reading the same bits."""
+    fluidised-bed example as it is, and the small die filling with air (its settled bed poured
+    once, over 2 ranks), every rank reading the same bits."""
     launcher, env = _mpi_launcher()
     env["PYTHONPATH"] = str(_package_with_mpi(tmp_path / "pkg", env))
     script = str(ROOT / "tests" / "tools" / "gas_ranks_scene.py")
@@ -197,9 +197,11 @@ def test_scenes_with_air_run_unchanged_over_two_and_three_ranks(tmp_path: Path) 
         )
         assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
 
+    # The bed poured over 2 ranks (the pour's domain is the container's box), then the same
+    # bed for every run.
     bed = tmp_path / "ranks1"
     bed.mkdir()
-    launch(1, bed, "bed")
+    launch(2, bed, "bed")
     runs = {}
     for ranks in (1, 2, 3):
         out = tmp_path / f"ranks{ranks}"
