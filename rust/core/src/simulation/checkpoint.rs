@@ -14,6 +14,7 @@ use crate::dem::neighbor::NeighborList;
 use crate::dem::pairs::pair_damping;
 use crate::dem::particles::Particles;
 use crate::error::{DemError, Result};
+use crate::gas::solver::SavedGas;
 use crate::lanes::Vec3;
 use crate::simulation::domain::LostParticle;
 use crate::simulation::Simulation;
@@ -110,14 +111,7 @@ impl Simulation {
         if self.ranks.is_some() {
             return self.restore_over_ranks(state);
         }
-        let version = state.count("version")?;
-        if version != STATE_VERSION {
-            return Err(DemError::invalid(
-                "checkpoint",
-                format!("format version {version}"),
-                format!("version {STATE_VERSION} (written by this demcfd)"),
-            ));
-        }
+        check_version(state)?;
         if let Ok(&[ranks]) = state.integer("run_over_ranks", Some(1)) {
             return Err(DemError::invalid(
                 "checkpoint",
@@ -125,14 +119,7 @@ impl Simulation {
                 "a checkpoint written by one process (one written over ranks continues over ranks, any number)",
             ));
         }
-        let dt = state.scalar("time_step")?;
-        if dt != self.time_step {
-            return Err(DemError::invalid(
-                "checkpoint",
-                format!("time step {dt:e} s where this scene has {:e} s", self.time_step),
-                "a checkpoint of this scene with its settings",
-            ));
-        }
+        self.check_time_step(state)?;
         // The scene's particle count; the state may hold fewer (the rest left the domain).
         let n_scene = self.particles.len();
         let particles = Particles::read_state(state, n_scene)?;
@@ -146,25 +133,7 @@ impl Simulation {
         }
         let extent = state.real("wall_extent_at_build", Some(at_build.len() / 13))?;
         let loads = state.real("wall_load", Some(6 * walls))?;
-        let gas_force = state.vectors("gas_force", None)?;
-        if !(gas_force.is_empty() || gas_force.len() == n) || (self.gas.is_none() && !gas_force.is_empty()) {
-            return Err(damaged("gas_force", format!("{} forces", gas_force.len())));
-        }
-        let gas = match &self.gas {
-            Some(g) => {
-                let counters = state.integer("gas_counters", Some(4))?;
-                let saved = g.solver.read_state(state, counters[0], counters[3] as usize)?;
-                Some((saved, counters[1], counters[2]))
-            }
-            None if state.integer("gas_counters", None).is_ok() => {
-                return Err(DemError::invalid(
-                    "checkpoint",
-                    "holds a gas, this scene has none",
-                    "a checkpoint of this scene",
-                ));
-            }
-            None => None,
-        };
+        let (gas_force, gas) = self.read_gas(state, n)?;
         let time = state.scalar("time")?;
         let steps = state.count("steps")?;
 
@@ -192,6 +161,62 @@ impl Simulation {
         self.workspace.pairs.inputs.fill(&self.particles);
         pair_damping(&self.particles, &self.neighbors, &self.laws, &mut self.workspace.pairs);
         Ok(())
+    }
+}
+
+/// The held gas forces of a state of `n` particles (by slot, or by id over ranks; empty before
+/// the first gas step) and the gas's own state with its interval and steps since.
+pub(super) type GasPart = (Vec<Vec3>, Option<(SavedGas, u64, u64)>);
+
+/// Refuses a state of another format version.
+pub(super) fn check_version(state: &State) -> Result<()> {
+    let version = state.count("version")?;
+    if version != STATE_VERSION {
+        return Err(DemError::invalid(
+            "checkpoint",
+            format!("format version {version}"),
+            format!("version {STATE_VERSION} (written by this demcfd)"),
+        ));
+    }
+    Ok(())
+}
+
+impl Simulation {
+    /// Refuses a state of another time step.
+    pub(super) fn check_time_step(&self, state: &State) -> Result<()> {
+        let dt = state.scalar("time_step")?;
+        if dt != self.time_step {
+            return Err(DemError::invalid(
+                "checkpoint",
+                format!("time step {dt:e} s where this scene has {:e} s", self.time_step),
+                "a checkpoint of this scene with its settings",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The gas part of a state of `n` particles, checked against this scene's gas.
+    pub(super) fn read_gas(&self, state: &State, n: usize) -> Result<GasPart> {
+        let gas_force = state.vectors("gas_force", None)?;
+        if !(gas_force.is_empty() || gas_force.len() == n) || (self.gas.is_none() && !gas_force.is_empty()) {
+            return Err(damaged("gas_force", format!("{} forces", gas_force.len())));
+        }
+        let gas = match &self.gas {
+            Some(g) => {
+                let counters = state.integer("gas_counters", Some(4))?;
+                let saved = g.solver.read_state(state, counters[0], counters[3] as usize)?;
+                Some((saved, counters[1], counters[2]))
+            }
+            None if state.integer("gas_counters", None).is_ok() => {
+                return Err(DemError::invalid(
+                    "checkpoint",
+                    "holds a gas, this scene has none",
+                    "a checkpoint of this scene",
+                ));
+            }
+            None => None,
+        };
+        Ok((gas_force, gas))
     }
 }
 

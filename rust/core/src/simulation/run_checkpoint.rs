@@ -9,7 +9,7 @@
 //! came in, and [`Simulation::checkpoint`] builds the lists before it takes the state, the
 //! restart builds the very lists and slots the run had: it continues with the same bits.
 
-use super::checkpoint::{read_lost, STATE_VERSION};
+use super::checkpoint::{check_version, read_lost, STATE_VERSION};
 use super::*;
 use crate::dem::neighbor::CarriedHistories;
 use crate::parallel::comm::Message;
@@ -200,14 +200,7 @@ impl Simulation {
     /// count, wall count, grid or time step; everything is read and checked before anything
     /// changes. A collective.
     pub(super) fn restore_over_ranks(&mut self, state: &State) -> Result<()> {
-        let version = state.count("version")?;
-        if version != STATE_VERSION {
-            return Err(DemError::invalid(
-                "checkpoint",
-                format!("format version {version}"),
-                format!("version {STATE_VERSION} (written by this demcfd)"),
-            ));
-        }
+        check_version(state)?;
         if state.integer(RUN_OVER_RANKS, Some(1)).is_err() {
             return Err(DemError::invalid(
                 "checkpoint",
@@ -215,14 +208,7 @@ impl Simulation {
                 "a checkpoint written over ranks (any number), or a run in one process",
             ));
         }
-        let dt = state.scalar("time_step")?;
-        if dt != self.time_step {
-            return Err(DemError::invalid(
-                "checkpoint",
-                format!("time step {dt:e} s where this scene has {:e} s", self.time_step),
-                "a checkpoint of this scene with its settings",
-            ));
-        }
+        self.check_time_step(state)?;
         let layer = self.ranks.as_ref().expect("a rank layer");
         let n_scene = layer.scene_particles;
         let whole = Particles::read_state(state, n_scene)?;
@@ -240,25 +226,7 @@ impl Simulation {
         }
         let builds = state.count("neighbor_builds")?;
         let loads = state.real("wall_load", Some(6 * walls))?;
-        let gas_force = state.vectors("gas_force", None)?;
-        if !(gas_force.is_empty() || gas_force.len() == n) || (self.gas.is_none() && !gas_force.is_empty()) {
-            return Err(damaged("gas_force", format!("{} forces", gas_force.len())));
-        }
-        let gas = match &self.gas {
-            Some(g) => {
-                let counters = state.integer("gas_counters", Some(4))?;
-                let saved = g.solver.read_state(state, counters[0], counters[3] as usize)?;
-                Some((saved, counters[1], counters[2]))
-            }
-            None if state.integer("gas_counters", None).is_ok() => {
-                return Err(DemError::invalid(
-                    "checkpoint",
-                    "holds a gas, this scene has none",
-                    "a checkpoint of this scene",
-                ));
-            }
-            None => None,
-        };
+        let (gas_force, gas) = self.read_gas(state, n)?;
         let time = state.scalar("time")?;
         let steps = state.count("steps")?;
         // The cuts the run had on as many ranks; on others placed anew for the restored
