@@ -204,24 +204,28 @@ def main() -> None:
     (OUT / "dem_packed_bed.json").write_text(json.dumps(rows, indent=1))
 
 
-def run_child(count: int, ranks: int, threads: int, steps: int, skin: float, bounded: bool) -> dict:
-    """One row, measured in a child process (under `mpirun -np ranks` for ranks > 1)."""
+def measured_child(ranks: int, argv: list[str]) -> dict:
+    """Runs ``python argv`` (under ``mpirun -np ranks`` for ranks > 1) and returns the JSON row
+    its rank 0 printed last; its error output and exit status if it failed."""
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     launcher = []
     if ranks > 1:
         launcher = ["mpirun", "-np", str(ranks), "--bind-to", "none"]
         env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
-    child = f"{count},{threads},{steps},{int(bounded)}"
     result = subprocess.run(
-        [*launcher, sys.executable, __file__, "--child", child, "--skin", str(skin)],
-        capture_output=True,
-        text=True,
-        env=env,
+        [*launcher, sys.executable, *argv], capture_output=True, text=True, env=env
     )
     if result.returncode:
         print(result.stderr, file=sys.stderr)
         raise SystemExit(result.returncode)
-    row = json.loads(result.stdout.strip().splitlines()[-1])
+    row: dict = json.loads(result.stdout.strip().splitlines()[-1])
+    return row
+
+
+def run_child(count: int, ranks: int, threads: int, steps: int, skin: float, bounded: bool) -> dict:
+    """One row, measured in a child process (under `mpirun -np ranks` for ranks > 1)."""
+    child = f"{count},{threads},{steps},{int(bounded)}"
+    row = measured_child(ranks, [__file__, "--child", child, "--skin", str(skin)])
     print(
         f"N = {row['particles']:>9,}  {ranks} rank(s) × {threads} thread(s): "
         f"{row['particle_steps_per_s'] / 1e6:6.2f} M particle-steps/s, "

@@ -15,11 +15,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
-import sys
 import time
 from pathlib import Path
+
+from dem_packed_bed import measured_child
 
 import demcfd
 from demcfd import scenes
@@ -56,22 +55,7 @@ def measure(threads: int, end_time: float) -> dict[str, float]:
 
 
 def run_child(ranks: int, threads: int, end_time: float) -> dict[str, float]:
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
-    launcher: list[str] = []
-    if ranks > 1:
-        launcher = ["mpirun", "-np", str(ranks), "--bind-to", "none"]
-        env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
-    child = f"{threads},{end_time!r}"
-    result = subprocess.run(
-        [*launcher, sys.executable, __file__, "--child", child],
-        capture_output=True,
-        text=True,
-        env=env,
-    )
-    if result.returncode:
-        print(result.stderr, file=sys.stderr)
-        raise SystemExit(result.returncode)
-    row: dict[str, float] = json.loads(result.stdout.strip().splitlines()[-1])
+    row: dict[str, float] = measured_child(ranks, [__file__, "--child", f"{threads},{end_time!r}"])
     print(
         f"{ranks} rank(s) × {threads} thread(s): {row['particle_steps_per_s'] / 1e6:.3f} M "
         f"particle-steps/s ({row['wall_s']:.1f} s, {row['steps']:.0f} steps), gas "
