@@ -80,26 +80,8 @@ impl Simulation {
                 .collect(),
         );
         s.put("gas_force", flat(self.gas_forces()));
-        s.put_int("lost_id", self.lost.iter().map(|l| l.id as u64).collect());
-        s.put_int("lost_step", self.lost.iter().map(|l| l.step).collect());
-        s.put(
-            "lost_state",
-            self.lost
-                .iter()
-                .flat_map(|l| {
-                    let (x, v) = (l.position, l.velocity);
-                    [l.time, x.x, x.y, x.z, v.x, v.y, v.z, l.mass]
-                })
-                .collect(),
-        );
-        if let Some(g) = &self.gas {
-            let solver = &g.solver;
-            s.put_int(
-                "gas_counters",
-                vec![solver.steps, g.interval, g.since, solver.last_solve.iterations as u64],
-            );
-            solver.save(&mut s);
-        }
+        put_lost(&mut s, &self.lost);
+        self.put_gas(&mut s);
         s
     }
 
@@ -161,6 +143,35 @@ impl Simulation {
         self.workspace.pairs.inputs.fill(&self.particles);
         pair_damping(&self.particles, &self.neighbors, &self.laws, &mut self.workspace.pairs);
         Ok(())
+    }
+}
+
+/// Writes the record of the particles that left the domain into a state.
+pub(super) fn put_lost(s: &mut State, lost: &[LostParticle]) {
+    s.put_int("lost_id", lost.iter().map(|l| l.id as u64).collect());
+    s.put_int("lost_step", lost.iter().map(|l| l.step).collect());
+    s.put(
+        "lost_state",
+        lost.iter()
+            .flat_map(|l| {
+                let (x, v) = (l.position, l.velocity);
+                [l.time, x.x, x.y, x.z, v.x, v.y, v.z, l.mass]
+            })
+            .collect(),
+    );
+}
+
+impl Simulation {
+    /// Writes the gas's counters and state into a state (nothing without gas).
+    pub(super) fn put_gas(&self, s: &mut State) {
+        if let Some(g) = &self.gas {
+            let solver = &g.solver;
+            s.put_int(
+                "gas_counters",
+                vec![solver.steps, g.interval, g.since, solver.last_solve.iterations as u64],
+            );
+            solver.save(s);
+        }
     }
 }
 

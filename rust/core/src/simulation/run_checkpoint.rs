@@ -9,7 +9,7 @@
 //! came in, and [`Simulation::checkpoint`] builds the lists before it takes the state, the
 //! restart builds the very lists and slots the run had: it continues with the same bits.
 
-use super::checkpoint::{check_version, read_lost, STATE_VERSION};
+use super::checkpoint::{check_version, put_lost, read_lost, STATE_VERSION};
 use super::*;
 use crate::dem::neighbor::CarriedHistories;
 use crate::parallel::comm::Message;
@@ -109,24 +109,10 @@ impl Simulation {
             },
         );
         let lost = self.lost_of_run();
-        s.put_int("lost_id", lost.iter().map(|l| l.id as u64).collect());
-        s.put_int("lost_step", lost.iter().map(|l| l.step).collect());
-        s.put(
-            "lost_state",
-            lost.iter()
-                .flat_map(|l| {
-                    let (x, v) = (l.position, l.velocity);
-                    [l.time, x.x, x.y, x.z, v.x, v.y, v.z, l.mass]
-                })
-                .collect(),
-        );
+        put_lost(&mut s, &lost);
+        self.put_gas(&mut s);
         if let Some(g) = &self.gas {
             let solver = &g.solver;
-            s.put_int(
-                "gas_counters",
-                vec![solver.steps, g.interval, g.since, solver.last_solve.iterations as u64],
-            );
-            solver.save(&mut s);
             // The last solve's wall time, the one number a rank's gas does not share: the
             // slowest rank's.
             let slowest = self.largest_over_ranks(solver.last_solve.seconds);
