@@ -179,9 +179,9 @@ def _reads_of(out: Path, mode: str, ranks: int) -> dict[str, np.ndarray]:
 
 
 def test_scenes_with_air_run_unchanged_over_two_and_three_ranks(tmp_path: Path) -> None:
-    """The gas over ranks (every rank's whole, docs/parallel.md §4) against one process: the
-    fluidised-bed example as it is, and the small die filling with air (its settled bed poured
-    once, over 2 ranks), every rank reading the same bits."""
+    """The gas over ranks (the grid on every rank whole, its work shared: docs/parallel.md §4)
+    against one process: the fluidised-bed example as it is, and the small die filling with air
+    (its settled bed poured once, over 2 ranks), every rank reading the same bits."""
     launcher, env = _mpi_launcher()
     env["PYTHONPATH"] = str(_package_with_mpi(tmp_path / "pkg", env))
     script = str(ROOT / "tests" / "tools" / "gas_ranks_scene.py")

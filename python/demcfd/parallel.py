@@ -18,8 +18,9 @@ script does). Files are written by rank 0 only; the others write nothing and wai
 is written. The progress bar is rank 0's. A rank whose script raises ends every rank
 (``MPI_Abort``), so that none waits for ever for it.
 
-A gas is every rank's whole: each steps it alike with every rank's particles (docs/parallel.md
-§4), so its fields read the same on every rank. Every read of the run is a collective, the
+A gas is on every rank whole: each rank spreads its own particles, the cells' sums are added
+over the ranks, the heavy stages are shared out and every rank ends each gas step with the same
+bits of the whole grid (docs/parallel.md §4), so its fields read the same on every rank. Every read of the run is a collective, the
 summary too: read on every rank, print on one (``s = sim.summary()`` then ``if
 parallel.is_root(): print(s)``); a read on one rank alone waits for the others for ever.
 

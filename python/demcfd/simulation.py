@@ -568,7 +568,11 @@ class Simulation:
             f"{sum(r['bytes_sent'] for r in shares) / 1e6:.3g} MB sent; stage time per rank "
             + ", ".join(f"{s:.3f}" for s in seconds)
             + f" s (imbalance max/mean {max(seconds) / mean if mean > 0 else 1.0:.3f});"
-            + (" the gas is every rank's whole (each steps all of it);" if self._gas else "")
+            + (
+                " the gas grid is on every rank whole (its particle side, predictor and wall sampling shared);"
+                if self._gas
+                else ""
+            )
             + f" the times below are rank {self.ranks[0]}'s"
         )
 

@@ -1,5 +1,5 @@
 """Scenes with air, unchanged whether they run in one process or under ``mpirun -np R``
-(tests/test_mpi.py; the gas over ranks is every rank's whole, docs/parallel.md §4):
+(tests/test_mpi.py; the gas grid over ranks is on every rank whole, docs/parallel.md §4):
 
 ``python gas_ranks_scene.py OUT fluidised``
     the fluidised-bed example (``examples/fluidised_bed.py``, 500 particles, 0.05 s) as it

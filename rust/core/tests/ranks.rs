@@ -370,8 +370,9 @@ fn the_gas_over_ranks_is_every_rank_s_whole_and_follows_one_rank() {
             "{ranks} ranks: {} gas steps, {} pressure iterations (one rank {}), largest position difference {worst:.3e} m, pressure {dp:.3e} of {scale:.3e} Pa, Σ gas force z {up:.6e} against {drag_up:.6e} N",
             solve.0, solve.1, gas.last_solve.iterations
         );
-        // Round-off: the gas spreads the particles in id order over ranks and in slot order on
-        // one, so its sums differ in the last bits, and the particles follow.
+        // Round-off: over ranks each rank spreads its own particles to the cells in its slot
+        // order and the cells' sums are added over the ranks in rank order, on one rank all in
+        // one slot order, so the sums differ in the last bits, and the particles follow.
         assert!(worst < 1e-12, "{ranks} ranks: {worst:e} m");
         assert!(dp <= 1e-9 * scale, "{ranks} ranks: pressure {dp:e} Pa of {scale:e}");
         assert!((up / drag_up - 1.0).abs() < 1e-9, "{up} against {drag_up}");

@@ -7,9 +7,11 @@ pub mod coupling;
 pub mod grid;
 pub mod ibm;
 pub mod poisson;
+pub mod ranks;
 pub mod solver;
 
 pub use coupling::DragLaw;
 pub use grid::{Boundary, Grid};
 pub use ibm::{Forcing, ImmersedBoundary};
+pub use ranks::{GasOverRanks, OneProcess};
 pub use solver::{GasConfig, GasSolver, ParticleView, PressureSolver};

@@ -1,5 +1,5 @@
-//! A simulation that is one rank of several (docs/parallel.md §3; a gas is every rank's whole,
-//! §4). Each rank owns the particles whose centres lie in its box of the
+//! A simulation that is one rank of several (docs/parallel.md §3; a gas grid is on every rank
+//! whole, its work shared, §4). Each rank owns the particles whose centres lie in its box of the
 //! decomposition and holds ghosts — copies of its neighbours' particles within reach — in the
 //! same cell order, flagged. Every step, after the drift, each rank sends its neighbours the
 //! state of the particles they hold as ghosts and all-gathers the step's bounds (so that every
@@ -147,8 +147,8 @@ impl Simulation {
     /// This simulation as rank `comm.rank()` of a run over `comm.size()` ranks: `input` is the
     /// whole scene (every rank passes the same), of which this rank keeps the particles in its
     /// box of the bisection (cuts on multiples of `grain` \[m\]) of the domain (the given one,
-    /// else the gas box); the time step is the whole scene's. A gas is every rank's whole (see
-    /// [`Simulation::step_gas`]). Refused with more ranks than the domain has room for.
+    /// else the gas box); the time step is the whole scene's. A gas grid is on every rank whole,
+    /// its work shared (see [`Simulation::step_gas`]). Refused with more ranks than the domain has room for.
     pub fn new_rank(input: &ParticleInput, config: SimulationConfig, comm: RankComm, grain: f64) -> Result<Self> {
         config.validate()?;
         let whole = Particles::from_input(input, &config.materials)?;

@@ -1,7 +1,7 @@
 //! Checkpoints of a run over ranks (docs/parallel.md §5): the whole run as one rank would hold
 //! it, whatever the ranks — the particles by stable id, every contact history keyed by the ids
 //! of its particles (pairs) or by id, wall and face (wall entries), the lost record, the clock,
-//! the walls' loads and the gas (every rank's whole). Every rank writes the same state. A
+//! the walls' loads and the gas (the same on every rank). Every rank writes the same state. A
 //! restart on any number of ranks bisects the restored positions anew, gives each rank its
 //! particles and builds its lists with those histories (the path migrations take), so it
 //! continues correctly on another R. On the same R it keeps the run's cuts, and since a list

@@ -3,12 +3,14 @@
 //! [`crate::gas`] and is timed.
 
 use super::*;
+use crate::parallel::GasRanks;
 
 impl Simulation {
     /// One gas step over the next `interval` DEM steps, with the particles as they are now
     /// (explicit on the particle side), and the choice of the interval after it. Over ranks
-    /// every rank steps the whole gas alike with every rank's particles by id (the same bits
-    /// on every rank, docs/parallel.md §4) and keeps the forces on its own.
+    /// every rank spreads its own particles to the cells, the cell sums are added over the
+    /// ranks, and every rank steps the whole grid alike (the same bits on every rank,
+    /// docs/parallel.md §4) and gives its own particles their forces.
     pub(super) fn step_gas(&mut self) -> Result<()> {
         let dt = self.time_step;
         if self.gas.is_none() {
@@ -17,17 +19,29 @@ impl Simulation {
         let contacts = self
             .neighbors
             .contact_counts(&self.particles.position, &self.particles.radius);
-        let run = self
+        let own = self
             .ranks
             .is_some()
-            .then(|| self.particles_of_run_for_gas(Some(&contacts)));
+            .then(|| self.own_particles_for_gas(Some(&contacts)));
         let steps = self.steps;
         let gas = self.gas.as_mut().expect("a gas");
         let stable = gas.solver.stable_time_step().min(gas.max_step);
         gas.interval = ((stable / dt).floor() as u64).max(1);
         let gas_dt = gas.interval as f64 * dt;
-        let stepped = match &run {
-            None => {
+        let stepped = match (&own, &mut self.ranks) {
+            (Some(own), Some(layer)) => {
+                let mut forces = vec![Vec3::zeros(); own.slots.len()];
+                let sums = GasRanks::new(layer.comm.as_ref());
+                let stepped = (gas.solver).step_with(&own.view(self.laws.coarse_grain()), gas_dt, &mut forces, &sums);
+                layer.bytes_sent += sums.bytes_sent.get();
+                gas.held_force.clear();
+                gas.held_force.resize(self.particles.len(), Vec3::zeros());
+                for (&s, f) in own.slots.iter().zip(forces) {
+                    gas.held_force[s] = f;
+                }
+                stepped
+            }
+            _ => {
                 let view = ParticleView {
                     positions: &self.particles.position,
                     velocities: &self.particles.velocity,
@@ -39,11 +53,6 @@ impl Simulation {
                 gas.held_force.resize(view.positions.len(), Vec3::zeros());
                 gas.solver.step(&view, gas_dt, &mut gas.held_force)
             }
-            Some(run) => {
-                gas.run_force.resize(run.ids.len(), Vec3::zeros());
-                gas.solver
-                    .step(&run.view(self.laws.coarse_grain()), gas_dt, &mut gas.run_force)
-            }
         };
         stepped.map_err(|e| match e {
             DemError::Unstable { stage, detail, .. } => DemError::Unstable {
@@ -54,19 +63,24 @@ impl Simulation {
             other => other,
         })?;
         gas.since = 0;
-        if let Some(run) = run {
-            gas.run_ids = run.ids;
-            self.held_force_from_run();
+        if own.is_some() {
+            self.gas_forces_of_run();
         }
         Ok(())
     }
 
-    /// The gas's starting void fraction from the particles (over ranks, every rank's).
+    /// The gas's starting void fraction from the particles (over ranks, every rank's own summed
+    /// over the ranks).
     pub(super) fn start_gas(&mut self) {
-        let run = self.ranks.is_some().then(|| self.particles_of_run_for_gas(None));
+        let own = self.ranks.is_some().then(|| self.own_particles_for_gas(None));
         let Some(gas) = &mut self.gas else { return };
-        match &run {
-            None => gas.solver.start(&ParticleView {
+        match (&own, &mut self.ranks) {
+            (Some(own), Some(layer)) => {
+                let sums = GasRanks::new(layer.comm.as_ref());
+                gas.solver.start_with(&own.view(self.laws.coarse_grain()), &sums);
+                layer.bytes_sent += sums.bytes_sent.get();
+            }
+            _ => gas.solver.start(&ParticleView {
                 positions: &self.particles.position,
                 velocities: &self.particles.velocity,
                 radii: &self.particles.radius,
@@ -74,7 +88,6 @@ impl Simulation {
                 material: &self.particles.material,
                 coarse_grain: self.laws.coarse_grain(),
             }),
-            Some(run) => gas.solver.start(&run.view(self.laws.coarse_grain())),
         }
     }
 

@@ -239,10 +239,12 @@ impl Simulation {
     }
 }
 
-/// Every rank's own particles as the gas reads them, in ascending order of stable id: the input
-/// of the gas over ranks, which every rank steps whole and alike (docs/parallel.md §4).
-pub(crate) struct RunParticles {
-    pub(crate) ids: Vec<u32>,
+/// This rank's own particles as the gas reads them, the ghosts left out (in slot order): the
+/// particle side of the gas over ranks, whose shares of the cell fields are summed over the
+/// ranks before every rank steps the grid whole and alike (docs/parallel.md §4).
+pub(crate) struct OwnParticles {
+    /// The slot of each.
+    pub(crate) slots: Vec<usize>,
     positions: Vec<Vec3>,
     velocities: Vec<Vec3>,
     radii: Vec<f64>,
@@ -250,7 +252,7 @@ pub(crate) struct RunParticles {
     material: Vec<u16>,
 }
 
-impl RunParticles {
+impl OwnParticles {
     /// The gas's view of these particles, with the materials' coarse-grain ratios.
     pub(crate) fn view<'a>(&'a self, coarse_grain: &'a [f64]) -> ParticleView<'a> {
         ParticleView {
@@ -265,41 +267,36 @@ impl RunParticles {
 }
 
 impl Simulation {
-    /// Every rank's own particles by stable id with their particle–particle contacts
-    /// (`contacts` per slot of this rank; `None`: not known, and the view has none); the
-    /// bytes this rank sends are counted in its traffic. A collective.
-    pub(crate) fn particles_of_run_for_gas(&mut self, contacts: Option<&[u32]>) -> RunParticles {
+    /// This rank's own particles with their particle–particle contacts (`contacts` per slot;
+    /// `None`: not known, and the view has none).
+    pub(crate) fn own_particles_for_gas(&self, contacts: Option<&[u32]>) -> OwnParticles {
         let p = &self.particles;
-        let (ids, rows) = self.rows_of_run(|s| {
-            let (x, v) = (p.position[s], p.velocity[s]);
-            let touching = contacts.map_or(0.0, |c| c[s] as f64);
-            [
-                x.x,
-                x.y,
-                x.z,
-                v.x,
-                v.y,
-                v.z,
-                p.radius[s],
-                touching,
-                p.material[s] as f64,
-            ]
-        });
+        let ghost = self.ranks.as_ref().map(|layer| &layer.ghost);
+        let slots: Vec<usize> = (0..p.len()).filter(|&s| !ghost.is_some_and(|g| g[s])).collect();
+        OwnParticles {
+            positions: slots.iter().map(|&s| p.position[s]).collect(),
+            velocities: slots.iter().map(|&s| p.velocity[s]).collect(),
+            radii: slots.iter().map(|&s| p.radius[s]).collect(),
+            contacts: contacts.map_or(Vec::new(), |c| slots.iter().map(|&s| c[s]).collect()),
+            material: slots.iter().map(|&s| p.material[s]).collect(),
+            slots,
+        }
+    }
+
+    /// Over ranks, after a gas step that wrote this rank's own particles' gas forces into
+    /// their slots: every particle's by stable id (the run's, which every rebuild takes its
+    /// slots' from as particles move between ranks), and each slot's from it. A collective.
+    pub(crate) fn gas_forces_of_run(&mut self) {
+        let Some(gas) = &self.gas else { return };
+        let (ids, rows) = self.rows_of_run(|s| gas.held_force[s].into());
         if let Some(layer) = &mut self.ranks {
             let own = layer.ghost.iter().filter(|&&g| !g).count() as u64;
-            layer.bytes_sent += own * (layer.comm.size() as u64 - 1) * (8 + 9 * 8);
+            layer.bytes_sent += own * (layer.comm.size() as u64 - 1) * (8 + 3 * 8);
         }
-        RunParticles {
-            positions: rows.iter().map(|r| Vec3::new(r[0], r[1], r[2])).collect(),
-            velocities: rows.iter().map(|r| Vec3::new(r[3], r[4], r[5])).collect(),
-            radii: rows.iter().map(|r| r[6]).collect(),
-            contacts: match contacts {
-                Some(_) => rows.iter().map(|r| r[7] as u32).collect(),
-                None => Vec::new(),
-            },
-            material: rows.iter().map(|r| r[8] as u16).collect(),
-            ids,
-        }
+        let gas = self.gas.as_mut().expect("a gas");
+        gas.run_ids = ids;
+        gas.run_force = rows.into_iter().map(Vec3::from).collect();
+        self.held_force_from_run();
     }
 
     /// Over ranks: each slot's held gas force from the run's, by stable id (after a gas step

@@ -39,6 +39,7 @@
 //! volume); Fadlun, Verzicco, Orlandi & Mohd-Yusof, J. Comput. Phys. 161 (2000).
 
 use crate::gas::grid::Grid;
+use crate::gas::ranks::{GasOverRanks, OneProcess};
 use crate::lanes::Vec3;
 use crate::walls::motion::Pose;
 use crate::walls::sdf::{Aabb, Evaluation};
@@ -166,6 +167,67 @@ struct UpdateScratch {
     unforced: (Vec<f64>, Vec<f64>),
 }
 
+/// Numbers per control volume in a sample's message: present, α, wall, velocity, φ, step,
+/// distance.
+const SAMPLE_NUMBERS: usize = 9;
+
+/// Every rank's share of the samples of `boxes` (each rank evaluated its rows of each box,
+/// [`GasOverRanks::owns`]) put in place on every rank.
+fn gather_samples(boxes: &[[IndexBox; KINDS]], samples: &mut [[Vec<Option<Sample>>; KINDS]], ranks: &dyn GasOverRanks) {
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    let mut parts = Vec::new();
+    for (bs, values) in boxes.iter().zip(samples.iter()) {
+        for (b, v) in bs.iter().zip(values.iter()) {
+            let width = b.hi[0] - b.lo[0];
+            let mut row = vec![0.0; SAMPLE_NUMBERS * v.len()];
+            let mut own = Vec::new();
+            for (n, (r, s)) in row
+                .chunks_exact_mut(SAMPLE_NUMBERS * width.max(1))
+                .zip(v.chunks(width.max(1)))
+                .enumerate()
+            {
+                if !ranks.owns(n) {
+                    continue;
+                }
+                own.push(SAMPLE_NUMBERS * n * width..SAMPLE_NUMBERS * (n + 1) * width);
+                for (r, s) in r.chunks_exact_mut(SAMPLE_NUMBERS).zip(s) {
+                    let Some(s) = s else { continue };
+                    let p = s.probe;
+                    r.copy_from_slice(&[
+                        1.0,
+                        s.alpha,
+                        s.owner as f64,
+                        s.velocity.x,
+                        s.velocity.y,
+                        s.velocity.z,
+                        p.phi,
+                        p.step as f64,
+                        p.distance,
+                    ]);
+                }
+            }
+            rows.push(row);
+            parts.push(own);
+        }
+    }
+    let mut fields: Vec<&mut [f64]> = rows.iter_mut().map(|r| r.as_mut_slice()).collect();
+    ranks.gather_parts(&mut fields, &parts);
+    for (values, row) in samples.iter_mut().flat_map(|v| v.iter_mut()).zip(&rows) {
+        for (s, r) in values.iter_mut().zip(row.chunks_exact(SAMPLE_NUMBERS)) {
+            *s = (r[0] != 0.0).then(|| Sample {
+                alpha: r[1],
+                owner: r[2] as usize,
+                velocity: Vec3::new(r[3], r[4], r[5]),
+                probe: Probe {
+                    phi: r[6],
+                    step: r[7] as i8,
+                    distance: r[8],
+                },
+            });
+        }
+    }
+}
+
 impl ImmersedBoundary {
     /// The walls on `grid` at time `t` \[s\]. `None` when no wall reaches into the box and none
     /// moves (the scene needs no immersed boundary).
@@ -249,7 +311,7 @@ impl ImmersedBoundary {
         ibm.static_owner = ibm.owner.clone();
         ibm.static_probe = ibm.probe.clone();
         ibm.static_role = ibm.role.clone();
-        ibm.place_moving(t);
+        ibm.place_moving(t, &OneProcess);
         ibm.update_time = started.elapsed();
         Some(ibm)
     }
@@ -257,11 +319,17 @@ impl ImmersedBoundary {
     /// Places the walls at time `t` \[s\]: restores the static values where moving walls were,
     /// re-evaluates the control volumes near the moving walls' surfaces with all walls.
     pub fn update(&mut self, t: f64) {
+        self.update_with(t, &OneProcess);
+    }
+
+    /// [`Self::update`] over ranks: each rank samples its share of every box's planes, the
+    /// samples gathered onto every rank (the same bits as one process's).
+    pub fn update_with(&mut self, t: f64, ranks: &dyn GasOverRanks) {
         if self.walls.iter().all(|w| w.motion.is_static()) {
             return;
         }
         let started = Instant::now();
-        self.place_moving(t);
+        self.place_moving(t, ranks);
         self.update_time += started.elapsed();
     }
 
@@ -367,7 +435,7 @@ impl ImmersedBoundary {
         }
     }
 
-    fn place_moving(&mut self, t: f64) {
+    fn place_moving(&mut self, t: f64, ranks: &dyn GasOverRanks) {
         self.time = t;
         let grid = self.grid.clone();
         for m in 0..self.moving_boxes.len() {
@@ -405,8 +473,12 @@ impl ImmersedBoundary {
             samples.resize_with(moving.len(), Default::default);
             for (bs, values) in self.moving_boxes.iter().zip(samples.iter_mut()) {
                 for (kind, b) in bs.iter().enumerate() {
-                    evaluate_box_near_into(&grid, &solid, kind, *b, self.subdivisions, &mut values[kind]);
+                    let share = ranks.rank_and_size();
+                    evaluate_box_near_into(&grid, &solid, kind, *b, self.subdivisions, share, &mut values[kind]);
                 }
+            }
+            if !ranks.is_one_process() {
+                gather_samples(&self.moving_boxes, samples, ranks);
             }
             for m in 0..moving.len() {
                 let bs = self.moving_boxes[m];

@@ -115,13 +115,16 @@ pub(super) fn index_box(grid: &Grid, kind: usize, bounds: &Aabb, margin: f64) ->
 
 /// The samples of `solid` (the moving walls) for the control volumes of `b`, in index order;
 /// None where every wall of `solid` is farther than a cell (the static values stand). Deep
-/// inside, one evaluation; only the control volumes the surface cuts are subdivided.
+/// inside, one evaluation; only the control volumes the surface cuts are subdivided. Over
+/// ranks (`(rank, size)`) the box's rows along x are dealt out in turn, row n to rank n mod
+/// size, and only this rank's are evaluated (the others left None).
 pub(super) fn evaluate_box_near_into(
     grid: &Grid,
     solid: &Solid<'_>,
     kind: usize,
     b: IndexBox,
     subdivisions: u32,
+    (rank, size): (usize, usize),
     out: &mut Vec<Option<Sample>>,
 ) {
     out.clear();
@@ -137,10 +140,15 @@ pub(super) fn evaluate_box_near_into(
     // Beyond `far` a wall neither cuts the control volume nor forces its face (d < h).
     let far = 1.01 * h * (0.5 * 3f64.sqrt() * solid.lipschitz).max(1.0);
     let plane = (b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]);
+    let rows = b.hi[1] - b.lo[1];
     out.par_chunks_mut(plane).enumerate().for_each(|(kk, values)| {
         let k = b.lo[2] + kk;
         let mut n = 0;
         for j in b.lo[1]..b.hi[1] {
+            if (kk * rows + j - b.lo[1]) % size != rank {
+                n += b.hi[0] - b.lo[0];
+                continue;
+            }
             for i in b.lo[0]..b.hi[0] {
                 let c = centre_of(grid, kind, [i, j, k]);
                 let (e, w) = solid.evaluate(&c);

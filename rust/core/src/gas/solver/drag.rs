@@ -13,8 +13,10 @@ impl GasSolver {
     /// smeared the faces it lands on. Returns whether any particle has such a share.
     ///
     /// Length: one parallel pass over the particles (β, K_p, R_p) and one deterministic spread
-    /// of each onto its stencil, in slot order.
-    pub(super) fn spread_drag(&mut self, particles: &ParticleView<'_>) -> bool {
+    /// of each onto its stencil, in slot order; over processes the cells' sums are then added
+    /// over them by `sums` (whether any particle is in a packing, and whether any has an R_p,
+    /// asked of them all).
+    pub(super) fn spread_drag(&mut self, particles: &ParticleView<'_>, sums: &dyn GasOverRanks) -> bool {
         let g = &self.config.grid;
         let n = g.cell_count();
         let rho = self.config.density;
@@ -25,7 +27,8 @@ impl GasSolver {
         let cell_u = &*cell_u;
         let drag = self.config.drag;
         let min_void = self.config.min_void_fraction;
-        let surface = (self.config.packed_surfaces && particles.contacts.iter().any(|&z| in_packing(z))).then(|| {
+        let packing_here = particles.contacts.iter().any(|&z| in_packing(z));
+        let surface = (self.config.packed_surfaces && sums.on_any_rank(packing_here)).then(|| {
             self.scratch.packed_surface.refresh(g, eps, &self.void_fraction);
             &self.scratch.packed_surface
         });
@@ -65,7 +68,7 @@ impl GasSolver {
         self.drag_coefficient.extend(kp.iter().map(|p| p.0));
         self.void_at_particle.clear();
         self.void_at_particle.extend(kp.iter().map(|p| p.1));
-        let any_surface = kp.iter().any(|p| p.2 > 0.0);
+        let any_surface = sums.on_any_rank(kp.iter().any(|p| p.2 > 0.0));
         self.surface_resistance.clear();
         if any_surface {
             self.surface_resistance.extend(kp.iter().map(|p| p.2));
@@ -100,6 +103,9 @@ impl GasSolver {
                         rv_cell[*c as usize] += v * (w * rp * inv_v);
                     }
                 }
+            }
+            if !sums.is_one_process() {
+                sum_drag_over_ranks(&mut self.scratch, k_cell, kv_cell, r_cell, rv_cell, sums);
             }
         }
         any_surface
@@ -143,5 +149,39 @@ impl GasSolver {
                     *f += surface_drag(s, eu, e2, v, resistance[p]);
                 }
             });
+    }
+}
+
+/// The cells' K, K v̄ (and R, R v̄ when some particle has an R_p) summed over the processes: one
+/// row of 4 (or 8) numbers per cell, this process's touched cells sent.
+fn sum_drag_over_ranks(
+    scratch: &mut GasScratch,
+    k_cell: &mut [f64],
+    kv_cell: &mut [Vec3],
+    r_cell: &mut [f64],
+    rv_cell: &mut [Vec3],
+    sums: &dyn GasOverRanks,
+) {
+    let width = if r_cell.is_empty() { 4 } else { 8 };
+    let rows = &mut scratch.rows;
+    rows.clear();
+    rows.resize(width * k_cell.len(), 0.0);
+    for (c, row) in rows.chunks_exact_mut(width).enumerate() {
+        row[0] = k_cell[c];
+        row[1..4].copy_from_slice(kv_cell[c].as_slice());
+        if width == 8 {
+            row[4] = r_cell[c];
+            row[5..8].copy_from_slice(rv_cell[c].as_slice());
+        }
+    }
+    let touched = &scratch.touched;
+    sums.sum_over_ranks(rows, width * touched.start..width * touched.end);
+    for (c, row) in rows.chunks_exact(width).enumerate() {
+        k_cell[c] = row[0];
+        kv_cell[c] = Vec3::new(row[1], row[2], row[3]);
+        if width == 8 {
+            r_cell[c] = row[4];
+            rv_cell[c] = Vec3::new(row[5], row[6], row[7]);
+        }
     }
 }

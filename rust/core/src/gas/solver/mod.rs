@@ -32,6 +32,7 @@ use crate::gas::coupling::{in_packing, stencil, DragLaw, PackedSurface, Stencil}
 use crate::gas::grid::{Boundary, Grid};
 use crate::gas::ibm::{Forcing, ImmersedBoundary};
 use crate::gas::poisson::{CholeskySolver, Level, Multigrid, SolveReport};
+use crate::gas::ranks::{GasOverRanks, OneProcess};
 use crate::lanes::Vec3;
 use crate::state::State;
 use crate::walls::Wall;
@@ -78,6 +79,20 @@ impl ParticleView<'_> {
             Some(&ratio) if ratio != 1.0 => diameter / ratio,
             _ => diameter,
         }
+    }
+}
+
+/// The range of cell indices the stencils touch (empty without particles): the window outside
+/// which a rank's shares are zero.
+fn touched_cells(stencils: &[Stencil]) -> std::ops::Range<usize> {
+    let (lo, hi) = stencils
+        .iter()
+        .flat_map(|s| s.cells.iter())
+        .fold((u32::MAX, 0u32), |(lo, hi), &c| (lo.min(c), hi.max(c)));
+    if lo > hi {
+        0..0
+    } else {
+        lo as usize..hi as usize + 1
     }
 }
 
@@ -174,6 +189,10 @@ struct GasScratch {
     coefficient: [Vec<f64>; 3],
     /// Particle volume per cell \[m³\].
     solid_volume: Vec<f64>,
+    /// The cells this process's particles touch ([`touched_cells`]).
+    touched: std::ops::Range<usize>,
+    /// Rows of the cell fields summed over the ranks (not used by one process).
+    rows: Vec<f64>,
     /// Cell-centred gas velocity \[m/s\] and pressure gradient \[Pa/m\].
     cell_velocity: Vec<Vec3>,
     pressure_gradient: Vec<Vec3>,
@@ -282,7 +301,7 @@ impl GasSolver {
     /// cells and renormalised, so its volume lands in open, solved cells only (Σ over cells of
     /// solid volume = Σ of particle volumes still holds); a cut cell's solid volume is clipped at
     /// (1 − ε_min)(1 − α) V_cell, the same clip for both fractions.
-    fn compute_void_fraction(&mut self, particles: &ParticleView<'_>) {
+    fn compute_void_fraction(&mut self, particles: &ParticleView<'_>, sums: &dyn GasOverRanks) {
         let g = &self.config.grid;
         let n = g.cell_count();
         self.stencils.resize(particles.positions.len(), Stencil::default());
@@ -304,6 +323,10 @@ impl GasSolver {
             for (c, w) in s.cells.iter().zip(&s.weights) {
                 solid[*c as usize] += w * v;
             }
+        }
+        if !sums.is_one_process() {
+            self.scratch.touched = touched_cells(&self.stencils);
+            sums.sum_over_ranks(solid, self.scratch.touched.clone());
         }
         let cell_volume = g.cell_volume();
         let floor = self.config.min_void_fraction;
@@ -341,7 +364,13 @@ impl GasSolver {
     /// Takes the void fraction of the particles as the starting state (no ∂ε/∂t source from
     /// the particles appearing in the first step). Call once before the first step.
     pub fn start(&mut self, particles: &ParticleView<'_>) {
-        self.compute_void_fraction(particles);
+        self.start_with(particles, &OneProcess);
+    }
+
+    /// [`Self::start`] with this process's particles only, the void fraction summed over the
+    /// processes by `sums`.
+    pub fn start_with(&mut self, particles: &ParticleView<'_>, sums: &dyn GasOverRanks) {
+        self.compute_void_fraction(particles, sums);
     }
 
     /// Advances the gas by `dt` \[s\] with the particles at their current state, and writes the
@@ -350,23 +379,36 @@ impl GasSolver {
     /// placed at t + Δt, the void fraction, the drag spread to the cells, 1. the momentum
     /// predictor, 2.–3. the projection, and the forces on the particles; each is timed.
     pub fn step(&mut self, particles: &ParticleView<'_>, dt: f64, forces: &mut [Vec3]) -> Result<()> {
+        self.step_with(particles, dt, forces, &OneProcess)
+    }
+
+    /// [`Self::step`] with this process's particles only: their shares of the void fraction
+    /// and of the drag are summed over the processes by `sums`, the grid is stepped whole (the
+    /// same on every process), and `forces` receives the gas force on this process's particles.
+    pub fn step_with(
+        &mut self,
+        particles: &ParticleView<'_>,
+        dt: f64,
+        forces: &mut [Vec3],
+        ranks: &dyn GasOverRanks,
+    ) -> Result<()> {
         require_positive("gas time step", dt)?;
         let step = self.steps + 1;
         check_faces(&self.config.grid, &self.velocity, step, "gas state", "velocity")?;
         check_cells(&self.config.grid, &self.pressure, step, "gas state", "pressure")?;
         if let Some(ibm) = &mut self.immersed {
             let t = Instant::now();
-            ibm.update(self.time + dt);
+            ibm.update_with(self.time + dt, ranks);
             self.timers.immersed_boundary += t.elapsed();
         }
         let t = Instant::now();
-        self.update_void_fraction(particles);
+        self.update_void_fraction(particles, ranks);
         self.timers.void_fraction += t.elapsed();
         let t = Instant::now();
-        let packed = self.spread_drag(particles);
+        let packed = self.spread_drag(particles, ranks);
         self.timers.coupling += t.elapsed();
         let t = Instant::now();
-        self.predict_momentum(dt);
+        self.predict_momentum(dt, ranks);
         self.timers.momentum += t.elapsed();
         check_faces(
             &self.config.grid,
@@ -389,9 +431,9 @@ impl GasSolver {
     /// The void fraction at the end of the step from the particles ([`Self::compute_void_fraction`]),
     /// the one at its start kept in the scratch (ε⁰ of ∂ε/∂t), and the box faces' velocities
     /// set from it.
-    fn update_void_fraction(&mut self, particles: &ParticleView<'_>) {
+    fn update_void_fraction(&mut self, particles: &ParticleView<'_>, sums: &dyn GasOverRanks) {
         std::mem::swap(&mut self.scratch.previous_void, &mut self.void_fraction);
-        self.compute_void_fraction(particles);
+        self.compute_void_fraction(particles, sums);
         for a in 0..3 {
             set_boundary_velocities(&self.config.grid, a, &self.void_fraction, &mut self.velocity[a]);
         }
@@ -501,7 +543,8 @@ impl GasSolver {
 
     /// The drag of the last step as the gas receives it, Σ_f V K_f (v̄_f − u_f) over the solved
     /// faces, and as the particles receive it, Σ_p K_p (u_p − v_p) \[N\]; they cancel where no
-    /// box face holds a share (periodic boxes).
+    /// box face holds a share (periodic boxes). Over processes ([`Self::step_with`]) the second
+    /// is this process's particles' share.
     pub fn drag_exchange(&self, particles: &ParticleView<'_>) -> (Vec3, Vec3) {
         let g = &self.config.grid;
         let vol = g.cell_volume();

@@ -5,8 +5,10 @@ use super::*;
 impl GasSolver {
     /// Stage 1, the momentum predictor: u* and a = ε¹/(ε¹ρ/Δt + K) of every face (into the
     /// scratch), with the drag implicit, then the immersed boundary's forcing and the box
-    /// faces.
-    pub(super) fn predict_momentum(&mut self, dt: f64) {
+    /// faces. Over ranks each rank predicts its share of each axis's slabs of planes (dealt out
+    /// in turn) and the parts are gathered before the forcing (`ranks`; the slab a plane falls
+    /// in changes no bit).
+    pub(super) fn predict_momentum(&mut self, dt: f64, ranks: &dyn GasOverRanks) {
         let g = &self.config.grid;
         let GasScratch {
             previous_void,
@@ -15,6 +17,8 @@ impl GasSolver {
             carries,
             ..
         } = &mut self.scratch;
+        let mut parts: [Vec<std::ops::Range<usize>>; 3] = Default::default();
+        let (rank, size) = ranks.rank_and_size();
         for a in 0..3 {
             let dims = g.face_dims(a);
             let us = &mut predicted[a];
@@ -46,11 +50,29 @@ impl GasSolver {
             if carries.len() < slabs {
                 carries.resize_with(slabs, Default::default);
             }
-            us.par_chunks_mut(PREDICTOR_SLAB * plane)
-                .zip(aa.par_chunks_mut(PREDICTOR_SLAB * plane))
+            let slab_len = PREDICTOR_SLAB * plane;
+            let len = us.len();
+            if size > 1 {
+                parts[a] = (0..slabs)
+                    .filter(|&slab| slab % size == rank)
+                    .map(|slab| slab * slab_len..((slab + 1) * slab_len).min(len))
+                    .collect();
+            }
+            us.par_chunks_mut(slab_len)
+                .zip(aa.par_chunks_mut(slab_len))
                 .zip(carries[..slabs].par_iter_mut())
                 .enumerate()
+                .filter(|(slab, _)| slab % size == rank)
                 .for_each(|(slab, ((us, aa), carry))| predictor.slab(slab * PREDICTOR_SLAB, us, aa, carry));
+        }
+        if !ranks.is_one_process() {
+            let [ux, uy, uz] = predicted;
+            let [ax, ay, az] = coefficient;
+            let parts = [0, 0, 1, 1, 2, 2].map(|a| parts[a].clone());
+            ranks.gather_parts(&mut [ux, ax, uy, ay, uz, az], &parts);
+        }
+        for a in 0..3 {
+            let (us, aa) = (&mut predicted[a], &mut coefficient[a]);
             if let Some(ibm) = &mut self.immersed {
                 force_walls(ibm, g, a, &self.pressure, us, aa);
             }
