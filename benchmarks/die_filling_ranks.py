@@ -5,8 +5,9 @@ particles of 0.5 mm on 1 mm cells, punch at 0.3 m/s), its bed poured once in one
 (cached in benchmarks/out/), then each layout ``RxT`` — R ranks under ``mpirun -np R`` of T
 threads each — runs the first ``--time`` of the descent in its own process, the layouts
 alternated ``--repeats`` times so that a noisy machine hits every row alike. Reports
-particle-steps per second, the gas's share, the bytes sent per rank per step and the
-imbalance; and the fill ratio at the end, which every layout must give alike (to round-off).
+particle-steps per second, the gas's share and its parts' seconds (rank 0's), the bytes sent
+per rank per step and the imbalance; and the fill ratio at the end, which every layout must
+give alike (to round-off).
 
     python benchmarks/die_filling_ranks.py --layouts 1x2 2x1 --repeats 3
 """
@@ -40,7 +41,10 @@ def measure(threads: int, end_time: float) -> dict[str, float]:
     shares = sim.rank_shares()
     seconds = [r["seconds"] for r in shares]
     n = sim.particle_count
+    gas = sim.gas_stats() or {}
+    parts = ("immersed_boundary", "void_fraction", "coupling", "momentum", "pressure")
     return {
+        **{f"gas_{part}_s": float(gas.get(f"{part}_s", 0.0)) for part in parts},
         "particles": n,
         "ranks": len(shares),
         "threads": threads,
@@ -59,7 +63,10 @@ def run_child(ranks: int, threads: int, end_time: float) -> dict[str, float]:
     print(
         f"{ranks} rank(s) × {threads} thread(s): {row['particle_steps_per_s'] / 1e6:.3f} M "
         f"particle-steps/s ({row['wall_s']:.1f} s, {row['steps']:.0f} steps), gas "
-        f"{100 * row['gas_share']:.0f} % of the stages, fill ratio {row['fill_ratio']:.4f}"
+        f"{100 * row['gas_share']:.0f} % of the stages (walls {row['gas_immersed_boundary_s']:.2f}, "
+        f"void fraction {row['gas_void_fraction_s']:.2f}, coupling {row['gas_coupling_s']:.2f}, "
+        f"momentum {row['gas_momentum_s']:.2f}, pressure {row['gas_pressure_s']:.2f} s), "
+        f"fill ratio {row['fill_ratio']:.4f}"
         + (
             f", imbalance {row['imbalance']:.3f}, "
             f"{row['bytes_sent_per_rank_step'] / 1e3:.0f} kB sent per rank per step"
