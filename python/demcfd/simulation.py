@@ -569,7 +569,8 @@ class Simulation:
             + ", ".join(f"{s:.3f}" for s in seconds)
             + f" s (imbalance max/mean {max(seconds) / mean if mean > 0 else 1.0:.3f});"
             + (
-                " the gas grid is on every rank whole (its particle side, predictor and wall sampling shared);"
+                " the gas grid is on every rank whole (its particle side, predictor, wall"
+                " sampling and pressure solve's fine level shared);"
                 if self._gas
                 else ""
             )

@@ -5,7 +5,9 @@
 //! predictor and the immersed boundary's sampling run on each rank's share of the slabs of
 //! planes or rows of cells, dealt out in turn (their cost varies in space: a die's cells are
 //! mostly inside its walls, a punch's face cuts one plane), the parts gathered into place; the
-//! pressure solve runs whole on every rank.
+//! pressure solve's fine level is shared by contiguous planes with halo exchanges, its sums
+//! gathered plane by plane, its coarse levels whole on every rank
+//! ([`crate::gas::poisson::Multigrid::solve_over`]).
 //!
 //! One process ([`OneProcess`]) has nothing to share: every call is the identity, and the gas
 //! step is the one-process step bit for bit.
@@ -29,6 +31,66 @@ pub trait GasOverRanks {
 
     /// This process's rank and the number of ranks.
     fn rank_and_size(&self) -> (usize, usize);
+
+    /// Sends each `(rank, numbers)` of `sends` to its rank and returns what each rank of
+    /// `from` sent to this one, in `from` order (point to point: only those ranks take part).
+    fn exchange(&self, sends: &[(usize, Vec<f64>)], from: &[usize]) -> Vec<Vec<f64>>;
+
+    /// The halo of a field of planes along z (`plane` numbers each) whose planes are shared
+    /// out as `shares` (one contiguous range per rank, in rank order; `periodic`: the last
+    /// plane is next to the first): the planes next to this rank's are written with their
+    /// owners' values, and this rank's first and last planes are sent to the ranks that hold
+    /// them as their halo.
+    fn exchange_planes(&self, field: &mut [f64], plane: usize, shares: &[Range<usize>], periodic: bool) {
+        let (rank, _) = self.rank_and_size();
+        let own = &shares[rank];
+        if own.is_empty() {
+            return;
+        }
+        let planes = field.len() / plane;
+        let owner = |k: usize| shares.iter().position(|s| s.contains(&k));
+        let below = if own.start > 0 {
+            Some(own.start - 1)
+        } else {
+            periodic.then(|| planes - 1)
+        };
+        let above = if own.end < planes {
+            Some(own.end)
+        } else {
+            periodic.then_some(0)
+        };
+        // Per neighbour (ascending), the planes of this rank it holds as halo.
+        let mut sends: Vec<(usize, Vec<usize>)> = Vec::new();
+        for (halo, mine) in [(below, own.start), (above, own.end - 1)] {
+            let Some(r) = halo.and_then(owner).filter(|&r| r != rank) else {
+                continue;
+            };
+            match sends.iter_mut().find(|(n, _)| *n == r) {
+                Some((_, list)) if !list.contains(&mine) => list.push(mine),
+                Some(_) => {}
+                None => sends.push((r, vec![mine])),
+            }
+        }
+        sends.sort_by_key(|(r, _)| *r);
+        let messages: Vec<(usize, Vec<f64>)> = sends
+            .iter()
+            .map(|(r, list)| {
+                let mut m = Vec::with_capacity(list.len() * (plane + 1));
+                for &k in list {
+                    m.push(k as f64);
+                    m.extend_from_slice(&field[k * plane..(k + 1) * plane]);
+                }
+                (*r, m)
+            })
+            .collect();
+        let from: Vec<usize> = sends.iter().map(|(r, _)| *r).collect();
+        for message in self.exchange(&messages, &from) {
+            for part in message.chunks_exact(plane + 1) {
+                let k = part[0] as usize;
+                field[k * plane..(k + 1) * plane].copy_from_slice(&part[1..]);
+            }
+        }
+    }
 
     /// Whether item `item` of a shared stage is this rank's: the items are dealt out in turn,
     /// item i to rank i mod R.
@@ -64,6 +126,10 @@ impl GasOverRanks for OneProcess {
     fn rank_and_size(&self) -> (usize, usize) {
         (0, 1)
     }
+
+    fn exchange(&self, _sends: &[(usize, Vec<f64>)], from: &[usize]) -> Vec<Vec<f64>> {
+        vec![Vec::new(); from.len()]
+    }
 }
 
 #[cfg(test)]
@@ -80,6 +146,9 @@ mod tests {
         fn gather_parts(&self, _: &mut [&mut [f64]], _: &[Vec<Range<usize>>]) {}
         fn rank_and_size(&self) -> (usize, usize) {
             (self.0, self.1)
+        }
+        fn exchange(&self, _: &[(usize, Vec<f64>)], from: &[usize]) -> Vec<Vec<f64>> {
+            vec![Vec::new(); from.len()]
         }
     }
 

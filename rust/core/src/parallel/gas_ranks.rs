@@ -67,6 +67,18 @@ impl GasOverRanks for GasRanks<'_> {
         }
     }
 
+    fn exchange(&self, sends: &[(usize, Vec<f64>)], from: &[usize]) -> Vec<Vec<f64>> {
+        let bytes: Vec<(usize, Vec<u8>)> = sends.iter().map(|(r, v)| (*r, Message::from_f64(v).bytes)).collect();
+        let sent: usize = bytes.iter().map(|(_, b)| b.len()).sum();
+        self.bytes_sent.set(self.bytes_sent.get() + sent as u64);
+        (self.comm.exchange(&bytes, from).into_iter())
+            .map(|b| {
+                let n = b.len() / 8;
+                Message::new(b).f64s(n)
+            })
+            .collect()
+    }
+
     fn rank_and_size(&self) -> (usize, usize) {
         (self.comm.rank(), self.comm.size())
     }

@@ -21,7 +21,9 @@
 //! preconditioned CG solve ([`multigrid`]), the direct solver ([`cholesky`]).
 
 use crate::error::{DemError, Result};
+use crate::gas::ranks::{GasOverRanks, OneProcess};
 use rayon::prelude::*;
+use std::ops::Range;
 
 mod cholesky;
 mod multigrid;
@@ -282,20 +284,28 @@ impl Level {
 
     /// out = A φ.
     pub fn apply(&self, phi: &[f64], out: &mut [f64]) {
-        self.map_operator(phi, out, |_, a_phi| a_phi, None);
+        self.map_operator(phi, out, |_, a_phi| a_phi, None, self.all_planes());
     }
 
-    /// out[c] = `value`(c, (A φ)_c) for every cell, over planes in parallel; with `partials`,
-    /// returns Σ φ·out summed as [`dot`] sums (the per-plane sums kept there), else 0.
+    /// Every plane of cells (along z) of this level.
+    pub(crate) fn all_planes(&self) -> Range<usize> {
+        0..self.dims[2]
+    }
+
+    /// out[c] = `value`(c, (A φ)_c) for every cell of the planes `planes` (φ read on them and
+    /// the planes next to them), over planes in parallel; with `partials`, returns Σ φ·out of
+    /// those planes summed as [`dot`] sums (their per-plane sums kept there), else 0.
     fn map_operator(
         &self,
         phi: &[f64],
         out: &mut [f64],
         value: impl Fn(usize, f64) -> f64 + Sync,
         partials: Option<&mut Vec<f64>>,
+        planes: Range<usize>,
     ) -> f64 {
         let [nx, ny, _] = self.dims;
         assert!(phi.len() == self.len() && out.len() == self.len());
+        let first = planes.start;
         // SAFETY (the reads): `row_sums` reads only cells of this level, and phi has them all.
         let read = |n: usize| unsafe { *phi.get_unchecked(n) };
         let diag = &self.diag_eff[..];
@@ -308,16 +318,17 @@ impl Level {
                 });
             }
         };
-        let planes = out
+        let planes = out[planes.start * nx * ny..planes.end * nx * ny]
             .par_chunks_mut(nx * ny)
             .enumerate()
             .with_min_len(min_planes(nx * ny));
         let Some(partials) = partials else {
-            planes.for_each(|(kk, plane)| fill(kk, plane));
+            planes.for_each(|(kk, plane)| fill(first + kk, plane));
             return 0.0;
         };
         planes
             .map(|(kk, plane)| {
+                let kk = first + kk;
                 fill(kk, plane);
                 let base = kk * nx * ny;
                 phi[base..base + plane.len()]
@@ -333,7 +344,13 @@ impl Level {
     /// out = A φ, returning Σ φ·(A φ) summed as [`dot`] sums (the same bits; `partials` holds
     /// the per-plane sums).
     pub fn apply_dot(&self, phi: &[f64], out: &mut [f64], partials: &mut Vec<f64>) -> f64 {
-        self.map_operator(phi, out, |_, a_phi| a_phi, Some(partials))
+        self.map_operator(phi, out, |_, a_phi| a_phi, Some(partials), self.all_planes())
+    }
+
+    /// [`Level::apply_dot`] on the planes `planes` only: `partials` receives their per-plane
+    /// sums (the caller sums every plane's, in order).
+    fn apply_dot_in(&self, phi: &[f64], out: &mut [f64], partials: &mut Vec<f64>, planes: Range<usize>) {
+        self.map_operator(phi, out, |_, a_phi| a_phi, Some(partials), planes);
     }
 
     /// Whether red–black colouring is consistent (no odd periodic axis longer than 1).
@@ -341,17 +358,29 @@ impl Level {
         (0..3).all(|a| !self.periodic[a] || self.dims[a] == 1 || self.dims[a].is_multiple_of(2))
     }
 
-    /// One smoothing sweep on A φ = b: red then black (`reverse`: black then red), or damped
-    /// Jacobi where the colouring does not hold.
-    fn smooth(&self, phi: &mut [f64], b: &[f64], reverse: bool, scratch: &mut [f64]) {
+    /// One smoothing sweep on A φ = b on the planes `planes`: red then black (`reverse`: black
+    /// then red), or damped Jacobi where the colouring does not hold. `halo` runs after each
+    /// pass (over ranks: the planes next to `planes` brought up to date; else nothing).
+    fn smooth(
+        &self,
+        phi: &mut [f64],
+        b: &[f64],
+        reverse: bool,
+        scratch: &mut [f64],
+        planes: Range<usize>,
+        halo: &mut dyn FnMut(&mut [f64]),
+    ) {
         let [nx, ny, _] = self.dims;
         if !self.colourable() {
             scratch.copy_from_slice(phi);
             let old = &*scratch;
-            phi.par_chunks_mut(nx * ny)
+            let first = planes.start;
+            phi[planes.start * nx * ny..planes.end * nx * ny]
+                .par_chunks_mut(nx * ny)
                 .enumerate()
                 .with_min_len(min_planes(nx * ny))
                 .for_each(|(kk, plane)| {
+                    let kk = first + kk;
                     for j in 0..ny {
                         for i in 0..nx {
                             let c = i + nx * (j + ny * kk);
@@ -363,27 +392,35 @@ impl Level {
                         }
                     }
                 });
+            halo(phi);
             return;
         }
         for pass in 0..2 {
-            self.colour_pass(phi, b, if reverse { 1 - pass } else { pass });
+            self.colour_pass(phi, b, if reverse { 1 - pass } else { pass }, planes.clone());
+            halo(phi);
         }
     }
 
     /// The first sweep of [`Level::smooth`] from φ = 0 (red, then black): the red pass reads
     /// only zero neighbours, so φ = b/d everywhere (the black values are overwritten next)
     /// replaces the zeroing and the red pass. Needs a colourable level.
-    fn smooth_from_zero(&self, phi: &mut [f64], b: &[f64]) {
+    /// On the planes `planes`, `halo` run after each of its two writes (see [`Level::smooth`]).
+    fn smooth_from_zero(&self, phi: &mut [f64], b: &[f64], planes: Range<usize>, halo: &mut dyn FnMut(&mut [f64])) {
         debug_assert!(self.colourable());
-        phi.par_iter_mut()
-            .zip(b.par_iter().zip(&self.inv_diag))
+        let cells = planes.start * self.dims[0] * self.dims[1]..planes.end * self.dims[0] * self.dims[1];
+        phi[cells.clone()]
+            .par_iter_mut()
+            .zip(b[cells.clone()].par_iter().zip(&self.inv_diag[cells]))
             .with_min_len(MIN_TASK_CELLS)
             .for_each(|(x, (bc, inv))| *x = bc * inv);
-        self.colour_pass(phi, b, 1);
+        halo(phi);
+        self.colour_pass(phi, b, 1, planes);
+        halo(phi);
     }
 
-    /// Gauss–Seidel on the cells of one colour ((i + j + k) mod 2 = `colour`).
-    fn colour_pass(&self, phi: &mut [f64], b: &[f64], colour: usize) {
+    /// Gauss–Seidel on the cells of one colour ((i + j + k) mod 2 = `colour`) of the planes
+    /// `planes`.
+    fn colour_pass(&self, phi: &mut [f64], b: &[f64], colour: usize, planes: Range<usize>) {
         let ny = self.dims[1];
         assert!(phi.len() == self.len() && b.len() == self.len());
         // Cells of one colour depend only on the other colour: update them in place, in
@@ -392,7 +429,7 @@ impl Level {
         // SAFETY: cells of this pass's colour are written, each by one thread; every
         // neighbour read has the other colour, which no thread writes during this pass.
         let read = |n: usize| unsafe { view.read(n) };
-        (0..self.dims[2])
+        planes
             .into_par_iter()
             .with_min_len(min_planes(self.dims[0] * ny))
             .for_each(|kk| {
@@ -408,10 +445,10 @@ impl Level {
             });
     }
 
-    /// out = b − A φ.
-    fn residual(&self, phi: &[f64], b: &[f64], out: &mut [f64]) {
+    /// out = b − A φ on the planes `planes`.
+    fn residual(&self, phi: &[f64], b: &[f64], out: &mut [f64], planes: Range<usize>) {
         assert_eq!(b.len(), self.len());
-        self.map_operator(phi, out, |c, a_phi| b[c] - a_phi, None);
+        self.map_operator(phi, out, |c, a_phi| b[c] - a_phi, None, planes);
     }
 }
 
@@ -449,12 +486,18 @@ impl SharedSlice {
 /// Σ a_i b_i over fixed planes of `plane` entries, in order (thread-count independent);
 /// `partials` holds the per-plane sums.
 fn dot(a: &[f64], b: &[f64], plane: usize, partials: &mut Vec<f64>) -> f64 {
+    dot_partials(a, b, plane, partials);
+    partials.iter().sum()
+}
+
+/// The per-plane sums of [`dot`] into `partials`, for the planes of `a` and `b` (a range of
+/// planes of the level: the caller sums every plane's, in order).
+fn dot_partials(a: &[f64], b: &[f64], plane: usize, partials: &mut Vec<f64>) {
     a.par_chunks(plane)
         .zip(b.par_chunks(plane))
         .with_min_len(min_planes(plane))
         .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>())
         .collect_into_vec(partials);
-    partials.iter().sum()
 }
 
 /// The cells of a level that no face couples (zero diagonal: cells inside walls, which the

@@ -83,52 +83,106 @@ impl Multigrid {
         }
     }
 
-    /// z = M⁻¹ r: one V-cycle from zero.
-    fn precondition(&self, r: &mut Vec<f64>, z: &mut Vec<f64>, work: &mut Workspace) {
+    /// z = M⁻¹ r: one V-cycle from zero (over ranks, z on this rank's fine planes and the
+    /// planes next to them).
+    fn precondition(&self, r: &mut Vec<f64>, z: &mut Vec<f64>, work: &mut Workspace, share: &FineShare<'_>) {
         std::mem::swap(r, &mut work.rhs[0]);
-        self.cycle(0, work);
+        self.cycle(0, work, share);
         std::mem::swap(r, &mut work.rhs[0]);
         std::mem::swap(z, &mut work.x[0]);
     }
 
-    fn cycle(&self, l: usize, w: &mut Workspace) {
+    /// The V-cycle from level `l`: on the fine level, this rank's planes of `share` (their
+    /// neighbours exchanged after every pass, the restricted residual gathered), the coarser
+    /// levels whole.
+    fn cycle(&self, l: usize, w: &mut Workspace, share: &FineShare<'_>) {
         let level = &self.levels[l];
         let last = l + 1 == self.levels.len();
+        let planes = if l == 0 { share.own.clone() } else { level.all_planes() };
+        let mut halo = |v: &mut [f64]| {
+            if l == 0 {
+                share.halo(v);
+            }
+        };
         if last || !level.colourable() {
             w.x[l].iter_mut().for_each(|v| *v = 0.0);
         }
         if last {
             for s in 0..COARSE_SWEEPS {
                 let (x, rhs, scratch) = (&mut w.x[l], &w.rhs[l], &mut w.scratch[l]);
-                level.smooth(x, rhs, s % 2 == 1, scratch);
+                level.smooth(x, rhs, s % 2 == 1, scratch, planes.clone(), &mut halo);
             }
             return;
         }
         let mut sweeps = SWEEPS;
         if level.colourable() {
-            level.smooth_from_zero(&mut w.x[l], &w.rhs[l]);
+            level.smooth_from_zero(&mut w.x[l], &w.rhs[l], planes.clone(), &mut halo);
             sweeps -= 1;
         }
         for _ in 0..sweeps {
-            level.smooth(&mut w.x[l], &w.rhs[l], false, &mut w.scratch[l]);
+            level.smooth(
+                &mut w.x[l],
+                &w.rhs[l],
+                false,
+                &mut w.scratch[l],
+                planes.clone(),
+                &mut halo,
+            );
         }
-        level.residual(&w.x[l], &w.rhs[l], &mut w.scratch[l]);
+        level.residual(&w.x[l], &w.rhs[l], &mut w.scratch[l], planes.clone());
+        let cut = self.halved[l + 1];
+        let coarse_planes = if cut[2] {
+            planes.start / 2..planes.end / 2
+        } else {
+            planes.clone()
+        };
         let (fine_part, coarse_part) = w.rhs.split_at_mut(l + 1);
-        restrict(&w.scratch[l], level.dims, self.halved[l + 1], &mut coarse_part[0]);
+        restrict(&w.scratch[l], level.dims, cut, &mut coarse_part[0], coarse_planes);
         let _ = fine_part;
-        self.cycle(l + 1, w);
+        if l == 0 {
+            share.gather_coarse(&mut coarse_part[0], &self.levels[1], cut[2]);
+        }
+        self.cycle(l + 1, w, share);
         let (xf, xc) = w.x.split_at_mut(l + 1);
-        prolong_add(&xc[0], self.levels[l + 1].dims, self.halved[l + 1], &mut xf[l]);
+        prolong_add(&xc[0], self.levels[l + 1].dims, cut, &mut xf[l], planes.clone());
+        halo(&mut xf[l]);
         for _ in 0..SWEEPS {
-            level.smooth(&mut w.x[l], &w.rhs[l], true, &mut w.scratch[l]);
+            level.smooth(
+                &mut w.x[l],
+                &w.rhs[l],
+                true,
+                &mut w.scratch[l],
+                planes.clone(),
+                &mut halo,
+            );
         }
     }
 
     /// Solves A φ = b to ‖b − Aφ‖ ≤ `tolerance` ‖b‖, starting from `phi` (warm start).
     /// Returns the iterations taken; refuses to return an unconverged answer.
     pub fn solve(&mut self, b: &[f64], phi: &mut [f64], tolerance: f64, max_iterations: usize) -> Result<SolveReport> {
+        self.solve_over(b, phi, tolerance, max_iterations, &OneProcess)
+    }
+
+    /// [`Self::solve`] with the fine level's planes shared over `ranks` ([`FineShare`]): every
+    /// rank passes the same `b` and `phi` and receives the same `phi`, bit for bit the
+    /// one-process solution, in the same iterations.
+    pub fn solve_over(
+        &mut self,
+        b: &[f64],
+        phi: &mut [f64],
+        tolerance: f64,
+        max_iterations: usize,
+        ranks: &dyn GasOverRanks,
+    ) -> Result<SolveReport> {
         let mut buffers = std::mem::take(&mut self.buffers);
-        let report = self.solve_with(&mut buffers, b, phi, tolerance, max_iterations);
+        let unit = if self.levels.len() > 1 && self.halved[1][2] {
+            2
+        } else {
+            1
+        };
+        let share = FineShare::new(ranks, &self.levels[0], unit);
+        let report = self.solve_with(&mut buffers, b, phi, tolerance, max_iterations, &share);
         self.buffers = buffers;
         report
     }
@@ -143,6 +197,7 @@ impl Multigrid {
         phi: &mut [f64],
         tolerance: f64,
         max_iterations: usize,
+        share: &FineShare<'_>,
     ) -> Result<SolveReport> {
         let started = std::time::Instant::now();
         let SolveBuffers {
@@ -174,18 +229,19 @@ impl Multigrid {
                 seconds: started.elapsed().as_secs_f64(),
             });
         }
-        fine.apply(phi, r);
-        for (ri, bi) in r.iter_mut().zip(rhs.iter()) {
-            *ri = bi - *ri;
-        }
+        // Over ranks every vector of the loop below is this rank's on its planes (and, where
+        // the operator reads them, the planes next to them); φ is gathered whole at the end.
+        let own = share.cells();
+        fine.residual(phi, rhs, r, share.own.clone());
+        let mut rr = share.dot(&r[own.clone()], &r[own.clone()], partials);
         let mut rz = 0.0;
-        let mut rr = dot(r, r, plane, partials);
         for it in 0..=max_iterations {
             let res = rr.sqrt() / norm_b;
             if !res.is_finite() {
                 break;
             }
             if res <= tolerance {
+                share.gather(phi);
                 if self.singular {
                     inactive.remove_mean(phi, plane, partials);
                 } else {
@@ -227,31 +283,36 @@ impl Multigrid {
                     ),
                 });
             }
-            self.precondition(r, z, work);
+            self.precondition(r, z, work, share);
             if self.singular {
-                inactive.remove_mean(z, plane, partials);
+                share.remove_mean(inactive, z, partials);
             } else {
                 inactive.zero(z);
             }
-            let rz_new = dot(r, z, plane, partials);
+            let rz_new = share.dot(&r[own.clone()], &z[own.clone()], partials);
             if it == 0 {
-                p.copy_from_slice(z);
+                p[own.clone()].copy_from_slice(&z[own.clone()]);
             } else {
                 let beta = rz_new / rz;
-                p.par_iter_mut()
-                    .zip(z.par_iter())
+                p[own.clone()]
+                    .par_iter_mut()
+                    .zip(z[own.clone()].par_iter())
                     .with_min_len(MIN_TASK_CELLS)
                     .for_each(|(pi, zi)| *pi = zi + beta * *pi);
             }
             rz = rz_new;
-            let alpha = rz / fine.apply_dot(p, q, partials);
-            phi.par_iter_mut()
-                .zip(p.par_iter())
+            share.halo(p);
+            fine.apply_dot_in(p, q, partials, share.own.clone());
+            let alpha = rz / share.sum(partials);
+            phi[own.clone()]
+                .par_iter_mut()
+                .zip(p[own.clone()].par_iter())
                 .with_min_len(MIN_TASK_CELLS)
                 .for_each(|(x, pi)| *x += alpha * pi);
             // r −= α q, with r·r for the next test summed as `dot` sums (the same bits).
-            r.par_chunks_mut(plane)
-                .zip(q.par_chunks(plane))
+            r[own.clone()]
+                .par_chunks_mut(plane)
+                .zip(q[own.clone()].par_chunks(plane))
                 .with_min_len(min_planes(plane))
                 .map(|(rs, qs)| {
                     for (ri, qi) in rs.iter_mut().zip(qs) {
@@ -260,7 +321,7 @@ impl Multigrid {
                     rs.iter().map(|v| v * v).sum::<f64>()
                 })
                 .collect_into_vec(partials);
-            rr = partials.iter().sum();
+            rr = share.sum(partials);
         }
         Err(DemError::Unstable {
             step: 0,
@@ -346,16 +407,18 @@ pub(super) fn coarsen_into(fine: &Level, cut: [bool; 3], coarse: &mut Level) {
     coarse.compute_diagonal();
 }
 
-/// Coarse residual = mean of the fine children.
-pub(super) fn restrict(fine: &[f64], fd: [usize; 3], cut: [bool; 3], coarse: &mut [f64]) {
+/// Coarse residual = mean of the fine children, on the coarse planes `planes`.
+pub(super) fn restrict(fine: &[f64], fd: [usize; 3], cut: [bool; 3], coarse: &mut [f64], planes: Range<usize>) {
     let cd = coarse_dims(fd, cut);
     let f = [0, 1, 2].map(|a| if cut[a] { 2 } else { 1 });
     let children = (f[0] * f[1] * f[2]) as f64;
-    coarse
+    let first = planes.start;
+    coarse[planes.start * cd[0] * cd[1]..planes.end * cd[0] * cd[1]]
         .par_chunks_mut(cd[0] * cd[1])
         .enumerate()
         .with_min_len(min_planes(cd[0] * cd[1]))
         .for_each(|(kk, plane)| {
+            let kk = first + kk;
             for j in 0..cd[1] {
                 for i in 0..cd[0] {
                     let mut s = 0.0;
@@ -372,16 +435,19 @@ pub(super) fn restrict(fine: &[f64], fd: [usize; 3], cut: [bool; 3], coarse: &mu
         });
 }
 
-/// fine += coarse value of the parent (piecewise constant).
-pub(super) fn prolong_add(coarse: &[f64], cd: [usize; 3], cut: [bool; 3], fine: &mut [f64]) {
+/// fine += coarse value of the parent (piecewise constant), on the fine planes `planes`.
+pub(super) fn prolong_add(coarse: &[f64], cd: [usize; 3], cut: [bool; 3], fine: &mut [f64], planes: Range<usize>) {
     let f = [0, 1, 2].map(|a| if cut[a] { 2 } else { 1 });
     let fd = [cd[0] * f[0], cd[1] * f[1], cd[2] * f[2]];
     // Parent index along an axis: i >> 1 where the axis was halved, i where it was not.
     let shift = cut.map(usize::from);
-    fine.par_chunks_mut(fd[0] * fd[1])
+    let first = planes.start;
+    fine[planes.start * fd[0] * fd[1]..planes.end * fd[0] * fd[1]]
+        .par_chunks_mut(fd[0] * fd[1])
         .enumerate()
         .with_min_len(min_planes(fd[0] * fd[1]))
         .for_each(|(kk, plane)| {
+            let kk = first + kk;
             for (j, row) in plane.chunks_exact_mut(fd[0]).enumerate() {
                 let parents = &coarse[cd[0] * ((j >> shift[1]) + cd[1] * (kk >> shift[2]))..][..cd[0]];
                 if shift[0] == 1 {
@@ -396,4 +462,134 @@ pub(super) fn prolong_add(coarse: &[f64], cd: [usize; 3], cut: [bool; 3], fine: 
                 }
             }
         });
+}
+
+/// How a solve's fine level is shared over the ranks (docs/parallel.md §4): each rank owns a
+/// contiguous range of its planes along z (on multiples of `unit` planes — two where the first
+/// coarsening halves z, so that a rank restricts its own planes), smooths and applies the
+/// operator on them with the planes next to them exchanged, and every plane's partial sums are
+/// gathered and added in plane order: the one-process arithmetic, bit for bit. The coarser
+/// levels run whole on every rank from the gathered restriction (an eighth of the cells and
+/// less). One process owns every plane and exchanges nothing.
+pub(super) struct FineShare<'a> {
+    ranks: &'a dyn GasOverRanks,
+    /// The planes of each rank.
+    shares: Vec<Range<usize>>,
+    /// This rank's.
+    pub(super) own: Range<usize>,
+    /// Cells per plane, planes.
+    plane: usize,
+    planes: usize,
+    periodic: bool,
+}
+
+impl<'a> FineShare<'a> {
+    fn new(ranks: &'a dyn GasOverRanks, fine: &Level, unit: usize) -> Self {
+        let planes = fine.dims[2];
+        let (rank, size) = ranks.rank_and_size();
+        // One process owns every plane (and allocates nothing: a gas step allocates nothing
+        // after its first).
+        let shares = if size > 1 {
+            plane_shares(planes, unit, size)
+        } else {
+            Vec::new()
+        };
+        FineShare {
+            ranks,
+            own: shares.get(rank).cloned().unwrap_or(0..planes),
+            shares,
+            plane: fine.dims[0] * fine.dims[1],
+            planes,
+            periodic: fine.periodic[2],
+        }
+    }
+
+    fn one_process(&self) -> bool {
+        self.ranks.is_one_process()
+    }
+
+    /// This rank's cells.
+    fn cells(&self) -> Range<usize> {
+        self.own.start * self.plane..self.own.end * self.plane
+    }
+
+    /// The planes next to this rank's brought up to date from their owners.
+    fn halo(&self, v: &mut [f64]) {
+        if !self.one_process() {
+            self.ranks.exchange_planes(v, self.plane, &self.shares, self.periodic);
+        }
+    }
+
+    /// Σ of this rank's per-plane `partials` and every other rank's, in plane order.
+    fn sum(&self, partials: &[f64]) -> f64 {
+        if self.one_process() {
+            return partials.iter().sum();
+        }
+        let mut all = vec![0.0; self.planes];
+        all[self.own.clone()].copy_from_slice(partials);
+        self.ranks.gather_parts(&mut [&mut all], &[vec![self.own.clone()]]);
+        all.iter().sum()
+    }
+
+    /// [`dot`] of this rank's parts `a`, `b` of two vectors, over every rank.
+    fn dot(&self, a: &[f64], b: &[f64], partials: &mut Vec<f64>) -> f64 {
+        dot_partials(a, b, self.plane, partials);
+        self.sum(partials)
+    }
+
+    /// `v` whole from every rank's planes.
+    fn gather(&self, v: &mut [f64]) {
+        if !self.one_process() {
+            self.ranks.gather_parts(&mut [v], &[vec![self.cells()]]);
+        }
+    }
+
+    /// The coarse level's right-hand side whole from every rank's restriction (its coarse
+    /// planes those of its fine ones, halved where `halved_z`).
+    fn gather_coarse(&self, v: &mut [f64], coarse: &Level, halved_z: bool) {
+        if self.one_process() {
+            return;
+        }
+        let plane = coarse.dims[0] * coarse.dims[1];
+        let own = if halved_z {
+            self.own.start / 2..self.own.end / 2
+        } else {
+            self.own.clone()
+        };
+        let cells = own.start * plane..own.end * plane;
+        self.ranks.gather_parts(&mut [v], &[vec![cells]]);
+    }
+
+    /// [`Inactive::remove_mean`] of a vector this rank holds on its planes: the sum over every
+    /// rank's, the mean removed on this rank's.
+    fn remove_mean(&self, inactive: &Inactive, v: &mut [f64], partials: &mut Vec<f64>) {
+        if self.one_process() {
+            inactive.remove_mean(v, self.plane, partials);
+            return;
+        }
+        inactive.zero(v);
+        let own = self.cells();
+        v[own.clone()]
+            .par_chunks(self.plane)
+            .with_min_len(min_planes(self.plane))
+            .map(|x| x.iter().sum::<f64>())
+            .collect_into_vec(partials);
+        let m = self.sum(partials) / inactive.active.max(1) as f64;
+        v[own].iter_mut().for_each(|x| *x -= m);
+        inactive.zero(v);
+    }
+}
+
+/// The planes of each of `size` ranks of a level of `planes` planes: contiguous, in rank order,
+/// on multiples of `unit` planes, as even as that allows.
+pub(super) fn plane_shares(planes: usize, unit: usize, size: usize) -> Vec<Range<usize>> {
+    let units = planes.div_ceil(unit);
+    let (base, extra) = (units / size, units % size);
+    (0..size)
+        .map(|r| {
+            let start = r * base + r.min(extra);
+            let end = start + base + usize::from(r < extra);
+            (start * unit).min(planes)..(end * unit).min(planes)
+        })
+        .collect()
 }

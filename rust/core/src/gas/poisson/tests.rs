@@ -173,3 +173,71 @@ fn non_convergence_is_an_error_with_the_residual() {
     let e = mg.solve(&b, &mut phi, 1e-14, 1).unwrap_err().to_string();
     assert!(e.contains("pressure solve") && e.contains("after 1 iterations"), "{e}");
 }
+
+/// The solve with its fine level's planes shared over 2, 3 and 4 ranks (threads standing for
+/// processes) gives the one-process φ bit for bit in the same iterations: Dirichlet and
+/// singular periodic problems, an odd periodic axis (damped Jacobi, no colouring), a grid the
+/// hierarchy cannot coarsen along z (odd planes), one of more ranks than plane pairs, and one
+/// with cells cut off (inside a wall); every rank receives the same φ.
+#[test]
+fn the_solve_over_ranks_is_the_one_process_solve_bit_for_bit() {
+    use crate::parallel::{GasRanks, LocalRanks};
+    let cases: [([usize; 3], [bool; 3], bool); 6] = [
+        ([12, 10, 16], [false; 3], false),
+        ([8, 8, 12], [true; 3], true),
+        ([6, 5, 8], [false, true, true], false),
+        ([10, 8, 7], [false; 3], false),
+        ([8, 8, 4], [false; 3], false),
+        ([8, 8, 8], [false; 3], false),
+    ];
+    for (case, (dims, periodic, singular)) in cases.into_iter().enumerate() {
+        let base = laplacian(dims, 0.1, periodic == [true; 3]);
+        // Coefficients varying face by face along every axis but the periodic ones (whose last
+        // face repeats the first), cells cut off in the last case.
+        let k = [0, 1, 2].map(|a| {
+            (base.k[a].iter().enumerate())
+                .map(|(f, v)| {
+                    let vary = if periodic[a] {
+                        1.0
+                    } else {
+                        1.0 + ((f * 13) % 7) as f64 / 7.0
+                    };
+                    let boxed = if periodic == [true; 3] || !periodic[a] {
+                        *v
+                    } else {
+                        100.0
+                    };
+                    boxed * vary * if case == 5 && f % 64 < 9 { 0.0 } else { 1.0 }
+                })
+                .collect::<Vec<f64>>()
+        });
+        let level = Level::new(dims, periodic, k);
+        let n = level.len();
+        let cut_off = (0..n).filter(|&c| level.diag_eff[c] == 0.0).count();
+        assert_eq!(cut_off > 0, case == 5, "case {case}: {cut_off} cells cut off");
+        let b: Vec<f64> = (0..n).map(|c| ((c * 7919) % 113) as f64 / 113.0 - 0.5).collect();
+        let warm: Vec<f64> = (0..n).map(|c| ((c * 31) % 17) as f64 * 1e-3).collect();
+        let mut one = warm.clone();
+        let report = Multigrid::new(level.clone(), singular)
+            .solve(&b, &mut one, 1e-10, 200)
+            .unwrap();
+        for size in [2, 3, 4] {
+            let runs = LocalRanks::run(size, |comm| {
+                let ranks = GasRanks::new(comm);
+                let mut phi = warm.clone();
+                let r = Multigrid::new(level.clone(), singular)
+                    .solve_over(&b, &mut phi, 1e-10, 200, &ranks)
+                    .unwrap();
+                (phi, r.iterations, r.relative_residual)
+            });
+            for (rank, (phi, iterations, residual)) in runs.iter().enumerate() {
+                assert_eq!(*iterations, report.iterations, "case {case}, {size} ranks, rank {rank}");
+                assert_eq!(residual.to_bits(), report.relative_residual.to_bits());
+                assert!(
+                    phi.iter().zip(&one).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "case {case} {dims:?}, {size} ranks, rank {rank}: φ differs"
+                );
+            }
+        }
+    }
+}

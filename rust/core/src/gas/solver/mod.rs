@@ -418,7 +418,7 @@ impl GasSolver {
             "predicted velocity",
         )?;
         let t = Instant::now();
-        self.project(dt, step)?;
+        self.project(dt, step, ranks)?;
         self.timers.pressure += t.elapsed();
         let t = Instant::now();
         self.particle_forces(particles, packed, forces);

@@ -5,8 +5,9 @@ use super::*;
 impl GasSolver {
     /// Stages 2 and 3: the pressure equation −∇·(ε a ∇φ) = −(∇·(ε u*) + (ε¹ − ε⁰)/Δt), assembled and
     /// solved (warm-started from the last correction), then the correction u = u* − a ∇φ,
-    /// p += φ, after which u* (in the scratch) is the new velocity.
-    pub(super) fn project(&mut self, dt: f64, step: u64) -> Result<()> {
+    /// p += φ, after which u* (in the scratch) is the new velocity. Over ranks the multigrid
+    /// solve shares its fine level's planes (`ranks`; the same φ, bit for bit).
+    pub(super) fn project(&mut self, dt: f64, step: u64, ranks: &dyn GasOverRanks) -> Result<()> {
         let g = &self.config.grid;
         let eps = &self.void_fraction;
         let GasScratch {
@@ -32,11 +33,12 @@ impl GasSolver {
             PressureSolver::MultigridCg => {
                 let mg = multigrid.get_or_insert_with(|| Multigrid::new(Level::zeros(g.cells, periodic), !dirichlet));
                 mg.update_coefficients(coefficients);
-                mg.solve(
+                mg.solve_over(
                     rhs,
                     phi,
                     self.config.pressure_tolerance,
                     self.config.max_pressure_iterations,
+                    ranks,
                 )
             }
             PressureSolver::Cholesky => {
