@@ -4,7 +4,7 @@
 //! the ranks, and the predictor and the immersed boundary's sampling are shared out by planes.
 //! Without particles every stage is the one-process arithmetic, so the gas must be the same
 //! bits; with them the sums are taken in another order, so it agrees to round-off. Every rank
-//! always holds the same bits.
+//! always holds the same bits, and two threads per rank give the bits of one.
 
 use demcfd_core::gas::{Boundary, GasConfig, GasSolver, Grid, OneProcess, ParticleView};
 use demcfd_core::parallel::{Communicator, GasRanks, LocalRanks};
@@ -165,5 +165,28 @@ fn the_gas_over_ranks_is_one_process_s_bits_without_particles_and_its_round_off_
                 );
             }
         }
+    }
+}
+
+/// Two threads per rank give the bits of one thread per rank (each rank's stages take the
+/// fixed pieces one process takes: slabs, planes, rows, chunks).
+#[test]
+fn threads_per_rank_keep_the_bits() {
+    let runs: Vec<Vec<Run>> = [1, 2]
+        .map(|threads| {
+            LocalRanks::run(2, |comm| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let part = |r: usize| r * plug().len() / 2..(r + 1) * plug().len() / 2;
+                pool.install(|| run(6, plug()[part(comm.rank())].to_vec(), Some(&GasRanks::new(comm))))
+            })
+        })
+        .into();
+    for (one, two) in runs[0].iter().zip(&runs[1]) {
+        assert_eq!(
+            (&one.0, &one.1, &one.3),
+            (&two.0, &two.1, &two.3),
+            "velocities, pressure, iterations"
+        );
+        assert_eq!(one.4, two.4, "forces");
     }
 }
