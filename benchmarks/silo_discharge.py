@@ -17,6 +17,10 @@ a particle diameter wide along the slot's edges that no coarse model can keep
 
     python benchmarks/silo_discharge.py --coarse-grain 1 --orifice 12
     python benchmarks/silo_discharge.py --coarse-grain 2 --orifice 12   # 6 coarse diameters
+
+A long run (the original's 17,600 particles take about an hour on one core) writes a checkpoint
+of the discharge and its samples every ``--checkpoint-every`` simulated seconds into
+``--output``; ``--resume`` goes on from it with the same bits as a run that never stopped.
 """
 
 from __future__ import annotations
@@ -49,6 +53,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--time", type=float, default=0.35, help="discharge time [s]")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--output", default=str(OUT), help="directory of the JSON result")
+    parser.add_argument(
+        "--checkpoint-every", type=float, default=0.05, help="simulated seconds between checkpoints"
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="go on from the checkpoint in --output"
+    )
     args = parser.parse_args(argv)
     ratio = args.coarse_grain
     d = ratio * D0
@@ -79,28 +89,60 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "domain": domain,
         "threads": args.threads,
     }
-    start = time.perf_counter()
-    fill = demcfd.Simulation(
-        x, np.full(n, d / 2), walls=[*sides, Wall(floor, material=material)], **settings
-    )
-    fill.run_until(0.3)
-    filled = time.perf_counter() - start
-    sim = demcfd.Simulation(
-        fill.positions,
-        np.full(n, d / 2),
-        velocities=fill.velocities,
-        walls=[*sides, Wall(floor - hole, material=material)],
+    target = Path(args.output)
+    target.mkdir(parents=True, exist_ok=True)
+    name = f"silo_discharge_cg{ratio:g}_D{args.orifice:g}"
+    checkpoint, progress = target / f"{name}.chk.h5", target / f"{name}.progress.json"
+    discharging = {
+        "walls": [*sides, Wall(floor - hole, material=material)],
         **settings,
-    )
-    total = float(sim.masses.sum())
-    times, out = [], []
-    started = time.perf_counter()
-    while sim.time < args.time - 1e-12:
-        sim.run_until(min(args.time, sim.time + 0.005))
+    }
+    times: list[float] = []
+    out: list[float] = []
+    if args.resume and checkpoint.exists() and progress.exists():
+        # The scene is the same whatever the positions it is built with; the checkpoint
+        # holds the state.
+        sim = demcfd.Simulation(x, np.full(n, d / 2), **discharging)
+        sim.load_checkpoint(checkpoint)
+        done = json.loads(progress.read_text())
+        times, out = done["times"], done["discharged"]
+        filled, spent, total = done["fill_seconds"], done["discharge_seconds"], done["mass"]
+        print(f"resumed at t = {sim.time:.3f} s ({spent:.0f} s of discharge so far)", flush=True)
+    else:
+        start = time.perf_counter()
+        fill = demcfd.Simulation(
+            x, np.full(n, d / 2), walls=[*sides, Wall(floor, material=material)], **settings
+        )
+        fill.run_until(0.3)
+        filled = time.perf_counter() - start
+        spent = 0.0
+        sim = demcfd.Simulation(
+            fill.positions, np.full(n, d / 2), velocities=fill.velocities, **discharging
+        )
+        total = float(sim.masses.sum())
+    started = time.perf_counter() - spent
+    next_checkpoint = sim.time + args.checkpoint_every
+
+    def keep() -> None:
+        """A checkpoint of the discharge and its samples, for --resume."""
+        sim.save_checkpoint(checkpoint)
+        spent = time.perf_counter() - started
+        record = {"times": times, "discharged": out, "mass": total, "fill_seconds": filled}
+        progress.write_text(json.dumps({**record, "discharge_seconds": spent}))
+        print(f"t = {sim.time:.3f} s: {out[-1] / total:.1%} discharged, {spent:.0f} s", flush=True)
+
+    # Samples every 5 ms; the last one at the step nearest --time (run_until rounds to the
+    # nearest step, so a clock compared with --time could stop half a step short for ever).
+    while sim.run_until(min(args.time, sim.time + 0.005)) > 0:
         lost = sim.lost_particles()
         below = float(sim.masses[sim.positions[:, 2] < 0.0].sum())
         times.append(sim.time)
         out.append(below + float(np.sum(lost["mass"])))
+        if sim.time >= next_checkpoint - 1e-12:
+            next_checkpoint += args.checkpoint_every
+            keep()
+    if times:
+        keep()
     discharge_seconds = time.perf_counter() - started
     t, m = np.asarray(times), np.asarray(out)
     window = (m > 0.2 * total) & (m < 0.6 * total)
@@ -132,11 +174,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         f"gives {beverloo:.3f} of the original's; {filled:.0f} s fill, "
         f"{discharge_seconds:.0f} s discharge"
     )
-    target = Path(args.output)
-    target.mkdir(parents=True, exist_ok=True)
-    (target / f"silo_discharge_cg{ratio:g}_D{args.orifice:g}.json").write_text(
-        json.dumps(result, indent=1)
-    )
+    (target / f"{name}.json").write_text(json.dumps(result, indent=1))
     return result
 
 
