@@ -9,12 +9,21 @@ pub struct Multigrid {
     /// Levels, finest first.
     pub levels: Vec<Level>,
     /// Which axes each level halved relative to the previous one.
-    halved: Vec<[bool; 3]>,
+    pub(super) halved: Vec<[bool; 3]>,
     /// Whether A is singular (no Dirichlet face): solutions and residuals are kept at zero mean.
     pub singular: bool,
     /// The vectors of a solve, sized with the hierarchy and reused by every solve.
     buffers: SolveBuffers,
+    /// Over ranks, the fewest cells per rank a level needs to be shared by planes
+    /// ([`LevelShares`]); coarser levels run whole on every rank.
+    pub(super) min_shared_cells: usize,
 }
+
+/// The fewest cells per rank for which a level of the hierarchy is shared by planes over the
+/// ranks: below it the two plane exchanges of every smoothing pass cost more than the halved
+/// sweep saves (a level of 24 × 24 × 40 cells' second level, 2,880 cells, is shared on two
+/// ranks; its third, 360, is not).
+pub(super) const MIN_SHARED_CELLS: usize = 1024;
 
 /// The vectors of a multigrid-preconditioned CG solve (every entry written before it is read
 /// in each solve, so reusing them changes no bit).
@@ -57,6 +66,7 @@ impl Multigrid {
             halved,
             singular,
             buffers: SolveBuffers::default(),
+            min_shared_cells: MIN_SHARED_CELLS,
         };
         mg.buffers = SolveBuffers {
             work: Workspace::new(&mg),
@@ -85,25 +95,21 @@ impl Multigrid {
 
     /// z = M⁻¹ r: one V-cycle from zero (over ranks, z on this rank's fine planes and the
     /// planes next to them).
-    fn precondition(&self, r: &mut Vec<f64>, z: &mut Vec<f64>, work: &mut Workspace, share: &FineShare<'_>) {
+    fn precondition(&self, r: &mut Vec<f64>, z: &mut Vec<f64>, work: &mut Workspace, share: &LevelShares<'_>) {
         std::mem::swap(r, &mut work.rhs[0]);
         self.cycle(0, work, share);
         std::mem::swap(r, &mut work.rhs[0]);
         std::mem::swap(z, &mut work.x[0]);
     }
 
-    /// The V-cycle from level `l`: on the fine level, this rank's planes of `share` (their
-    /// neighbours exchanged after every pass, the restricted residual gathered), the coarser
-    /// levels whole.
-    fn cycle(&self, l: usize, w: &mut Workspace, share: &FineShare<'_>) {
+    /// The V-cycle from level `l`: on the levels `share` splits, this rank's planes (their
+    /// neighbours exchanged after every pass; the restriction onto the first level it does not
+    /// split gathered whole), the coarser levels whole.
+    fn cycle(&self, l: usize, w: &mut Workspace, share: &LevelShares<'_>) {
         let level = &self.levels[l];
         let last = l + 1 == self.levels.len();
-        let planes = if l == 0 { share.own.clone() } else { level.all_planes() };
-        let mut halo = |v: &mut [f64]| {
-            if l == 0 {
-                share.halo(v);
-            }
-        };
+        let planes = share.planes(l).unwrap_or_else(|| level.all_planes());
+        let mut halo = |v: &mut [f64]| share.halo(l, v);
         if last || !level.colourable() {
             w.x[l].iter_mut().for_each(|v| *v = 0.0);
         }
@@ -137,11 +143,15 @@ impl Multigrid {
             planes.clone()
         };
         let (fine_part, coarse_part) = w.rhs.split_at_mut(l + 1);
-        restrict(&w.scratch[l], level.dims, cut, &mut coarse_part[0], coarse_planes);
+        restrict(
+            &w.scratch[l],
+            level.dims,
+            cut,
+            &mut coarse_part[0],
+            coarse_planes.clone(),
+        );
         let _ = fine_part;
-        if l == 0 {
-            share.gather_coarse(&mut coarse_part[0], &self.levels[1], cut[2]);
-        }
+        share.gather_restriction(l + 1, &mut coarse_part[0], &self.levels[l + 1], coarse_planes);
         self.cycle(l + 1, w, share);
         let (xf, xc) = w.x.split_at_mut(l + 1);
         prolong_add(&xc[0], self.levels[l + 1].dims, cut, &mut xf[l], planes.clone());
@@ -164,9 +174,10 @@ impl Multigrid {
         self.solve_over(b, phi, tolerance, max_iterations, &OneProcess)
     }
 
-    /// [`Self::solve`] with the fine level's planes shared over `ranks` ([`FineShare`]): every
-    /// rank passes the same `b` and `phi` and receives the same `phi`, bit for bit the
-    /// one-process solution, in the same iterations.
+    /// [`Self::solve`] with the planes of the fine level and of the coarser levels down to
+    /// [`MIN_SHARED_CELLS`] per rank shared over `ranks` ([`LevelShares`]): every rank passes
+    /// the same `b` and `phi` and receives the same `phi`, bit for bit the one-process
+    /// solution, in the same iterations.
     pub fn solve_over(
         &mut self,
         b: &[f64],
@@ -176,12 +187,7 @@ impl Multigrid {
         ranks: &dyn GasOverRanks,
     ) -> Result<SolveReport> {
         let mut buffers = std::mem::take(&mut self.buffers);
-        let unit = if self.levels.len() > 1 && self.halved[1][2] {
-            2
-        } else {
-            1
-        };
-        let share = FineShare::new(ranks, &self.levels[0], unit);
+        let share = LevelShares::new(ranks, self);
         let report = self.solve_with(&mut buffers, b, phi, tolerance, max_iterations, &share);
         self.buffers = buffers;
         report
@@ -197,7 +203,7 @@ impl Multigrid {
         phi: &mut [f64],
         tolerance: f64,
         max_iterations: usize,
-        share: &FineShare<'_>,
+        share: &LevelShares<'_>,
     ) -> Result<SolveReport> {
         let started = std::time::Instant::now();
         let SolveBuffers {
@@ -232,7 +238,7 @@ impl Multigrid {
         // Over ranks every vector of the loop below is this rank's on its planes (and, where
         // the operator reads them, the planes next to them); φ is gathered whole at the end.
         let own = share.cells();
-        fine.residual(phi, rhs, r, share.own.clone());
+        fine.residual(phi, rhs, r, share.own());
         let mut rr = share.dot(&r[own.clone()], &r[own.clone()], partials);
         let mut rz = 0.0;
         for it in 0..=max_iterations {
@@ -301,8 +307,8 @@ impl Multigrid {
                     .for_each(|(pi, zi)| *pi = zi + beta * *pi);
             }
             rz = rz_new;
-            share.halo(p);
-            fine.apply_dot_in(p, q, partials, share.own.clone());
+            share.halo(0, p);
+            fine.apply_dot_in(p, q, partials, share.own());
             let alpha = rz / share.sum(partials);
             phi[own.clone()]
                 .par_iter_mut()
@@ -464,70 +470,128 @@ pub(super) fn prolong_add(coarse: &[f64], cd: [usize; 3], cut: [bool; 3], fine: 
         });
 }
 
-/// How a solve's fine level is shared over the ranks (docs/parallel.md §4): each rank owns a
-/// contiguous range of its planes along z (on multiples of `unit` planes — two where the first
-/// coarsening halves z, so that a rank restricts its own planes), smooths and applies the
-/// operator on them with the planes next to them exchanged, and every plane's partial sums are
-/// gathered and added in plane order: the one-process arithmetic, bit for bit. The coarser
-/// levels run whole on every rank from the gathered restriction (an eighth of the cells and
-/// less). One process owns every plane and exchanges nothing.
-pub(super) struct FineShare<'a> {
+/// How a solve's levels are shared over the ranks (docs/parallel.md §4): on the fine level and
+/// on each coarser one down to [`Multigrid::min_shared_cells`] per rank, each rank owns a
+/// contiguous range of the planes along z, smooths, restricts and applies the operator on them
+/// with the planes next to them exchanged after every pass, and every plane's partial sums are
+/// gathered and added in plane order: the one-process arithmetic, bit for bit. A level's
+/// ranges are the fine level's halved wherever the hierarchy halved z, so that a rank
+/// restricts onto and prolongs from its own coarse planes; the fine ranges are therefore
+/// multiples of two to the number of such halvings, and a level is shared only while that keeps
+/// the fine level within a tenth of an even split (or no worse than sharing the fine level
+/// alone). The restriction onto the first level not shared is gathered whole, and it and the
+/// coarser levels run whole on every rank. One process owns every plane and exchanges nothing.
+pub(super) struct LevelShares<'a> {
     ranks: &'a dyn GasOverRanks,
-    /// The planes of each rank.
-    shares: Vec<Range<usize>>,
-    /// This rank's.
-    pub(super) own: Range<usize>,
-    /// Cells per plane, planes.
+    /// The shared levels, finest first (empty in one process).
+    levels: Vec<LevelShare>,
+    /// The fine level's cells per plane and planes.
     plane: usize,
     planes: usize,
+}
+
+/// One shared level's planes: every rank's range, this rank's, cells per plane, whether z is
+/// periodic.
+struct LevelShare {
+    shares: Vec<Range<usize>>,
+    own: Range<usize>,
+    plane: usize,
     periodic: bool,
 }
 
-impl<'a> FineShare<'a> {
-    fn new(ranks: &'a dyn GasOverRanks, fine: &Level, unit: usize) -> Self {
-        let planes = fine.dims[2];
+impl<'a> LevelShares<'a> {
+    pub(super) fn new(ranks: &'a dyn GasOverRanks, mg: &Multigrid) -> Self {
+        let fine = &mg.levels[0];
+        let (plane, planes) = (fine.dims[0] * fine.dims[1], fine.dims[2]);
         let (rank, size) = ranks.rank_and_size();
         // One process owns every plane (and allocates nothing: a gas step allocates nothing
         // after its first).
-        let shares = if size > 1 {
-            plane_shares(planes, unit, size)
-        } else {
-            Vec::new()
-        };
-        FineShare {
+        if size == 1 {
+            return LevelShares {
+                ranks,
+                levels: Vec::new(),
+                plane,
+                planes,
+            };
+        }
+        let dims: Vec<[usize; 3]> = mg.levels.iter().map(|l| l.dims).collect();
+        let (depth, unit) = shared_depth(&dims, &mg.halved, size, mg.min_shared_cells);
+        let factor = |l: usize| if mg.halved.get(l).is_some_and(|c| c[2]) { 2 } else { 1 };
+        let mut shares = plane_shares(planes, unit, size);
+        let mut levels = Vec::with_capacity(depth);
+        for (l, level) in mg.levels.iter().enumerate().take(depth) {
+            if l > 0 && factor(l) == 2 {
+                shares = shares.iter().map(|r| r.start / 2..r.end / 2).collect();
+            }
+            levels.push(LevelShare {
+                own: shares[rank].clone(),
+                shares: shares.clone(),
+                plane: level.dims[0] * level.dims[1],
+                periodic: level.periodic[2],
+            });
+        }
+        LevelShares {
             ranks,
-            own: shares.get(rank).cloned().unwrap_or(0..planes),
-            shares,
-            plane: fine.dims[0] * fine.dims[1],
+            levels,
+            plane,
             planes,
-            periodic: fine.periodic[2],
         }
     }
 
     fn one_process(&self) -> bool {
-        self.ranks.is_one_process()
+        self.levels.is_empty()
     }
 
-    /// This rank's cells.
-    fn cells(&self) -> Range<usize> {
-        self.own.start * self.plane..self.own.end * self.plane
-    }
-
-    /// The planes next to this rank's brought up to date from their owners.
-    fn halo(&self, v: &mut [f64]) {
-        if !self.one_process() {
-            self.ranks.exchange_planes(v, self.plane, &self.shares, self.periodic);
+    /// This rank's planes of level `l` where it is shared (every plane of the fine level in one
+    /// process), else none.
+    fn planes(&self, l: usize) -> Option<Range<usize>> {
+        match self.levels.get(l) {
+            Some(share) => Some(share.own.clone()),
+            None if l == 0 => Some(0..self.planes),
+            None => None,
         }
     }
 
-    /// Σ of this rank's per-plane `partials` and every other rank's, in plane order.
+    /// This rank's fine planes.
+    fn own(&self) -> Range<usize> {
+        self.planes(0).expect("the fine level")
+    }
+
+    /// This rank's fine cells.
+    fn cells(&self) -> Range<usize> {
+        let own = self.own();
+        own.start * self.plane..own.end * self.plane
+    }
+
+    /// The planes next to this rank's of level `l` brought up to date from their owners (where
+    /// `l` is shared).
+    fn halo(&self, l: usize, v: &mut [f64]) {
+        if let Some(share) = self.levels.get(l) {
+            self.ranks
+                .exchange_planes(v, share.plane, &share.shares, share.periodic);
+        }
+    }
+
+    /// After the restriction onto level `l` (this rank's coarse `planes`): where `l` is the
+    /// first level not shared, its right-hand side whole from every rank's.
+    fn gather_restriction(&self, l: usize, v: &mut [f64], coarse: &Level, planes: Range<usize>) {
+        if self.one_process() || l != self.levels.len() {
+            return;
+        }
+        let plane = coarse.dims[0] * coarse.dims[1];
+        let cells = planes.start * plane..planes.end * plane;
+        self.ranks.gather_parts(&mut [v], &[vec![cells]]);
+    }
+
+    /// Σ of this rank's per-plane `partials` of the fine level and every other rank's, in
+    /// plane order.
     fn sum(&self, partials: &[f64]) -> f64 {
         if self.one_process() {
             return partials.iter().sum();
         }
         let mut all = vec![0.0; self.planes];
-        all[self.own.clone()].copy_from_slice(partials);
-        self.ranks.gather_parts(&mut [&mut all], &[vec![self.own.clone()]]);
+        all[self.own()].copy_from_slice(partials);
+        self.ranks.gather_parts(&mut [&mut all], &[vec![self.own()]]);
         all.iter().sum()
     }
 
@@ -537,27 +601,11 @@ impl<'a> FineShare<'a> {
         self.sum(partials)
     }
 
-    /// `v` whole from every rank's planes.
+    /// `v` whole from every rank's fine planes.
     fn gather(&self, v: &mut [f64]) {
         if !self.one_process() {
             self.ranks.gather_parts(&mut [v], &[vec![self.cells()]]);
         }
-    }
-
-    /// The coarse level's right-hand side whole from every rank's restriction (its coarse
-    /// planes those of its fine ones, halved where `halved_z`).
-    fn gather_coarse(&self, v: &mut [f64], coarse: &Level, halved_z: bool) {
-        if self.one_process() {
-            return;
-        }
-        let plane = coarse.dims[0] * coarse.dims[1];
-        let own = if halved_z {
-            self.own.start / 2..self.own.end / 2
-        } else {
-            self.own.clone()
-        };
-        let cells = own.start * plane..own.end * plane;
-        self.ranks.gather_parts(&mut [v], &[vec![cells]]);
     }
 
     /// [`Inactive::remove_mean`] of a vector this rank holds on its planes: the sum over every
@@ -578,6 +626,47 @@ impl<'a> FineShare<'a> {
         v[own].iter_mut().for_each(|x| *x -= m);
         inactive.zero(v);
     }
+
+    /// How many levels are shared (0 in one process).
+    #[cfg(test)]
+    pub(super) fn shared_levels(&self) -> usize {
+        self.levels.len()
+    }
+}
+
+/// How many levels of a hierarchy (`dims` finest first, `halved` the axes each level halved)
+/// are shared by planes over `size` ranks, and the multiple of planes the fine level's ranges
+/// must keep ([`LevelShares`]): the fine level always; each next one while it has
+/// `min_shared_cells` a rank and two planes a rank, is not the coarsest, and the fine ranges'
+/// larger multiple keeps the widest of them within a tenth of an even split (or no wider than
+/// sharing the fine level alone makes it).
+pub(super) fn shared_depth(
+    dims: &[[usize; 3]],
+    halved: &[[bool; 3]],
+    size: usize,
+    min_shared_cells: usize,
+) -> (usize, usize) {
+    let planes = dims[0][2];
+    // z's factor from level l − 1 to level l (1 past the coarsest).
+    let factor = |l: usize| if halved.get(l).is_some_and(|c| c[2]) { 2 } else { 1 };
+    let widest = |unit: usize| {
+        plane_shares(planes, unit, size)
+            .iter()
+            .map(|r| r.len())
+            .max()
+            .unwrap_or(0)
+    };
+    let allowed = widest(factor(1)).max((11 * planes).div_ceil(10 * size));
+    let (mut depth, mut unit) = (1, factor(1));
+    while depth + 1 < dims.len() {
+        let level = dims[depth];
+        let next = unit * factor(depth + 1);
+        if level.iter().product::<usize>() < min_shared_cells * size || level[2] < 2 * size || widest(next) > allowed {
+            break;
+        }
+        (depth, unit) = (depth + 1, next);
+    }
+    (depth, unit)
 }
 
 /// The planes of each of `size` ranks of a level of `planes` planes: contiguous, in rank order,

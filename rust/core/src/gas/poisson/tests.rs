@@ -1,5 +1,6 @@
 //! Tests of [`super`].
 
+use super::multigrid::{shared_depth, LevelShares, MIN_SHARED_CELLS};
 use super::*;
 
 /// Constant-coefficient Laplacian on an n³ box: Dirichlet on x−, Neumann elsewhere, or
@@ -174,22 +175,25 @@ fn non_convergence_is_an_error_with_the_residual() {
     assert!(e.contains("pressure solve") && e.contains("after 1 iterations"), "{e}");
 }
 
-/// The solve with its fine level's planes shared over 2, 3 and 4 ranks (threads standing for
-/// processes) gives the one-process φ bit for bit in the same iterations: Dirichlet and
+/// The solve with its levels' planes shared over 2, 3 and 4 ranks (threads standing for
+/// processes; the fine level alone, and as many levels as can be shared) gives the
+/// one-process φ bit for bit in the same iterations: Dirichlet and
 /// singular periodic problems, an odd periodic axis (damped Jacobi, no colouring), a grid the
 /// hierarchy cannot coarsen along z (odd planes), one of more ranks than plane pairs, and one
 /// with cells cut off (inside a wall); every rank receives the same φ.
 #[test]
 fn the_solve_over_ranks_is_the_one_process_solve_bit_for_bit() {
     use crate::parallel::{GasRanks, LocalRanks};
-    let cases: [([usize; 3], [bool; 3], bool); 6] = [
+    let cases: [([usize; 3], [bool; 3], bool); 7] = [
         ([12, 10, 16], [false; 3], false),
         ([8, 8, 12], [true; 3], true),
         ([6, 5, 8], [false, true, true], false),
         ([10, 8, 7], [false; 3], false),
         ([8, 8, 4], [false; 3], false),
         ([8, 8, 8], [false; 3], false),
+        ([24, 24, 40], [false; 3], false),
     ];
+    let mut shared_levels = Vec::new();
     for (case, (dims, periodic, singular)) in cases.into_iter().enumerate() {
         let base = laplacian(dims, 0.1, periodic == [true; 3]);
         // Coefficients varying face by face along every axis but the periodic ones (whose last
@@ -221,16 +225,20 @@ fn the_solve_over_ranks_is_the_one_process_solve_bit_for_bit() {
         let report = Multigrid::new(level.clone(), singular)
             .solve(&b, &mut one, 1e-10, 200)
             .unwrap();
-        for size in [2, 3, 4] {
+        // The default shares the coarse levels of none of these small grids; with no floor
+        // every level the plane alignment allows is shared.
+        for (size, min_shared_cells) in [2, 3, 4].into_iter().flat_map(|r| [(r, MIN_SHARED_CELLS), (r, 0)]) {
             let runs = LocalRanks::run(size, |comm| {
                 let ranks = GasRanks::new(comm);
                 let mut phi = warm.clone();
-                let r = Multigrid::new(level.clone(), singular)
-                    .solve_over(&b, &mut phi, 1e-10, 200, &ranks)
-                    .unwrap();
-                (phi, r.iterations, r.relative_residual)
+                let mut mg = Multigrid::new(level.clone(), singular);
+                mg.min_shared_cells = min_shared_cells;
+                let shared = LevelShares::new(&ranks, &mg).shared_levels();
+                let r = mg.solve_over(&b, &mut phi, 1e-10, 200, &ranks).unwrap();
+                (phi, r.iterations, r.relative_residual, shared)
             });
-            for (rank, (phi, iterations, residual)) in runs.iter().enumerate() {
+            shared_levels.push(((case, size, min_shared_cells), runs[0].3));
+            for (rank, (phi, iterations, residual, _)) in runs.iter().enumerate() {
                 assert_eq!(*iterations, report.iterations, "case {case}, {size} ranks, rank {rank}");
                 assert_eq!(residual.to_bits(), report.relative_residual.to_bits());
                 assert!(
@@ -240,4 +248,37 @@ fn the_solve_over_ranks_is_the_one_process_solve_bit_for_bit() {
             }
         }
     }
+    // Which levels were shared: the fine one always; the second of the 24 × 24 × 40 grid
+    // (2,880 cells) on 2 ranks by default, not on 3 or 4 (under 1,024 a rank); with no floor,
+    // every level the plane alignment and the balance allow (the 24 × 24 × 40 grid's third
+    // level would need its 40 fine planes in multiples of 8, 24 and 16 on 2 ranks).
+    let shared = |key| shared_levels.iter().find(|(k, _)| *k == key).map(|(_, s)| *s);
+    assert_eq!(shared((6, 2, MIN_SHARED_CELLS)), Some(2));
+    assert_eq!(shared((6, 3, MIN_SHARED_CELLS)), Some(1));
+    assert_eq!(shared((0, 2, MIN_SHARED_CELLS)), Some(1));
+    assert_eq!(shared((0, 2, 0)), Some(2));
+    assert_eq!(shared((6, 2, 0)), Some(2));
+    assert!(shared_levels.iter().all(|(_, s)| *s >= 1), "{shared_levels:?}");
+}
+
+/// The levels of the paper case's grid (80 × 40 × 82 cells: 262,400, 32,800, 8,200, 2,050 and
+/// 1,025 cells, z halved once) shared by planes over R ranks, as docs/parallel.md §4 gives
+/// them: all but the coarsest on 2, the second and third too up to 8 and 16, the fine level
+/// alone from 21 ranks on (41 second-level planes); the fine ranges always in pairs.
+#[test]
+fn the_paper_grid_shares_its_levels_down_to_a_thousand_cells_a_rank() {
+    let mg = Multigrid::new(laplacian([80, 40, 82], 5e-4, false), false);
+    let dims: Vec<[usize; 3]> = mg.levels.iter().map(|l| l.dims).collect();
+    assert_eq!(
+        dims,
+        [[80, 40, 82], [40, 20, 41], [20, 10, 41], [10, 5, 41], [5, 5, 41]]
+    );
+    let depth = |size| shared_depth(&dims, &mg.halved, size, MIN_SHARED_CELLS);
+    for (size, shared) in [(2, 4), (4, 3), (8, 3), (16, 2), (20, 2), (21, 1), (41, 1), (64, 1)] {
+        assert_eq!(depth(size), (shared, 2), "{size} ranks");
+    }
+    let cells: Vec<usize> = dims.iter().map(|d| d.iter().product()).collect();
+    let whole = |size| cells[depth(size).0..].iter().sum::<usize>() as f64 / cells.iter().sum::<usize>() as f64;
+    assert!((whole(2) - 0.0033).abs() < 1e-4 && (whole(8) - 0.0100).abs() < 1e-4);
+    assert!((whole(16) - 0.0368).abs() < 1e-4 && (whole(64) - 0.1438).abs() < 1e-4);
 }
