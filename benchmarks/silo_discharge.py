@@ -170,7 +170,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     print(
         f"ℓ = {ratio:g}: {n} particles, slot {slot / d:.1f} particle diameters, mass flow "
-        f"{flow * 1e3:.3f} g/s ({flow / depth:.4f} kg/s per m of depth); Beverloo's slot law "
+        f"{flow * 1e3:.3f} g/s ({flow / depth:.4f} kg/s per m of depth); Beverloo's slot law at "
+        f"k = {K_BEVERLOO} "
         f"gives {beverloo:.3f} of the original's; {filled:.0f} s fill, "
         f"{discharge_seconds:.0f} s discharge"
     )
