@@ -18,9 +18,11 @@ a particle diameter wide along the slot's edges that no coarse model can keep
     python benchmarks/silo_discharge.py --coarse-grain 1 --orifice 12
     python benchmarks/silo_discharge.py --coarse-grain 2 --orifice 12   # 6 coarse diameters
 
-A long run (the original's 17,600 particles take about an hour on one core) writes a checkpoint
+A long run (the original's 17,600 particles take 10–15 minutes on one core) writes a checkpoint
 of the discharge and its samples every ``--checkpoint-every`` simulated seconds into
-``--output``; ``--resume`` goes on from it with the same bits as a run that never stopped.
+``--output``; ``--resume`` goes on from it with the same bits as a run that never stopped, and
+``--stop-at`` ends this invocation at the first sample past that time (a run split over
+sessions).
 """
 
 from __future__ import annotations
@@ -58,6 +60,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     parser.add_argument(
         "--resume", action="store_true", help="go on from the checkpoint in --output"
+    )
+    parser.add_argument(
+        "--stop-at",
+        type=float,
+        default=None,
+        help="stop (checkpointed) at the first sample past this discharge time [s]",
     )
     args = parser.parse_args(argv)
     ratio = args.coarse_grain
@@ -141,6 +149,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if sim.time >= next_checkpoint - 1e-12:
             next_checkpoint += args.checkpoint_every
             keep()
+        if args.stop_at is not None and sim.time >= args.stop_at:
+            keep()
+            print(f"stopped at t = {sim.time:.3f} s; --resume goes on")
+            return {"stopped_at": sim.time, "times": times, "discharged": out}
     if times:
         keep()
     discharge_seconds = time.perf_counter() - started

@@ -447,3 +447,21 @@ def test_a_coupled_mixture_of_ratios_gives_the_same_bits_on_one_and_two_threads(
     assert contacts[0] == contacts[1] and max(contacts[0]) > 200, contacts
     for one, two in zip(*runs, strict=True):
         assert one.tobytes() == two.tobytes()
+
+
+def test_the_silo_benchmark_resumes_with_the_same_bits_and_fits_beverloo(tmp_path: Path) -> None:
+    """benchmarks/silo_discharge.py at a small size (440 coarse particles, ℓ = 2): a discharge
+    stopped at 0.1 s and resumed from its checkpoint gives the uninterrupted run's samples and
+    flow bit for bit; silo_beverloo.py fits its slot law through two slots."""
+    silo = benchmark("silo_discharge")
+    small = ["--coarse-grain", "2", "--width", "24", "--fill", "16", "--threads", "1"]
+    whole = silo.main([*small, "--orifice", "8", "--time", "0.2", "--output", str(tmp_path / "a")])
+    split = [*small, "--orifice", "8", "--time", "0.2", "--output", str(tmp_path / "b")]
+    stopped = silo.main([*split, "--stop-at", "0.1"])
+    assert 0.1 <= stopped["stopped_at"] < 0.11 and len(stopped["times"]) < len(whole["times"])
+    resumed = silo.main([*split, "--resume"])
+    assert resumed["times"] == whole["times"] and resumed["discharged"] == whole["discharged"]
+    assert resumed["mass_flow"] == whole["mass_flow"] > 0
+    silo.main([*small, "--orifice", "10", "--time", "0.2", "--output", str(tmp_path / "a")])
+    fits = benchmark("silo_beverloo").main(["--input", str(tmp_path / "a")])["fits"]
+    assert set(fits) == {2.0} and 0.0 < fits[2.0]["k"] < 4.0, fits
