@@ -131,6 +131,9 @@ def test_a_python_scene_runs_unchanged_over_two_and_three_ranks(tmp_path: Path) 
     for ranks in (2, 3):
         out, read, stdout = runs[ranks]
         assert f"ranks: {ranks}, particles per rank" in stdout
+        # Each stage's line gives every rank's least and most seconds and its max/mean.
+        stage = next(line for line in stdout.splitlines() if line.strip().startswith("pair_forces"))
+        assert "   ranks " in stage and "(max/mean " in stage, stage
         assert int(read["count"]) == int(one["count"]) == len(one["ids"])
         assert float(read["largest"]) == ranks - 1
         for key in ("ids", "masses", "lost_ids", "lost_steps", "contacts"):

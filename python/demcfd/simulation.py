@@ -535,11 +535,15 @@ class Simulation:
                 else ""
             ),
         ]
-        if self.ranks[1] > 1:
-            lines.append(self._ranks_line())
+        shares = self.rank_shares() if self.ranks[1] > 1 else []
+        if shares:
+            lines.append(self._ranks_line(shares))
         for name, seconds in timers.items():
             share = seconds / total if total > 0 else 0.0
-            lines.append(f"    {name:<20} {seconds:9.3f} s  {share:6.1%}")
+            line = f"    {name:<20} {seconds:9.3f} s  {share:6.1%}"
+            if shares:
+                line += _spread_over_ranks([r[f"{name}_s"] for r in shares])
+            lines.append(line)
         stats = self.gas_stats()
         if stats is not None:
             lines.append(
@@ -555,9 +559,9 @@ class Simulation:
                 lines.append(f"    {'gas ' + part:<20} {stats[part + '_s']:9.3f} s")
         return "\n".join(lines)
 
-    def _ranks_line(self) -> str:
-        """The summary's account of the ranks: the split, the traffic, the imbalance."""
-        shares = self.rank_shares()
+    def _ranks_line(self, shares: list[dict[str, float]]) -> str:
+        """The summary's account of the ranks (`shares`, :meth:`rank_shares`): the split, the
+        traffic, the imbalance."""
         owned = [int(r["particles"]) for r in shares]
         seconds = [r["seconds"] for r in shares]
         mean = sum(seconds) / len(seconds)
@@ -570,11 +574,11 @@ class Simulation:
             + f" s (imbalance max/mean {max(seconds) / mean if mean > 0 else 1.0:.3f});"
             + (
                 " the gas grid is on every rank whole (its particle side, predictor, wall"
-                " sampling and pressure solve's fine level shared);"
+                " sampling and pressure solve's levels shared);"
                 if self._gas
                 else ""
             )
-            + f" the times below are rank {self.ranks[0]}'s"
+            + f" the times below are rank {self.ranks[0]}'s, with every rank's least and most"
         )
 
     def _coarse_grain_models(self) -> str:
@@ -609,3 +613,10 @@ def _read_only(array: _A) -> _A:
     = v`` raises instead of changing a copy without effect."""
     array.flags.writeable = False
     return array
+
+
+def _spread_over_ranks(seconds: list[float]) -> str:
+    """A stage's seconds over the ranks for the summary: the least, the most, max/mean."""
+    mean = sum(seconds) / len(seconds)
+    ratio = max(seconds) / mean if mean > 0 else 1.0
+    return f"   ranks {min(seconds):.3f}–{max(seconds):.3f} s (max/mean {ratio:.3f})"

@@ -343,7 +343,7 @@ impl PyDemSystem {
     }
 
     /// Every rank's share of the run, in rank order: a list of dicts (`particles`, `ghosts`,
-    /// `migrations`, `bytes_sent`, `seconds` of step stages).
+    /// `migrations`, `bytes_sent`, `seconds` of step stages, and `<stage>_s` for each stage).
     fn ranks_of_run<'py>(&self, py: Python<'py>) -> Result<Vec<Bound<'py, PyDict>>> {
         let mut out = Vec::new();
         for share in self.sim.ranks_of_run() {
@@ -353,6 +353,9 @@ impl PyDemSystem {
             d.set_item("migrations", share.migrations)?;
             d.set_item("bytes_sent", share.bytes_sent)?;
             d.set_item("seconds", share.seconds)?;
+            for stage in Stage::ALL {
+                d.set_item(format!("{}_s", stage.name()), share.stage_seconds[stage as usize])?;
+            }
             out.push(d);
         }
         Ok(out)

@@ -192,7 +192,7 @@ impl Simulation {
 }
 
 /// One rank's share of a run (see [`Simulation::ranks_of_run`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RankShare {
     /// Particles the rank owns.
     pub particles: usize,
@@ -204,6 +204,8 @@ pub struct RankShare {
     pub bytes_sent: u64,
     /// Wall time of its step stages so far \[s\].
     pub seconds: f64,
+    /// Wall time of each step stage so far, in `Stage` order \[s\].
+    pub stage_seconds: Vec<f64>,
 }
 
 impl Simulation {
@@ -211,18 +213,21 @@ impl Simulation {
     /// summary's load balance. A collective.
     pub fn ranks_of_run(&self) -> Vec<RankShare> {
         let (migrations, ghosts, bytes_sent) = self.rank_traffic();
+        let stage_seconds: Vec<f64> = self.timers().elapsed.iter().map(|d| d.as_secs_f64()).collect();
         let mine = RankShare {
             particles: self.particles.len() - ghosts,
             ghosts,
             migrations,
             bytes_sent,
-            seconds: self.timers().elapsed.iter().map(|d| d.as_secs_f64()).sum(),
+            seconds: stage_seconds.iter().sum(),
+            stage_seconds,
         };
         let Some(layer) = &self.ranks else {
             return vec![mine];
         };
         let mut m = Message::from_u64(&[mine.particles as u64, ghosts as u64, migrations, bytes_sent]);
         m.put_f64(&[mine.seconds]);
+        m.put_f64(&mine.stage_seconds);
         (layer.comm.all_gather(&m.bytes).into_iter())
             .map(|part| {
                 let mut part = Message::new(part);
@@ -233,6 +238,7 @@ impl Simulation {
                     migrations: c[2],
                     bytes_sent: c[3],
                     seconds: part.f64s(1)[0],
+                    stage_seconds: part.f64s(mine.stage_seconds.len()),
                 }
             })
             .collect()
