@@ -249,6 +249,7 @@ fn gas_coupling(g: GasConfig, walls: &[Wall], particles: &Particles, max_step: f
         solver,
         held_force: Vec::new(),
         run_ids: Vec::new(),
+        run_entry: Vec::new(),
         run_force: Vec::new(),
         interval: 1,
         since: 0,

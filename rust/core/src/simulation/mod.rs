@@ -177,6 +177,9 @@ pub(crate) struct GasCoupling {
     /// take theirs after a rebuild (empty on one rank).
     pub(crate) run_ids: Vec<u32>,
     pub(crate) run_force: Vec<Vec3>,
+    /// Over ranks: the entry of `run_ids` (and `run_force`) of each stable id, `u32::MAX` for
+    /// an id not in the run (built with them: a rebuild's lookup is one read per slot).
+    pub(crate) run_entry: Vec<u32>,
     /// DEM steps per gas step now.
     pub(crate) interval: u64,
     /// DEM steps since the last gas step.

@@ -10,6 +10,7 @@
 //! restart builds the very lists and slots the run had: it continues with the same bits.
 
 use super::checkpoint::{check_version, put_lost, read_lost, STATE_VERSION};
+use super::whole_run::entries_of_ids;
 use super::*;
 use crate::dem::neighbor::CarriedHistories;
 use crate::parallel::comm::Message;
@@ -278,6 +279,7 @@ impl Simulation {
                 particles_ids_ascending(state)?
             };
             g.run_force = gas_force;
+            g.run_entry = entries_of_ids(&g.run_ids);
             g.held_force.clear();
         }
         self.particles = particles;

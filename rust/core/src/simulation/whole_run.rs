@@ -300,6 +300,7 @@ impl Simulation {
             layer.bytes_sent += own * (layer.comm.size() as u64 - 1) * (8 + 3 * 8);
         }
         let gas = self.gas.as_mut().expect("a gas");
+        gas.run_entry = entries_of_ids(&ids);
         gas.run_ids = ids;
         gas.run_force = rows.into_iter().map(Vec3::from).collect();
         self.held_force_from_run();
@@ -311,9 +312,23 @@ impl Simulation {
         let Some(gas) = self.gas.as_mut().filter(|g| !g.run_ids.is_empty()) else {
             return;
         };
-        let (ids, force) = (&gas.run_ids, &gas.run_force);
+        let (entry, force) = (&gas.run_entry, &gas.run_force);
         gas.held_force.clear();
-        gas.held_force
-            .extend((self.particles.id.iter()).map(|id| ids.binary_search(id).map_or(Vec3::zeros(), |k| force[k])));
+        gas.held_force.extend((self.particles.id.iter()).map(|&id| {
+            entry
+                .get(id as usize)
+                .filter(|&&k| k != u32::MAX)
+                .map_or(Vec3::zeros(), |&k| force[k as usize])
+        }));
     }
+}
+
+/// The entry of each stable id in `ids` (ascending, distinct), `u32::MAX` for the ids between
+/// them that are not there: the index a lookup by id reads.
+pub(crate) fn entries_of_ids(ids: &[u32]) -> Vec<u32> {
+    let mut entry = vec![u32::MAX; ids.last().map_or(0, |&id| id as usize + 1)];
+    for (k, &id) in ids.iter().enumerate() {
+        entry[id as usize] = k as u32;
+    }
+    entry
 }
