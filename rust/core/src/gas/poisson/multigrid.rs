@@ -516,11 +516,10 @@ impl<'a> LevelShares<'a> {
         }
         let dims: Vec<[usize; 3]> = mg.levels.iter().map(|l| l.dims).collect();
         let (depth, unit) = shared_depth(&dims, &mg.halved, size, mg.min_shared_cells);
-        let factor = |l: usize| if mg.halved.get(l).is_some_and(|c| c[2]) { 2 } else { 1 };
         let mut shares = plane_shares(planes, unit, size);
         let mut levels = Vec::with_capacity(depth);
         for (l, level) in mg.levels.iter().enumerate().take(depth) {
-            if l > 0 && factor(l) == 2 {
+            if l > 0 && z_factor(&mg.halved, l) == 2 {
                 shares = shares.iter().map(|r| r.start / 2..r.end / 2).collect();
             }
             levels.push(LevelShare {
@@ -647,8 +646,6 @@ pub(super) fn shared_depth(
     min_shared_cells: usize,
 ) -> (usize, usize) {
     let planes = dims[0][2];
-    // z's factor from level l − 1 to level l (1 past the coarsest).
-    let factor = |l: usize| if halved.get(l).is_some_and(|c| c[2]) { 2 } else { 1 };
     let widest = |unit: usize| {
         plane_shares(planes, unit, size)
             .iter()
@@ -656,17 +653,27 @@ pub(super) fn shared_depth(
             .max()
             .unwrap_or(0)
     };
-    let allowed = widest(factor(1)).max((11 * planes).div_ceil(10 * size));
-    let (mut depth, mut unit) = (1, factor(1));
+    let allowed = widest(z_factor(halved, 1)).max((11 * planes).div_ceil(10 * size));
+    let (mut depth, mut unit) = (1, z_factor(halved, 1));
     while depth + 1 < dims.len() {
         let level = dims[depth];
-        let next = unit * factor(depth + 1);
+        let next = unit * z_factor(halved, depth + 1);
         if level.iter().product::<usize>() < min_shared_cells * size || level[2] < 2 * size || widest(next) > allowed {
             break;
         }
         (depth, unit) = (depth + 1, next);
     }
     (depth, unit)
+}
+
+/// How many of level l − 1's planes along z make one of level l's (2 where the hierarchy halved
+/// z there, else 1; 1 past the coarsest level).
+fn z_factor(halved: &[[bool; 3]], l: usize) -> usize {
+    if halved.get(l).is_some_and(|c| c[2]) {
+        2
+    } else {
+        1
+    }
 }
 
 /// The planes of each of `size` ranks of a level of `planes` planes: contiguous, in rank order,
