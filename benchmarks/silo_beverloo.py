@@ -43,6 +43,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for f in sorted(Path(args.input).glob("silo_discharge_cg*_D*.json"))
         if not f.name.endswith(".progress.json")
     ]
+    if not runs:
+        parser.error(
+            f"--input {args.input}: no silo_discharge_cg*_D*.json results there"
+            " (run benchmarks/silo_discharge.py --output there first)"
+        )
     by_ratio: dict[float, list[dict[str, Any]]] = {}
     for r in runs:
         by_ratio.setdefault(r["coarse_grain"], []).append(r)

@@ -68,6 +68,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         help="stop (checkpointed) at the first sample past this discharge time [s]",
     )
     args = parser.parse_args(argv)
+    positive = ("orifice", "width", "depth", "fill", "time", "checkpoint_every")
+    for flag in positive:
+        value = getattr(args, flag)
+        if not math.isfinite(value) or value <= 0:
+            parser.error(f"--{flag.replace('_', '-')} must be a finite number > 0, got {value}")
+    if not math.isfinite(args.coarse_grain) or args.coarse_grain < 1:
+        parser.error(f"--coarse-grain must be a finite number >= 1, got {args.coarse_grain}")
+    if args.orifice >= args.width:
+        parser.error(f"--orifice ({args.orifice} d) must be narrower than --width ({args.width} d)")
+    if args.stop_at is not None and (not math.isfinite(args.stop_at) or args.stop_at <= 0):
+        parser.error(f"--stop-at must be a finite time > 0 [s], got {args.stop_at}")
+    if args.threads < 1:
+        parser.error(f"--threads must be >= 1, got {args.threads}")
     ratio = args.coarse_grain
     d = ratio * D0
     width, depth, slot = args.width * D0, args.depth * D0, args.orifice * D0

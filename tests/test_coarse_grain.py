@@ -465,3 +465,28 @@ def test_the_silo_benchmark_resumes_with_the_same_bits_and_fits_beverloo(tmp_pat
     silo.main([*small, "--orifice", "10", "--time", "0.2", "--output", str(tmp_path / "a")])
     fits = benchmark("silo_beverloo").main(["--input", str(tmp_path / "a")])["fits"]
     assert set(fits) == {2.0} and 0.0 < fits[2.0]["k"] < 4.0, fits
+
+
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (["--checkpoint-every", "0"], "--checkpoint-every"),
+        (["--stop-at", "-1"], "--stop-at"),
+        (["--time", "nan"], "--time"),
+        (["--orifice", "60"], "--orifice"),
+        (["--coarse-grain", "0.5"], "--coarse-grain"),
+        (["--threads", "0"], "--threads"),
+    ],
+)
+def test_the_silo_benchmark_refuses_bad_flags_naming_them(
+    flags: list[str], named: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Each flag out of range stops the benchmark before it builds anything, with the flag's
+    name; silo_beverloo.py on a folder without results says so instead of printing nothing."""
+    with pytest.raises(SystemExit):
+        benchmark("silo_discharge").main([*flags, "--output", str(tmp_path)])
+    assert named in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+    with pytest.raises(SystemExit):
+        benchmark("silo_beverloo").main(["--input", str(tmp_path)])
+    assert "no silo_discharge" in capsys.readouterr().err
