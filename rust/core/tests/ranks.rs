@@ -473,3 +473,71 @@ fn a_run_over_ranks_restarts_from_its_checkpoint_with_the_same_bits_on_its_ranks
         "{errors:?}"
     );
 }
+
+/// The particles of `scene` within `corner` of the box's x = y = 0 edge, thrown up and along +x
+/// and +y at 6, 3 and 2 m/s: a cluster too narrow to cut, so some ranks own no particle at the start.
+fn corner_cluster(
+    (input, config): (demcfd_core::ParticleInput, demcfd_core::SimulationConfig),
+    corner: f64,
+) -> (demcfd_core::ParticleInput, demcfd_core::SimulationConfig) {
+    let keep: Vec<usize> = (0..input.positions.len())
+        .filter(|&i| input.positions[i][0] < corner && input.positions[i][1] < corner)
+        .collect();
+    let cluster = demcfd_core::ParticleInput {
+        positions: keep.iter().map(|&i| input.positions[i]).collect(),
+        velocities: keep.iter().map(|&i| [3.0, 2.0, 6.0 + input.velocities[i][2]]).collect(),
+        radii: keep.iter().map(|&i| input.radii[i]).collect(),
+        ..Default::default()
+    };
+    (cluster, config)
+}
+
+#[test]
+fn a_rank_that_owns_no_particle_at_the_start_takes_them_as_they_come() {
+    // A cluster of 16 particles in a corner of the periodic box, thrown across it: on 3 ranks
+    // (and 4), cuts on multiples of 1.5 mm, the cuts leave ranks empty at the start; they take particles as the cluster
+    // crosses their boxes. Without gas and with the gas blown through the floor: every
+    // particle once, the one-rank run to round-off, and the same error on every rank for a
+    // scene none can run.
+    for (name, scene) in [("without gas", scene()), ("with gas", blown_scene(0.5))] {
+        let (input, config) = corner_cluster(scene, 0.8e-3);
+        assert_eq!(input.positions.len(), 16, "{name}");
+        let steps = 1500;
+        let mut one = Simulation::new(&input, config.clone()).unwrap();
+        one.step_n(steps).unwrap();
+        let reference = one.vectors_of_run(&one.particles().position);
+        for ranks in [3, 4] {
+            let runs = LocalRanks::run(ranks, |comm| {
+                let mut sim = Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 1.5e-3).unwrap();
+                let at_start: Vec<usize> = sim.ranks_of_run().iter().map(|r| r.particles).collect();
+                sim.step_n(steps).unwrap();
+                let x = sim.vectors_of_run(&sim.particles().position);
+                let at_end: Vec<usize> = sim.ranks_of_run().iter().map(|r| r.particles).collect();
+                (at_start, at_end, x, sim.rank_traffic().0)
+            });
+            let (at_start, at_end, x, _) = &runs[0];
+            let migrated: u64 = runs.iter().map(|r| r.3).sum();
+            let worst = x
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| periodic_distance(*a, *b))
+                .fold(0.0, f64::max);
+            println!("{name}, {ranks} ranks: particles per rank {at_start:?} at the start, {at_end:?} after {steps} steps, {migrated} migrations, {worst:.1e} m from one rank");
+            assert!(at_start.contains(&0), "{name}, {ranks} ranks: {at_start:?}");
+            assert_eq!(at_end.iter().sum::<usize>(), reference.len());
+            assert!(migrated > 0);
+            assert!(worst < 1e-12, "{name}, {ranks} ranks: {worst:e} m");
+        }
+    }
+    // A time step longer than the scene's critical one: refused alike on every rank, owning
+    // particles or not.
+    let (input, mut config) = corner_cluster(scene(), 0.8e-3);
+    config.time_step = demcfd_core::TimeStep::Fixed(1e-3);
+    let errors = LocalRanks::run(3, |comm| {
+        Simulation::new_rank(&input, config.clone(), Box::new(comm.clone()), 1.5e-3)
+            .err()
+            .map(|e| e.to_string())
+    });
+    assert!(errors[0].is_some(), "{errors:?}");
+    assert!(errors.iter().all(|e| e == &errors[0]), "{errors:?}");
+}

@@ -19,20 +19,39 @@ impl Simulation {
 
     /// Everything [`Self::new`] does before the first lists and forces.
     pub(super) fn assemble(input: &ParticleInput, config: SimulationConfig) -> Result<Self> {
+        let particles = Self::read_scene(input, &config)?;
+        Self::assemble_part(particles, None, config)
+    }
+
+    /// The settings on their own, the memory the scene needs and its particles, checked.
+    pub(super) fn read_scene(input: &ParticleInput, config: &SimulationConfig) -> Result<Particles> {
         config.validate()?;
         let gas_cells = config.gas.as_ref().map_or(0, |g| g.grid.cells.iter().product());
         crate::memory::require_fits(input.positions.len(), gas_cells)?;
-        let particles = Particles::from_input(input, &config.materials)?;
-        check_wall_sampling(&config.walls, &particles)?;
+        Particles::from_input(input, &config.materials)
+    }
+
+    /// A simulation of `particles` (its state) in the scene whose particles are `scene`'s —
+    /// `particles` themselves in one process, the whole scene's on one rank of several, which may
+    /// own none. Every check and every setting derived from particles (the walls' sampling, the
+    /// skin, the shortest contact and the time step, the gas's cells, the domain, the runaway
+    /// speed) is taken from the whole scene, so that every rank refuses alike and steps alike.
+    pub(super) fn assemble_part(
+        particles: Particles,
+        scene: Option<&Particles>,
+        config: SimulationConfig,
+    ) -> Result<Self> {
+        let whole = scene.unwrap_or(&particles);
+        check_wall_sampling(&config.walls, whole)?;
         let contact: Vec<ContactParameters> = config.materials.iter().map(|m| m.contact).collect();
         let ratios: Vec<f64> = config.materials.iter().map(|m| m.coarse_grain).collect();
         let mut laws = PairTable::coarse_grained(&contact, &ratios);
         for (a, b, p) in &config.pair_laws {
             laws.set(*a, *b, p)?;
         }
-        let skin = config.skin.unwrap_or(0.2 * particles.max_radius());
+        let skin = config.skin.unwrap_or(0.2 * whole.max_radius());
         let pool = thread_pool(config.threads)?;
-        let (contact_time, critical, detail) = shortest_contact(&particles, &config.walls, &laws);
+        let (contact_time, critical, detail) = shortest_contact(whole, &config.walls, &laws);
         let time_step = match config.time_step {
             TimeStep::Fixed(dt) => dt,
             TimeStep::FractionOfContactTime(_) if !contact_time.is_finite() => {
@@ -55,15 +74,15 @@ impl Simulation {
         }
         let gas = match config.gas {
             None => None,
-            Some(g) => Some(gas_coupling(g, &config.walls, &particles, config.max_gas_step)?),
+            Some(g) => Some(gas_coupling(g, &config.walls, whole, config.max_gas_step)?),
         };
-        let (domain, periodicity) = domain_of(config.domain, config.periodic, gas.as_ref(), &particles, skin)?;
+        let (domain, periodicity) = domain_of(config.domain, config.periodic, gas.as_ref(), whole, skin)?;
         let placement = WallPlacement {
             now: config.walls.iter().map(|w| w.motion.pose(0.0)).collect(),
             any_moving: config.walls.iter().any(|w| !w.motion.is_static()),
             ..Default::default()
         };
-        let runaway_speed = 0.5 * particles.radius.iter().cloned().fold(f64::INFINITY, f64::min) / time_step;
+        let runaway_speed = 0.5 * whole.radius.iter().cloned().fold(f64::INFINITY, f64::min) / time_step;
         let mut neighbors = NeighborList::new(skin);
         neighbors.set_periodicity(periodicity);
         let sim = Simulation {

@@ -6,7 +6,6 @@
 //! rank decides the same rebuild); at a rebuild, particles that left its box migrate with their
 //! contact histories and the ghosts are made anew.
 
-use super::build::shortest_contact;
 use super::*;
 use crate::dem::contact_rows::ContactInputs;
 use crate::dem::neighbor::{BuildSources, CarriedHistories, NO_OLD_SLOT};
@@ -150,16 +149,9 @@ impl Simulation {
     /// else the gas box); the time step is the whole scene's. A gas grid is on every rank whole,
     /// its work shared (see [`Simulation::step_gas`]). Refused with more ranks than the domain has room for.
     pub fn new_rank(input: &ParticleInput, config: SimulationConfig, comm: RankComm, grain: f64) -> Result<Self> {
-        config.validate()?;
-        let whole = Particles::from_input(input, &config.materials)?;
-        let contact: Vec<ContactParameters> = config.materials.iter().map(|m| m.contact).collect();
-        let ratios: Vec<f64> = config.materials.iter().map(|m| m.coarse_grain).collect();
-        let laws = PairTable::coarse_grained(&contact, &ratios);
-        let (contact_time, _, _) = shortest_contact(&whole, &config.walls, &laws);
-        let time_step = match config.time_step {
-            TimeStep::Fixed(dt) => dt,
-            TimeStep::FractionOfContactTime(f) => f * contact_time,
-        };
+        // The whole scene is read and checked on every rank alike: a bad input is refused by
+        // every rank with the same error, and a rank may own no particle at the start.
+        let whole = Self::read_scene(input, &config)?;
         let skin = config.skin.unwrap_or(0.2 * whole.max_radius());
         let reach = 2.0 * whole.max_radius() + skin;
         let gas_box = config.gas.as_ref().map(|g| Domain {
@@ -200,32 +192,9 @@ impl Simulation {
             )
         })?;
         let rank = comm.rank();
-        let mine: Vec<usize> = (0..input.positions.len())
-            .filter(|&i| decomposition.owner(input.positions[i]) == rank)
+        let mine: Vec<u32> = (0..input.positions.len() as u32)
+            .filter(|&i| decomposition.owner(input.positions[i as usize]) == rank)
             .collect();
-        let pick = |field: &[[f64; 3]]| -> Vec<[f64; 3]> {
-            if field.is_empty() {
-                Vec::new()
-            } else {
-                mine.iter().map(|&i| field[i]).collect()
-            }
-        };
-        let local = ParticleInput {
-            positions: pick(&input.positions),
-            velocities: pick(&input.velocities),
-            angular_velocities: pick(&input.angular_velocities),
-            radii: mine.iter().map(|&i| input.radii[i]).collect(),
-            material_index: if input.material_index.is_empty() {
-                Vec::new()
-            } else {
-                mine.iter().map(|&i| input.material_index[i]).collect()
-            },
-            fixed: if input.fixed.is_empty() {
-                Vec::new()
-            } else {
-                mine.iter().map(|&i| input.fixed[i]).collect()
-            },
-        };
         // Periodic axes a cut crosses are the ranks' to wrap; the others stay each rank's own.
         // Along every periodic axis nothing leaves the domain.
         let periodic = config.periodic;
@@ -235,14 +204,11 @@ impl Simulation {
                 local_config.periodic[a] = false;
             }
         }
-        local_config.time_step = TimeStep::Fixed(time_step);
         local_config.skin = Some(skin);
-        let mut sim = Simulation::assemble(&local, local_config)?;
-        sim.particles.id = mine.iter().map(|&i| i as u32).collect();
+        let mut sim = Simulation::assemble_part(subset(&whole, &mine), Some(&whole), local_config)?;
         if let Some(d) = &mut sim.domain {
             d.periodic = periodic;
         }
-        sim.contact_time = contact_time;
         let neighbours = halo::neighbours(&decomposition, rank, reach);
         sim.ranks = Some(Box::new(RankLayer {
             comm,
