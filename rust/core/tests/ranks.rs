@@ -496,10 +496,36 @@ fn corner_cluster(
 fn a_rank_that_owns_no_particle_at_the_start_takes_them_as_they_come() {
     // A cluster of 16 particles in a corner of the periodic box, thrown across it: on 3 ranks
     // (and 4), cuts on multiples of 1.5 mm, the cuts leave ranks empty at the start; they take particles as the cluster
-    // crosses their boxes. Without gas and with the gas blown through the floor: every
-    // particle once, the one-rank run to round-off, and the same error on every rank for a
+    // crosses their boxes. Without gas, with the gas blown through the floor, and with the
+    // floor moving (the rebuilds a moving wall's travel asks for, decided alike on every rank
+    // even where one holds no particle: it hung before): every particle once, the one-rank run to round-off, and the same error on every rank for a
     // scene none can run.
-    for (name, scene) in [("without gas", scene()), ("with gas", blown_scene(0.5))] {
+    use demcfd_core::Motion;
+    let moving_floor = |motion: Motion| {
+        let (input, mut config) = scene();
+        config.walls[0] = config.walls[0].clone().moving(motion);
+        (input, config)
+    };
+    let sinking = moving_floor(Motion::Linear {
+        velocity: demcfd_core::Vec3::new(0.0, 0.0, -0.3),
+        start: 0.0,
+        stop: f64::INFINITY,
+    });
+    // A floor turning about its normal stays where it is, but its turn counts as travel
+    // through the particles' box: the ranks must agree on that box to rebuild alike.
+    let turning = moving_floor(Motion::Spin {
+        axis: demcfd_core::Vec3::z_axis(),
+        center: demcfd_core::Vec3::new(0.5 * L, 0.5 * L, 0.0),
+        rate: 40.0,
+        start: 0.0,
+        stop: f64::INFINITY,
+    });
+    for (name, scene) in [
+        ("without gas", scene()),
+        ("with gas", blown_scene(0.5)),
+        ("a sinking floor", sinking),
+        ("a turning floor", turning),
+    ] {
         let (input, config) = corner_cluster(scene, 0.8e-3);
         assert_eq!(input.positions.len(), 16, "{name}");
         let steps = 1500;

@@ -350,17 +350,32 @@ impl Simulation {
         self.after_build();
     }
 
-    /// After a list build: the walls' placement at it, and the pairs' dashpots.
+    /// After a list build: the walls' placement at it, and the pairs' dashpots. A moving wall's
+    /// extent (how far a turn of it sweeps the particles' reach) is taken from the box of every
+    /// rank's particles, so that all ranks see the same wall travel and rebuild at the same
+    /// steps (a rank may hold no particle); with no particle anywhere it is 0.
     fn after_build(&mut self) {
         if self.placement.any_moving {
-            let (lo, hi) = self.particles.bounding_box();
-            let reach = self.particles.max_radius() + self.neighbors.skin();
+            let (mut lo, mut hi) = self.particles.bounding_box();
+            let mut r_max = self.particles.max_radius();
+            if let Some(layer) = &self.ranks {
+                let local = [-lo.x, -lo.y, -lo.z, hi.x, hi.y, hi.z, r_max];
+                let all = crate::parallel::comm::all_max_f64(layer.comm.as_ref(), &local);
+                lo = -Vec3::new(all[0], all[1], all[2]);
+                hi = Vec3::new(all[3], all[4], all[5]);
+                r_max = all[6];
+            }
+            let reach = r_max + self.neighbors.skin();
+            let occupied = (0..3).all(|a| lo[a] <= hi[a]);
             let pl = &mut self.placement;
             pl.at_build = pl.now.clone();
             pl.extent_at_build = pl
                 .now
                 .iter()
                 .map(|pose| {
+                    if !occupied {
+                        return 0.0;
+                    }
                     let far = (0..3).map(|a| {
                         (lo[a] - reach - pose.translation[a])
                             .abs()
