@@ -260,6 +260,40 @@ def test_scenes_with_air_run_unchanged_over_two_and_three_ranks(tmp_path: Path) 
         assert blocks["gas"].GetNumberOfCells() == 16 * 8 * 18
 
 
+def test_ranks_that_own_no_particle_step_with_the_others(tmp_path: Path) -> None:
+    """The small die filling with air and one particle above the die: over 2 and 3 ranks all
+    but one own nothing, and every rank must rebuild when the punch's travel asks (a rank
+    without particles once lost the wall's travel and the run hung at the first rebuild). It
+    ends where one process ends, the same gas steps and pressure iterations."""
+    launcher, env = _mpi_launcher()
+    env["PYTHONPATH"] = str(_package_with_mpi(tmp_path / "pkg", env))
+    script = str(ROOT / "tests" / "tools" / "gas_ranks_scene.py")
+    reads = {}
+    for ranks in (1, 2, 3):
+        out = tmp_path / f"ranks{ranks}"
+        out.mkdir()
+        prefix = [] if ranks == 1 else [*launcher, "-np", str(ranks)]
+        run = subprocess.run(
+            [*prefix, sys.executable, script, str(out), "lone"],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+        reads[ranks] = _reads_of(out, "lone", ranks)
+    one = reads[1]
+    # It fell towards the die mouth (from 1.5 mm: 0.79 mm at 12 ms, 0.12 m/s down, measured).
+    assert float(one["positions"][0, 2]) < 1e-3 and int(one["lost"]) == 0
+    for ranks in (2, 3):
+        read = reads[ranks]
+        assert sorted(read["owned"].tolist()) == [0] * (ranks - 1) + [1], read["owned"]
+        for key in ("steps", "gas_steps", "iterations"):
+            assert int(read[key]) == int(one[key]), key
+        np.testing.assert_allclose(read["positions"], one["positions"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(read["velocities"], one["velocities"], rtol=0, atol=1e-9)
+
+
 def test_a_run_over_ranks_restarts_from_its_checkpoint_on_other_ranks(tmp_path: Path) -> None:
     """The die filling with air written to a checkpoint at half its time on 2 ranks and
     continued on 3 (and the other way round) ends where the uninterrupted one-process run

@@ -10,6 +10,10 @@
     the small die filling with air from that bed (the punch at 0.2 m/s for 12 ms), logged
     by the die-filling example's own recorder: fill curve, fluxes through the die mouth.
 
+``python gas_ranks_scene.py OUT lone``
+    the same die filling with one particle, above the die mouth: over ranks all but one rank
+    own no particle (a rank may start empty, and must step and rebuild as the others do).
+
 ``python gas_ranks_scene.py OUT half`` then ``... OUT resume`` (on another number of ranks)
     the same die filling run to half its time with a checkpoint (``OUT/die.checkpoint.h5``),
     then continued from it to the end; ``... OUT through``: the same run to the end in one go,
@@ -102,11 +106,32 @@ def die(out: Path, mode: str = "die") -> None:
         print(summary)
 
 
+def lone(out: Path) -> None:
+    s = scene()
+    sim = s.simulation(np.array([[0.0, s.die_offset, 1.5e-3]]))
+    sim.run_until(s.end_time)
+    stats = sim.gas_stats()
+    assert stats is not None
+    save(
+        out,
+        "lone",
+        positions=sim.positions,
+        velocities=sim.velocities,
+        steps=np.array(sim.steps),
+        gas_steps=np.array(stats["steps"]),
+        iterations=np.array(stats["pressure_iterations"]),
+        lost=np.array(sim.diagnostics().particles_lost),
+        owned=np.array([r["particles"] for r in sim.rank_shares()]),
+    )
+
+
 if __name__ == "__main__":
     out, mode = Path(sys.argv[1]), sys.argv[2]
     if mode == "bed":
         scene().prepare_bed(path=out / "bed.h5")
     elif mode == "fluidised":
         fluidised(out)
+    elif mode == "lone":
+        lone(out)
     else:
         die(out, mode)
