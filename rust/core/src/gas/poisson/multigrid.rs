@@ -174,6 +174,12 @@ impl Multigrid {
         self.solve_over(b, phi, tolerance, max_iterations, &OneProcess)
     }
 
+    /// The fine level's planes along z this rank owns in [`Self::solve_over`] (every plane in
+    /// one process): the planes of the right-hand side the solve reads.
+    pub fn own_planes(&self, ranks: &dyn GasOverRanks) -> Range<usize> {
+        LevelShares::new(ranks, self).own()
+    }
+
     /// [`Self::solve`] with the planes of the fine level and of the coarser levels down to
     /// [`MIN_SHARED_CELLS`] per rank shared over `ranks` ([`LevelShares`]): every rank passes
     /// the same `b` and `phi` and receives the same `phi`, bit for bit the one-process
@@ -219,14 +225,18 @@ impl Multigrid {
         let fine = &self.levels[0];
         let plane = fine.dims[0] * fine.dims[1];
         inactive.refresh(fine);
-        rhs.copy_from_slice(b);
+        // Over ranks every vector of the loop below is this rank's on its planes (and, where
+        // the operator reads them, the planes next to them), the right-hand side too (`b` is
+        // read on them only); φ is gathered whole at the end.
+        let own = share.cells();
+        rhs[own.clone()].copy_from_slice(&b[own.clone()]);
         if self.singular {
-            inactive.remove_mean(rhs, plane, partials);
+            share.remove_mean(inactive, rhs, partials);
         } else {
             inactive.zero(rhs);
         }
         inactive.zero(phi);
-        let norm_b = dot(rhs, rhs, plane, partials).sqrt();
+        let norm_b = share.dot(&rhs[own.clone()], &rhs[own.clone()], partials).sqrt();
         if norm_b == 0.0 {
             phi.iter_mut().for_each(|v| *v = 0.0);
             return Ok(SolveReport {
@@ -235,9 +245,6 @@ impl Multigrid {
                 seconds: started.elapsed().as_secs_f64(),
             });
         }
-        // Over ranks every vector of the loop below is this rank's on its planes (and, where
-        // the operator reads them, the planes next to them); φ is gathered whole at the end.
-        let own = share.cells();
         fine.residual(phi, rhs, r, share.own());
         let mut rr = share.dot(&r[own.clone()], &r[own.clone()], partials);
         let mut rz = 0.0;
@@ -257,14 +264,8 @@ impl Multigrid {
                 // separates them when a warm start is large against a small source (1e-4
                 // seen); a system without solution (gas cells cut off from every outlet with
                 // a net source) drives φ so far that the true residual is of order one.
-                fine.apply(phi, q);
-                let true_res = rhs
-                    .iter()
-                    .zip(q.iter())
-                    .map(|(b, a)| (b - a) * (b - a))
-                    .sum::<f64>()
-                    .sqrt()
-                    / norm_b;
+                fine.residual(phi, rhs, q, share.own());
+                let true_res = share.dot(&q[own.clone()], &q[own.clone()], partials).sqrt() / norm_b;
                 if true_res.is_nan() || true_res > 1e-2 {
                     return Err(DemError::Unstable {
                         step: 0,

@@ -20,8 +20,6 @@ impl GasSolver {
             ..
         } = &mut self.scratch;
         let ibm = self.immersed.as_ref();
-        pressure_source(g, eps, previous_void, predicted, ibm, dt, rhs);
-        // 2. The pressure equation, solved for the correction φ.
         let dirichlet = g
             .boundaries
             .iter()
@@ -32,6 +30,10 @@ impl GasSolver {
         let solved = match self.config.pressure_solver {
             PressureSolver::MultigridCg => {
                 let mg = multigrid.get_or_insert_with(|| Multigrid::new(Level::zeros(g.cells, periodic), !dirichlet));
+                // Over ranks the source on this rank's planes only: the solve reads no other.
+                let planes = mg.own_planes(ranks);
+                pressure_source(g, eps, previous_void, predicted, ibm, dt, planes, rhs);
+                // 2. The pressure equation, solved for the correction φ.
                 mg.update_coefficients(coefficients);
                 mg.solve_over(
                     rhs,
@@ -42,6 +44,7 @@ impl GasSolver {
                 )
             }
             PressureSolver::Cholesky => {
+                pressure_source(g, eps, previous_void, predicted, ibm, dt, 0..g.cells[2], rhs);
                 let level = pressure_level.get_or_insert_with(|| Level::zeros(g.cells, periodic));
                 coefficients(&mut level.k);
                 level.refresh_diagonal();
@@ -81,7 +84,8 @@ impl GasSolver {
 /// from the void fractions `eps` (ε¹) and `eps_old` (ε⁰) \[-\], the predicted face velocities
 /// `u_star` \[m/s\] (the flux of a face in a moving wall that of the mixture of gas and wall,
 /// [`face_volume_flux`]) and the gas step `dt` \[s\]; 0 in the cells inside walls, which the
-/// solve leaves out.
+/// solve leaves out. Written on the planes along z `planes` only (a rank's, over ranks).
+#[allow(clippy::too_many_arguments)]
 fn pressure_source(
     g: &Grid,
     eps: &[f64],
@@ -89,32 +93,38 @@ fn pressure_source(
     u_star: &[Vec<f64>; 3],
     ibm: Option<&ImmersedBoundary>,
     dt: f64,
+    planes: std::ops::Range<usize>,
     rhs: &mut Vec<f64>,
 ) {
     let h = g.spacing;
     rhs.resize(g.cell_count(), 0.0);
     let [nx, ny, _] = g.cells;
-    rhs.par_chunks_mut(nx * ny).enumerate().for_each(|(k, plane)| {
-        for j in 0..ny {
-            for i in 0..nx {
-                let c = g.cell(i, j, k);
-                let mut div = 0.0;
-                for a in 0..3 {
-                    let lo = [i, j, k];
-                    let mut hi = [i, j, k];
-                    hi[a] += 1;
-                    let (flo, fhi) = (g.face(a, lo[0], lo[1], lo[2]), g.face(a, hi[0], hi[1], hi[2]));
-                    let (clo, chi) = (face_cells(g, a, lo), face_cells(g, a, hi));
-                    div += (face_volume_flux(eps, ibm, a, fhi, chi, u_star[a][fhi])
-                        - face_volume_flux(eps, ibm, a, flo, clo, u_star[a][flo]))
-                        / h;
+    let cells = planes.start * nx * ny..planes.end * nx * ny;
+    rhs[cells.clone()]
+        .par_chunks_mut(nx * ny)
+        .enumerate()
+        .for_each(|(dk, plane)| {
+            let k = planes.start + dk;
+            for j in 0..ny {
+                for i in 0..nx {
+                    let c = g.cell(i, j, k);
+                    let mut div = 0.0;
+                    for a in 0..3 {
+                        let lo = [i, j, k];
+                        let mut hi = [i, j, k];
+                        hi[a] += 1;
+                        let (flo, fhi) = (g.face(a, lo[0], lo[1], lo[2]), g.face(a, hi[0], hi[1], hi[2]));
+                        let (clo, chi) = (face_cells(g, a, lo), face_cells(g, a, hi));
+                        div += (face_volume_flux(eps, ibm, a, fhi, chi, u_star[a][fhi])
+                            - face_volume_flux(eps, ibm, a, flo, clo, u_star[a][flo]))
+                            / h;
+                    }
+                    plane[i + nx * j] = -(div + (eps[c] - eps_old[c]) / dt);
                 }
-                plane[i + nx * j] = -(div + (eps[c] - eps_old[c]) / dt);
             }
-        }
-    });
+        });
     if let Some(ibm) = ibm {
-        for (r, &out) in rhs.iter_mut().zip(&ibm.excluded) {
+        for (r, &out) in rhs[cells.clone()].iter_mut().zip(&ibm.excluded[cells]) {
             if out {
                 *r = 0.0;
             }
