@@ -189,10 +189,7 @@ def main() -> None:
         if demcfd.parallel.is_root():
             print(json.dumps(row))
         return
-    try:
-        layouts = [tuple(int(v) for v in lay.split("x")) for lay in args.layouts or []]
-    except ValueError:
-        parser.error(f"--layouts: got {args.layouts} (allowed: RxT, e.g. 2x1)")
+    layouts = parse_layouts(parser, args.layouts or [])
     bounded = bool(layouts)
     layouts = layouts or [(1, t) for t in args.threads]
     settled_tile()
@@ -202,6 +199,18 @@ def main() -> None:
             for ranks, threads in layouts:
                 rows.append(run_child(count, ranks, threads, args.steps, args.skin, bounded))
     (OUT / "dem_packed_bed.json").write_text(json.dumps(rows, indent=1))
+
+
+def parse_layouts(parser: argparse.ArgumentParser, values: list[str]) -> list[tuple[int, int]]:
+    """The ``--layouts`` ``RxT`` (R ranks of T threads each, both >= 1), or the parser's
+    error naming the flag."""
+    layouts = []
+    for value in values:
+        parts = value.split("x")
+        if len(parts) != 2 or not all(p.isdigit() and int(p) >= 1 for p in parts):
+            parser.error(f"--layouts: got {value!r} (allowed: RxT with R, T >= 1, e.g. 2x1)")
+        layouts.append((int(parts[0]), int(parts[1])))
+    return layouts
 
 
 def measured_child(ranks: int, argv: list[str]) -> dict:

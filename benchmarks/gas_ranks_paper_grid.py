@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from dem_packed_bed import measured_child
+from dem_packed_bed import measured_child, parse_layouts
 
 import demcfd
 from demcfd import scenes
@@ -107,12 +107,7 @@ def main() -> None:
         if demcfd.parallel.is_root():
             print(json.dumps(row))
         return
-    try:
-        layouts = [tuple(int(v) for v in lay.split("x")) for lay in args.layouts]
-    except ValueError:
-        parser.error(f"--layouts: got {args.layouts} (allowed: RxT, e.g. 2x1)")
-    if any(r < 1 or t < 1 for r, t in layouts):
-        parser.error(f"--layouts: got {args.layouts} (allowed: R and T >= 1)")
+    layouts = parse_layouts(parser, args.layouts)
     if not args.time > 0:
         parser.error(f"--time: got {args.time} (allowed: > 0 s)")
     if args.repeats < 1:
