@@ -97,6 +97,20 @@ def _package_with_mpi(where: Path, env: dict[str, str]) -> Path:
     return where
 
 
+def _launch(
+    launcher: list[str], env: dict[str, str], ranks: int, *argv: str, timeout: float = 600
+) -> subprocess.CompletedProcess[str]:
+    """``python argv`` in one process (ranks = 1) or under ``launcher -np ranks``."""
+    prefix = [] if ranks == 1 else [*launcher, "-np", str(ranks)]
+    return subprocess.run(
+        [*prefix, sys.executable, *argv],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
 def test_a_python_scene_runs_unchanged_over_two_and_three_ranks(tmp_path: Path) -> None:
     """`mpirun -np R python scene.py` against `python scene.py`: every rank reads the whole
     run (the same bits on all), within round-off of one process; only rank 0 writes, and its
@@ -108,14 +122,7 @@ def test_a_python_scene_runs_unchanged_over_two_and_three_ranks(tmp_path: Path) 
     for ranks in (1, 2, 3):
         out = tmp_path / f"ranks{ranks}"
         out.mkdir()
-        prefix = [] if ranks == 1 else [*launcher, "-np", str(ranks)]
-        run = subprocess.run(
-            [*prefix, sys.executable, script, str(out)],
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
+        run = _launch(launcher, env, ranks, script, str(out))
         assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
         reads = [dict(np.load(out / f"run_rank{r}.npz")) for r in range(ranks)]
         for r, read in enumerate(reads):
@@ -190,14 +197,7 @@ def test_scenes_with_air_run_unchanged_over_two_and_three_ranks(tmp_path: Path) 
     script = str(ROOT / "tests" / "tools" / "gas_ranks_scene.py")
 
     def launch(ranks: int, out: Path, mode: str) -> None:
-        prefix = [] if ranks == 1 else [*launcher, "-np", str(ranks)]
-        run = subprocess.run(
-            [*prefix, sys.executable, script, str(out), mode],
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
+        run = _launch(launcher, env, ranks, script, str(out), mode)
         assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
 
     # The bed poured over 2 ranks (the pour's domain is the container's box), then the same
@@ -272,14 +272,7 @@ def test_ranks_that_own_no_particle_step_with_the_others(tmp_path: Path) -> None
     for ranks in (1, 2, 3):
         out = tmp_path / f"ranks{ranks}"
         out.mkdir()
-        prefix = [] if ranks == 1 else [*launcher, "-np", str(ranks)]
-        run = subprocess.run(
-            [*prefix, sys.executable, script, str(out), "lone"],
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
+        run = _launch(launcher, env, ranks, script, str(out), "lone", timeout=300)
         assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
         reads[ranks] = _reads_of(out, "lone", ranks)
     one = reads[1]
@@ -304,14 +297,7 @@ def test_a_run_over_ranks_restarts_from_its_checkpoint_on_other_ranks(tmp_path: 
     script = str(ROOT / "tests" / "tools" / "gas_ranks_scene.py")
 
     def launch(ranks: int, out: Path, mode: str) -> subprocess.CompletedProcess[str]:
-        prefix = [] if ranks == 1 else [*launcher, "-np", str(ranks)]
-        return subprocess.run(
-            [*prefix, sys.executable, script, str(out), mode],
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
+        return _launch(launcher, env, ranks, script, str(out), mode)
 
     one = tmp_path / "one"
     one.mkdir()
